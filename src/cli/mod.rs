@@ -1,0 +1,19 @@
+//! Argument parsing and dispatch; each subcommand lives in its own module.
+
+use clap::{Parser, Subcommand};
+
+/// Multimodal gaze stabilization of a humanoid robot head (IK + VOR + OKR, fused by reafference).
+#[derive(Debug, Parser)]
+#[command(name = "gazestab", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {}
+
+/// Runs one parsed command line. Errors are returned as text, printed once by `main`.
+pub fn run(cli: Cli) -> Result<(), String> {
+    match cli.command {}
+}

@@ -1,0 +1,4 @@
+//! # gazestab
+//!
+//! Multimodal gaze stabilization of a humanoid robot head based on reafferences
+//! (Habra, Grotz, Sippel, Asfour, Ronsse). See `README.md`.
