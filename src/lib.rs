@@ -2,3 +2,8 @@
 //!
 //! Multimodal gaze stabilization of a humanoid robot head based on reafferences
 //! (Habra, Grotz, Sippel, Asfour, Ronsse). See `README.md`.
+
+pub mod kinematics;
+pub mod model;
+pub mod rng;
+pub mod robot;

@@ -1,5 +1,7 @@
 //! Argument parsing and dispatch; each subcommand lives in its own module.
 
+mod inspect;
+
 use clap::{Parser, Subcommand};
 
 /// Multimodal gaze stabilization of a humanoid robot head (IK + VOR + OKR, fused by reafference).
@@ -11,9 +13,14 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Print a robot's joint table and every link's world pose and velocity.
+    Inspect(inspect::InspectArgs),
+}
 
 /// Runs one parsed command line. Errors are returned as text, printed once by `main`.
 pub fn run(cli: Cli) -> Result<(), String> {
-    match cli.command {}
+    match cli.command {
+        Command::Inspect(a) => inspect::run(a),
+    }
 }

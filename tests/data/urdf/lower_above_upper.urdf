@@ -1,0 +1,1 @@
+<robot name="bad"><link name="a"/><link name="b"/><joint name="j1" type="prismatic"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/><limit lower="0.5" upper="0.1" velocity="1" effort="1"/></joint></robot>
