@@ -3,6 +3,7 @@
 //! Multimodal gaze stabilization of a humanoid robot head based on reafferences
 //! (Habra, Grotz, Sippel, Asfour, Ronsse). See `README.md`.
 
+pub mod control;
 pub mod kinematics;
 pub mod model;
 pub mod rng;
