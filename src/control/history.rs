@@ -1,0 +1,159 @@
+//! A short ring buffer of the forward model's predictions, so that late measurements (the
+//! gyro one sample late, the slip a frame interval plus processing late) are compared with
+//! the prediction for the instants they were measured at.
+
+use nalgebra::Vector3;
+
+/// Capacity: 128 control steps (1.28 s at 100 Hz), far beyond any sensor latency.
+pub const HISTORY_LEN: usize = 128;
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Entry {
+    t: f64,
+    gyro: Vector3<f64>,
+    slip: [f64; 2],
+}
+
+/// Predictions indexed by encoder time; fixed capacity, no allocation.
+#[derive(Debug, Clone)]
+pub struct PredictionHistory {
+    entries: [Entry; HISTORY_LEN],
+    head: usize,
+    len: usize,
+}
+
+impl Default for PredictionHistory {
+    fn default() -> Self {
+        PredictionHistory {
+            entries: [Entry::default(); HISTORY_LEN],
+            head: 0,
+            len: 0,
+        }
+    }
+}
+
+impl PredictionHistory {
+    /// Empties the buffer.
+    pub fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// Appends the prediction for time `t`. A time not after the newest replaces nothing and
+    /// is ignored (clocks never go back in the history).
+    pub fn push(&mut self, t: f64, gyro: Vector3<f64>, slip: [f64; 2]) {
+        if self.len > 0 && t <= self.at(self.len - 1).t {
+            return;
+        }
+        self.entries[self.head] = Entry { t, gyro, slip };
+        self.head = (self.head + 1) % HISTORY_LEN;
+        self.len = (self.len + 1).min(HISTORY_LEN);
+    }
+
+    fn at(&self, i: usize) -> &Entry {
+        // i = 0 is the oldest.
+        let start = (self.head + HISTORY_LEN - self.len) % HISTORY_LEN;
+        &self.entries[(start + i) % HISTORY_LEN]
+    }
+
+    /// Number of stored predictions.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// True when nothing is stored.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The gyro prediction at time `t`, linearly interpolated; clamped to the oldest or
+    /// newest entry outside the stored span. `None` when empty.
+    pub fn gyro_at(&self, t: f64) -> Option<Vector3<f64>> {
+        if self.len == 0 {
+            return None;
+        }
+        let first = self.at(0);
+        if t <= first.t {
+            return Some(first.gyro);
+        }
+        for i in 1..self.len {
+            let (a, b) = (self.at(i - 1), self.at(i));
+            if t <= b.t {
+                let s = (t - a.t) / (b.t - a.t);
+                return Some(a.gyro * (1.0 - s) + b.gyro * s);
+            }
+        }
+        Some(self.at(self.len - 1).gyro)
+    }
+
+    /// The slip prediction averaged over `[t0, t1]`: the exact integral of the piecewise-
+    /// linear prediction divided by the interval (what a flow between frames at `t0` and `t1`
+    /// measures). Outside the stored span the end values are held. `None` when empty or for
+    /// an empty interval.
+    pub fn slip_mean(&self, t0: f64, t1: f64) -> Option<[f64; 2]> {
+        if self.len == 0 || !(t1 > t0) {
+            return None;
+        }
+        let value = |t: f64| -> [f64; 2] {
+            let first = self.at(0);
+            if t <= first.t {
+                return first.slip;
+            }
+            for i in 1..self.len {
+                let (a, b) = (self.at(i - 1), self.at(i));
+                if t <= b.t {
+                    let s = (t - a.t) / (b.t - a.t);
+                    return [a.slip[0] * (1.0 - s) + b.slip[0] * s, a.slip[1] * (1.0 - s) + b.slip[1] * s];
+                }
+            }
+            self.at(self.len - 1).slip
+        };
+        // Breakpoints: t0, every stored time inside (t0, t1), t1; trapezoids between them.
+        let mut acc = [0.0; 2];
+        let mut prev_t = t0;
+        let mut prev_v = value(t0);
+        for i in 0..=self.len {
+            let (t, v) = if i < self.len {
+                let e = self.at(i);
+                if e.t <= t0 || e.t >= t1 {
+                    continue;
+                }
+                (e.t, e.slip)
+            } else {
+                (t1, value(t1))
+            };
+            let dt = t - prev_t;
+            acc[0] += 0.5 * (prev_v[0] + v[0]) * dt;
+            acc[1] += 0.5 * (prev_v[1] + v[1]) * dt;
+            prev_t = t;
+            prev_v = v;
+        }
+        let span = t1 - t0;
+        Some([acc[0] / span, acc[1] / span])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn interpolates_and_averages_exactly_for_linear_signals() {
+        let mut h = PredictionHistory::default();
+        for k in 0..300 {
+            let t = k as f64 * 0.01;
+            h.push(t, Vector3::new(t, 0.0, 0.0), [2.0 * t, -t]);
+        }
+        assert_eq!(h.len(), HISTORY_LEN);
+        let g = h.gyro_at(2.555).unwrap();
+        assert!((g.x - 2.555).abs() < 1e-12);
+        // Mean of 2t over [2.5, 2.6] is 2·2.55.
+        let s = h.slip_mean(2.5, 2.6).unwrap();
+        assert!((s[0] - 5.1).abs() < 1e-12 && (s[1] + 2.55).abs() < 1e-12, "{s:?}");
+        // A sub-sample interval too.
+        let s = h.slip_mean(2.503, 2.507).unwrap();
+        assert!((s[0] - 2.0 * 2.505).abs() < 1e-12);
+        assert!(h.slip_mean(2.6, 2.5).is_none());
+        // Older than the buffer: held at the oldest.
+        assert!((h.gyro_at(0.0).unwrap().x - (300 - HISTORY_LEN) as f64 * 0.01).abs() < 1e-12);
+    }
+}
