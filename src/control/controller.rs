@@ -94,7 +94,11 @@ fn finite(v: &[f64]) -> bool {
 
 impl Controller {
     /// A controller for `robot` running `method`.
-    pub fn new(robot: &Robot, config: ControllerConfig, method: Method) -> Result<Controller, String> {
+    pub fn new(
+        robot: &Robot,
+        config: ControllerConfig,
+        method: Method,
+    ) -> Result<Controller, String> {
         config.validate()?;
         let ik = GazeIk::new(
             robot,
@@ -186,7 +190,12 @@ impl Controller {
 
     /// Latest encoder sample. Wrong lengths or non-finite values are held as a fault.
     pub fn set_encoders(&mut self, s: EncoderSample<'_>) {
-        if s.q.len() != self.enc_q.len() || s.qd.len() != self.enc_qd.len() || !finite(s.q) || !finite(s.qd) || !s.t.is_finite() {
+        if s.q.len() != self.enc_q.len()
+            || s.qd.len() != self.enc_qd.len()
+            || !finite(s.q)
+            || !finite(s.qd)
+            || !s.t.is_finite()
+        {
             self.enc_state = Faults::ENCODER_INVALID;
             return;
         }
@@ -260,7 +269,8 @@ impl Controller {
 
         // Encoders: without them nothing is safe to do.
         let mut faults = self.enc_state;
-        if !t.is_finite() || !(t - self.enc_t <= self.config.encoder_timeout) {
+        let age = t - self.enc_t;
+        if !t.is_finite() || age.is_nan() || age > self.config.encoder_timeout {
             faults.insert(Faults::ENCODER_STALE);
         }
         if faults.contains(Faults::ENCODER_STALE) || faults.contains(Faults::ENCODER_INVALID) {
@@ -270,8 +280,15 @@ impl Controller {
 
         // Forward model at the encoder state, into the history.
         let fixation_distance = self.diag.gaze.lambda.max(0.05);
-        let z = if self.target.is_some() { fixation_distance } else { self.config.fixation_distance };
-        let Some(pred) = self.forward.predict(&self.robot, &self.enc_q, &self.enc_qd, z) else {
+        let z = if self.target.is_some() {
+            fixation_distance
+        } else {
+            self.config.fixation_distance
+        };
+        let Some(pred) = self
+            .forward
+            .predict(&self.robot, &self.enc_q, &self.enc_qd, z)
+        else {
             faults.insert(Faults::ENCODER_INVALID);
             self.diag.faults = faults;
             return &self.command;
@@ -280,9 +297,11 @@ impl Controller {
         self.diag.reafference_now = pred;
         let data = self.forward.data();
         let cam_pose = data.link_pose[self.robot.camera_link];
-        let camera_from_imu = cam_pose.rotation.inverse() * data.link_pose[self.robot.imu_link].rotation;
+        let camera_from_imu =
+            cam_pose.rotation.inverse() * data.link_pose[self.robot.imu_link].rotation;
         let target = *self.target.get_or_insert_with(|| {
-            cam_pose.translation.vector + cam_pose.rotation * Vector3::z() * self.config.fixation_distance
+            cam_pose.translation.vector
+                + cam_pose.rotation * Vector3::z() * self.config.fixation_distance
         });
         self.diag.target = target;
         let c = self.combination;
@@ -293,7 +312,11 @@ impl Controller {
         match self.gyro {
             Some(g) if self.gyro_state.is_empty() && t - g.t <= self.config.gyro_timeout => {
                 let pred_g = self.history.gyro_at(g.t).unwrap_or(pred.gyro);
-                let a = Afferences { afference: g.omega, reafference: pred_g, exafference: g.omega - pred_g };
+                let a = Afferences {
+                    afference: g.omega,
+                    reafference: pred_g,
+                    exafference: g.omega - pred_g,
+                };
                 self.diag.gyro = a;
                 vor_input = match c.vor {
                     ReflexInput::Off => None,
@@ -313,7 +336,10 @@ impl Controller {
         faults.insert(self.slip_state);
         match self.slip {
             Some(s) if self.slip_state.is_empty() && t - s.t_next <= self.config.slip_timeout => {
-                let mut pred_s = self.history.slip_mean(s.t_prev, s.t_next).unwrap_or(pred.slip);
+                let mut pred_s = self
+                    .history
+                    .slip_mean(s.t_prev, s.t_next)
+                    .unwrap_or(pred.slip);
                 if c.slip_prediction_uses_gyro {
                     // Image motion explained by the gyro's exafference (a rotation of the body
                     // the kinematics cannot see): u̇ = −ω_y, v̇ = +ω_x in the camera frame.
@@ -322,7 +348,11 @@ impl Controller {
                     pred_s[1] += w.x;
                 }
                 let ex = [s.rate[0] - pred_s[0], s.rate[1] - pred_s[1]];
-                self.diag.slip = Afferences { afference: s.rate, reafference: pred_s, exafference: ex };
+                self.diag.slip = Afferences {
+                    afference: s.rate,
+                    reafference: pred_s,
+                    exafference: ex,
+                };
                 if s.confidence < self.config.min_slip_confidence {
                     faults.insert(Faults::SLIP_LOW_CONFIDENCE);
                 } else {
@@ -343,7 +373,14 @@ impl Controller {
         // IK (eqs. 3–4).
         let robot = &self.robot;
         if c.ik {
-            match self.ik.solve(robot, data, &self.enc_q, &self.enc_qd, &target, &mut self.diag.ik) {
+            match self.ik.solve(
+                robot,
+                data,
+                &self.enc_q,
+                &self.enc_qd,
+                &target,
+                &mut self.diag.ik,
+            ) {
                 Some(out) => self.diag.gaze = out,
                 None => {
                     self.diag.ik.fill(0.0);
@@ -355,7 +392,11 @@ impl Controller {
             let p = cam_pose.translation.vector;
             let zc = cam_pose.rotation * Vector3::z();
             let lambda = (target - p).dot(&zc).max(0.05);
-            self.diag.gaze = GazeIkOutput { fixation_point: p + zc * lambda, lambda, ..GazeIkOutput::default() };
+            self.diag.gaze = GazeIkOutput {
+                fixation_point: p + zc * lambda,
+                lambda,
+                ..GazeIkOutput::default()
+            };
         }
 
         // Reflexes (eqs. 1–2), as camera rates mapped onto tilt and pan.
@@ -388,7 +429,11 @@ impl Controller {
             self.command[f] = self.command[robot.eye_pan];
         }
         for (qi, v) in self.command.iter_mut().enumerate() {
-            *v = if robot.joints[qi].controlled { *v * c.scale } else { 0.0 };
+            *v = if robot.joints[qi].controlled {
+                *v * c.scale
+            } else {
+                0.0
+            };
         }
 
         // Safety: no non-finite command, velocity limits by scaling the whole vector,

@@ -29,7 +29,11 @@ impl EyeMap {
         let t = axis(robot.eye_tilt);
         let p = axis(robot.eye_pan);
         let a = Matrix2::new(t.x, p.x, t.y, p.y);
-        let inv = if a.determinant().abs() > 1e-6 { a.try_inverse() } else { None };
+        let inv = if a.determinant().abs() > 1e-6 {
+            a.try_inverse()
+        } else {
+            None
+        };
         EyeMap { a, inv }
     }
 

@@ -68,7 +68,9 @@ impl ForwardModel {
         }
         forward_velocities(&robot.model, &mut self.data, &self.q, &self.qd).ok()?;
         let imu = robot.imu_link;
-        let gyro = self.data.link_pose[imu].rotation.inverse_transform_vector(&self.data.link_angular_velocity[imu]);
+        let gyro = self.data.link_pose[imu]
+            .rotation
+            .inverse_transform_vector(&self.data.link_angular_velocity[imu]);
         let cam = robot.camera_link;
         let r = self.data.link_pose[cam].rotation;
         let camera_linear = r.inverse_transform_vector(&self.data.link_linear_velocity[cam]);
@@ -98,7 +100,11 @@ mod tests {
         let q = (0..robot.nq())
             .map(|i| {
                 let (lo, hi) = robot.model.q_limits(i);
-                if lo.is_finite() { rng.range(0.8 * lo, 0.8 * hi) } else { rng.range(-3.0, 3.0) }
+                if lo.is_finite() {
+                    rng.range(0.8 * lo, 0.8 * hi)
+                } else {
+                    rng.range(-3.0, 3.0)
+                }
             })
             .collect();
         let qd = (0..robot.nq()).map(|_| rng.range(-1.0, 1.0)).collect();
@@ -125,7 +131,9 @@ mod tests {
             let z = rng.range(0.5, 4.0);
             let pred = fm.predict(&robot, &q, &qd, z).unwrap();
             let h = 1e-6;
-            let step = |sign: f64| -> Vec<f64> { q.iter().zip(&qd).map(|(x, v)| x + sign * h * v).collect() };
+            let step = |sign: f64| -> Vec<f64> {
+                q.iter().zip(&qd).map(|(x, v)| x + sign * h * v).collect()
+            };
             forward_kinematics(model, &mut a, &step(1.0)).unwrap();
             forward_kinematics(model, &mut b, &step(-1.0)).unwrap();
             // Gyro: body-frame rate R(t)ᵀ Ṙ(t) ≈ log(R(t−h)ᵀ R(t+h)) / 2h.
@@ -144,7 +152,9 @@ mod tests {
             };
             forward_kinematics(model, &mut a, &step(1.0)).unwrap();
             let slip_fd = (project(&a) - project(&b)) / (2.0 * h);
-            worst_slip = worst_slip.max((slip_fd.x - pred.slip[0]).abs()).max((slip_fd.y - pred.slip[1]).abs());
+            worst_slip = worst_slip
+                .max((slip_fd.x - pred.slip[0]).abs())
+                .max((slip_fd.y - pred.slip[1]).abs());
         }
         assert!(worst_gyro < 1e-9, "gyro error {worst_gyro:e} rad/s");
         assert!(worst_slip < 1e-6, "slip error {worst_slip:e} rad/s");

@@ -121,7 +121,12 @@ impl GazeIk {
 
     /// Velocity of the point `x` rigidly attached to the camera caused by a unit velocity of
     /// joint `ji` (world frame), and the camera angular velocity it causes.
-    fn column(robot: &Robot, data: &Data, ji: usize, x: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    fn column(
+        robot: &Robot,
+        data: &Data,
+        ji: usize,
+        x: &Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
         let joint = &robot.model.joints[ji];
         let axis = data.joint_axis[ji];
         match joint.kind {

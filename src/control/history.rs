@@ -90,7 +90,7 @@ impl PredictionHistory {
     /// measures). Outside the stored span the end values are held. `None` when empty or for
     /// an empty interval.
     pub fn slip_mean(&self, t0: f64, t1: f64) -> Option<[f64; 2]> {
-        if self.len == 0 || !(t1 > t0) {
+        if self.len == 0 || t1.is_nan() || t0.is_nan() || t1 <= t0 {
             return None;
         }
         let value = |t: f64| -> [f64; 2] {
@@ -102,7 +102,10 @@ impl PredictionHistory {
                 let (a, b) = (self.at(i - 1), self.at(i));
                 if t <= b.t {
                     let s = (t - a.t) / (b.t - a.t);
-                    return [a.slip[0] * (1.0 - s) + b.slip[0] * s, a.slip[1] * (1.0 - s) + b.slip[1] * s];
+                    return [
+                        a.slip[0] * (1.0 - s) + b.slip[0] * s,
+                        a.slip[1] * (1.0 - s) + b.slip[1] * s,
+                    ];
                 }
             }
             self.at(self.len - 1).slip
@@ -148,7 +151,10 @@ mod tests {
         assert!((g.x - 2.555).abs() < 1e-12);
         // Mean of 2t over [2.5, 2.6] is 2·2.55.
         let s = h.slip_mean(2.5, 2.6).unwrap();
-        assert!((s[0] - 5.1).abs() < 1e-12 && (s[1] + 2.55).abs() < 1e-12, "{s:?}");
+        assert!(
+            (s[0] - 5.1).abs() < 1e-12 && (s[1] + 2.55).abs() < 1e-12,
+            "{s:?}"
+        );
         // A sub-sample interval too.
         let s = h.slip_mean(2.503, 2.507).unwrap();
         assert!((s[0] - 2.0 * 2.505).abs() < 1e-12);

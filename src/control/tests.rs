@@ -22,7 +22,14 @@ struct Plant {
 
 impl Plant {
     fn new(robot: &Robot) -> Plant {
-        Plant { robot: robot.clone(), data: Data::new(&robot.model), q: vec![0.0; robot.nq()], qd: vec![0.0; robot.nq()], t: 0.0, tau: 0.0 }
+        Plant {
+            robot: robot.clone(),
+            data: Data::new(&robot.model),
+            q: vec![0.0; robot.nq()],
+            qd: vec![0.0; robot.nq()],
+            t: 0.0,
+            tau: 0.0,
+        }
     }
 
     /// Advances by `dt` with `cmd`; `driven` joints follow `a·sin(2πft)`.
@@ -30,7 +37,11 @@ impl Plant {
         self.t += dt;
         for (qi, v) in cmd.iter().enumerate() {
             if self.robot.joints[qi].controlled {
-                let a = if self.tau > 0.0 { 1.0 - (-dt / self.tau).exp() } else { 1.0 };
+                let a = if self.tau > 0.0 {
+                    1.0 - (-dt / self.tau).exp()
+                } else {
+                    1.0
+                };
                 self.qd[qi] += (v - self.qd[qi]) * a;
                 self.q[qi] += self.qd[qi] * dt;
             }
@@ -50,7 +61,9 @@ impl Plant {
     /// True gyro: IMU angular velocity in the IMU frame.
     fn gyro(&self) -> Vector3<f64> {
         let imu = self.robot.imu_link;
-        self.data.link_pose[imu].rotation.inverse_transform_vector(&self.data.link_angular_velocity[imu])
+        self.data.link_pose[imu]
+            .rotation
+            .inverse_transform_vector(&self.data.link_angular_velocity[imu])
     }
 
     /// Normalised image coordinates of a world point.
@@ -72,7 +85,10 @@ fn fixation_target(plant: &Plant, distance: f64) -> Vector3<f64> {
 #[test]
 fn ik_keeps_the_fixation_point_under_a_hip_sinusoid() {
     let robot = armar3();
-    let config = ControllerConfig { dt: 0.001, ..ControllerConfig::default() };
+    let config = ControllerConfig {
+        dt: 0.001,
+        ..ControllerConfig::default()
+    };
     let mut ctl = Controller::new(&robot, config, Method::Ik).unwrap();
     let mut plant = Plant::new(&robot);
     let hip = robot.model.q_index("Hip_Yaw").unwrap();
@@ -83,7 +99,11 @@ fn ik_keeps_the_fixation_point_under_a_hip_sinusoid() {
     let dt = 0.001;
     let mut cmd = vec![0.0; robot.nq()];
     for _ in 0..20_000 {
-        ctl.set_encoders(EncoderSample { t: plant.t, q: &plant.q, qd: &plant.qd });
+        ctl.set_encoders(EncoderSample {
+            t: plant.t,
+            q: &plant.q,
+            qd: &plant.qd,
+        });
         cmd.copy_from_slice(ctl.step(plant.t));
         assert!(!ctl.diagnostics().faults.contains(Faults::IK_FAILED));
         plant.step(&cmd, dt, &[(hip, 0.48, 0.125)]);
@@ -154,13 +174,26 @@ impl Harness {
                 p1[0] / dt + self.scene_rate[0] + self.rng.normal() * self.slip_sigma,
                 p1[1] / dt + self.scene_rate[1] + self.rng.normal() * self.slip_sigma,
             ];
-            self.pending.push((t + 0.025, SlipSample { t_prev: t0, t_next: t, rate, confidence: 1.0 }));
+            self.pending.push((
+                t + 0.025,
+                SlipSample {
+                    t_prev: t0,
+                    t_next: t,
+                    rate,
+                    confidence: 1.0,
+                },
+            ));
         }
         self.last_frame = Some((t, cam));
     }
 
     /// Runs for `seconds`; `driven` joints follow sinusoids; `each` sees every control step.
-    fn run(&mut self, seconds: f64, driven: &[(usize, f64, f64)], mut each: impl FnMut(&Plant, &Diagnostics)) {
+    fn run(
+        &mut self,
+        seconds: f64,
+        driven: &[(usize, f64, f64)],
+        mut each: impl FnMut(&Plant, &Diagnostics),
+    ) {
         let steps = (seconds * 1000.0).round() as u64;
         for _ in 0..steps {
             if self.k % 10 == 0 {
@@ -168,7 +201,10 @@ impl Harness {
                     self.ctl.push_gyro(g);
                 }
                 let n = Vector3::new(self.rng.normal(), self.rng.normal(), self.rng.normal());
-                self.gyro_delayed = Some(GyroSample { t: self.plant.t, omega: self.plant.gyro() + n * self.gyro_sigma });
+                self.gyro_delayed = Some(GyroSample {
+                    t: self.plant.t,
+                    omega: self.plant.gyro() + n * self.gyro_sigma,
+                });
                 let now = self.plant.t;
                 let mut i = 0;
                 while i < self.pending.len() {
@@ -179,7 +215,11 @@ impl Harness {
                         i += 1;
                     }
                 }
-                self.ctl.set_encoders(EncoderSample { t: now, q: &self.plant.q, qd: &self.plant.qd });
+                self.ctl.set_encoders(EncoderSample {
+                    t: now,
+                    q: &self.plant.q,
+                    qd: &self.plant.qd,
+                });
                 self.cmd.copy_from_slice(self.ctl.step(now));
                 each(&self.plant, self.ctl.diagnostics());
             }
@@ -220,9 +260,20 @@ fn reafference_cancels_pure_self_motion_down_to_sensor_noise() {
     });
     let (rms_g, rms_s) = ((g2 / ng as f64).sqrt(), (s2 / ns as f64).sqrt());
     assert!(ng > 900 && ns > 900, "pathways must be active ({ng}, {ns})");
-    assert!(g_af > 0.1, "the hip motion must reach the gyro ({g_af} rad/s)");
-    assert!(rms_g < 1.5 * h.gyro_sigma, "gyro exafference RMS {rms_g} vs noise {}", h.gyro_sigma);
-    assert!(rms_s < 1.5 * h.slip_sigma, "slip exafference RMS {rms_s} vs noise {}", h.slip_sigma);
+    assert!(
+        g_af > 0.1,
+        "the hip motion must reach the gyro ({g_af} rad/s)"
+    );
+    assert!(
+        rms_g < 1.5 * h.gyro_sigma,
+        "gyro exafference RMS {rms_g} vs noise {}",
+        h.gyro_sigma
+    );
+    assert!(
+        rms_s < 1.5 * h.slip_sigma,
+        "slip exafference RMS {rms_s} vs noise {}",
+        h.slip_sigma
+    );
 }
 
 /// Without the IK the head turns with the hip, so the slip is large; its prediction must
@@ -241,12 +292,18 @@ fn late_slip_is_compared_with_the_prediction_for_its_own_frames() {
     });
     // VOR alone leaves the translation-induced slip: still large, still predicted.
     assert!(biggest > 0.005, "slip afference {biggest}");
-    assert!(worst < 0.02 * biggest.max(0.05), "exafference {worst} vs afference {biggest}");
+    assert!(
+        worst < 0.02 * biggest.max(0.05),
+        "exafference {worst} vs afference {biggest}"
+    );
 }
 
 /// Time for the gaze to settle within 5% of a 0.2 m shift on a plane 2 m away.
 fn gaze_shift_settling_time(method: Method) -> f64 {
-    let config = ControllerConfig { kp: 5.0, ..ControllerConfig::default() };
+    let config = ControllerConfig {
+        kp: 5.0,
+        ..ControllerConfig::default()
+    };
     let mut h = Harness::new(method, config);
     h.run(0.5, &[], |_, _| {});
     let start = h.ctl.target().unwrap();
@@ -271,9 +328,18 @@ fn gaze_shift_is_not_slowed_by_the_okr_under_reafference_but_is_under_sum() {
     let reaf = gaze_shift_settling_time(Method::Reafference);
     let sum = gaze_shift_settling_time(Method::Sum);
     eprintln!("gaze-shift settling time: IK {ik:.3} s, Reafference {reaf:.3} s, Sum {sum:.3} s");
-    assert!(ik.is_finite() && reaf.is_finite(), "IK {ik}, Reafference {reaf}");
-    assert!((reaf - ik).abs() <= 0.05, "Reafference {reaf} s vs IK {ik} s");
-    assert!(sum > reaf + 0.2, "Sum {sum} s should be slower than Reafference {reaf} s");
+    assert!(
+        ik.is_finite() && reaf.is_finite(),
+        "IK {ik}, Reafference {reaf}"
+    );
+    assert!(
+        (reaf - ik).abs() <= 0.05,
+        "Reafference {reaf} s vs IK {ik} s"
+    );
+    assert!(
+        sum > reaf + 0.2,
+        "Sum {sum} s should be slower than Reafference {reaf} s"
+    );
 }
 
 #[test]
@@ -282,18 +348,39 @@ fn okr_turns_the_eye_towards_a_scene_moving_right() {
     let mut ctl = Controller::new(&robot, ControllerConfig::default(), Method::Okr).unwrap();
     let mut plant = Plant::new(&robot);
     plant.step(&vec![0.0; robot.nq()], 0.0, &[]);
-    ctl.set_encoders(EncoderSample { t: 0.1, q: &plant.q, qd: &plant.qd });
-    ctl.push_slip(SlipSample { t_prev: 0.033, t_next: 0.066, rate: [0.2, 0.0], confidence: 1.0 });
+    ctl.set_encoders(EncoderSample {
+        t: 0.1,
+        q: &plant.q,
+        qd: &plant.qd,
+    });
+    ctl.push_slip(SlipSample {
+        t_prev: 0.033,
+        t_next: 0.066,
+        rate: [0.2, 0.0],
+        confidence: 1.0,
+    });
     let cmd = ctl.step(0.1).to_vec();
-    assert!(cmd[robot.eye_pan] > 0.0, "Eye_Left + is 'look right': {cmd:?}");
+    assert!(
+        cmd[robot.eye_pan] > 0.0,
+        "Eye_Left + is 'look right': {cmd:?}"
+    );
     // Independent check through the kinematics: the gaze direction moves right (−y world).
     let before = plant.camera().rotation * Vector3::z();
     plant.step(&cmd, 0.01, &[]);
     let after = plant.camera().rotation * Vector3::z();
     assert!(after.y < before.y - 1e-4);
     // The scene moving down in the image tilts the eye down.
-    ctl.push_slip(SlipSample { t_prev: 0.066, t_next: 0.099, rate: [0.0, 0.2], confidence: 1.0 });
-    ctl.set_encoders(EncoderSample { t: 0.11, q: &plant.q, qd: &plant.qd });
+    ctl.push_slip(SlipSample {
+        t_prev: 0.066,
+        t_next: 0.099,
+        rate: [0.0, 0.2],
+        confidence: 1.0,
+    });
+    ctl.set_encoders(EncoderSample {
+        t: 0.11,
+        q: &plant.q,
+        qd: &plant.qd,
+    });
     let cmd = ctl.step(0.11).to_vec();
     let before = plant.camera().rotation * Vector3::z();
     plant.step(&cmd, 0.01, &[]);
@@ -305,8 +392,15 @@ fn vor_turns_the_eyes_right_when_the_head_turns_left() {
     let robot = armar3();
     let mut ctl = Controller::new(&robot, ControllerConfig::default(), Method::Vor).unwrap();
     let q = vec![0.0; robot.nq()];
-    ctl.set_encoders(EncoderSample { t: 0.1, q: &q, qd: &q });
-    ctl.push_gyro(GyroSample { t: 0.09, omega: Vector3::new(0.0, 0.0, 0.3) });
+    ctl.set_encoders(EncoderSample {
+        t: 0.1,
+        q: &q,
+        qd: &q,
+    });
+    ctl.push_gyro(GyroSample {
+        t: 0.09,
+        omega: Vector3::new(0.0, 0.0, 0.3),
+    });
     let cmd = ctl.step(0.1);
     assert!((cmd[robot.eye_pan] - 0.3).abs() < 1e-12, "{cmd:?}");
     assert_eq!(cmd[robot.eye_pan_followers[0]], cmd[robot.eye_pan]);
@@ -324,23 +418,62 @@ fn bad_input_disables_only_its_pathway_and_never_panics() {
     assert!(ctl.step(0.0).iter().all(|&v| v == 0.0));
     assert!(ctl.diagnostics().faults.contains(Faults::ENCODER_STALE));
     let q = vec![0.0; robot.nq()];
-    ctl.set_encoders(EncoderSample { t: 1.0, q: &q, qd: &q });
-    ctl.push_gyro(GyroSample { t: 0.99, omega: Vector3::new(f64::NAN, 0.0, 0.0) });
-    ctl.push_slip(SlipSample { t_prev: 0.9, t_next: 0.95, rate: [0.1, 0.0], confidence: 1.0 });
+    ctl.set_encoders(EncoderSample {
+        t: 1.0,
+        q: &q,
+        qd: &q,
+    });
+    ctl.push_gyro(GyroSample {
+        t: 0.99,
+        omega: Vector3::new(f64::NAN, 0.0, 0.0),
+    });
+    ctl.push_slip(SlipSample {
+        t_prev: 0.9,
+        t_next: 0.95,
+        rate: [0.1, 0.0],
+        confidence: 1.0,
+    });
     let cmd = ctl.step(1.0).to_vec();
     let d = ctl.diagnostics();
     assert!(d.faults.contains(Faults::GYRO_INVALID));
     assert!(!d.faults.contains(Faults::SLIP_STALE));
     assert!(cmd[robot.eye_pan] > 0.0, "the OKR still works: {cmd:?}");
     // Every kind of garbage.
-    let garbage = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e308, -1e308, 0.0];
+    let garbage = [
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        1e308,
+        -1e308,
+        0.0,
+    ];
     for &x in &garbage {
         let bad = vec![x; robot.nq()];
-        ctl.set_encoders(EncoderSample { t: x, q: &bad, qd: &bad });
-        ctl.set_encoders(EncoderSample { t: 2.0, q: &bad, qd: &bad });
-        ctl.set_encoders(EncoderSample { t: 2.0, q: &bad[..3], qd: &bad });
-        ctl.push_gyro(GyroSample { t: x, omega: Vector3::new(x, x, x) });
-        ctl.push_slip(SlipSample { t_prev: x, t_next: 2.0, rate: [x, x], confidence: x });
+        ctl.set_encoders(EncoderSample {
+            t: x,
+            q: &bad,
+            qd: &bad,
+        });
+        ctl.set_encoders(EncoderSample {
+            t: 2.0,
+            q: &bad,
+            qd: &bad,
+        });
+        ctl.set_encoders(EncoderSample {
+            t: 2.0,
+            q: &bad[..3],
+            qd: &bad,
+        });
+        ctl.push_gyro(GyroSample {
+            t: x,
+            omega: Vector3::new(x, x, x),
+        });
+        ctl.push_slip(SlipSample {
+            t_prev: x,
+            t_next: 2.0,
+            rate: [x, x],
+            confidence: x,
+        });
         ctl.set_target(Vector3::new(x, x, x));
         let cmd = ctl.step(x);
         assert!(cmd.iter().all(|v| v.is_finite()));
@@ -356,18 +489,38 @@ fn command_respects_velocity_and_position_limits() {
     let robot = armar3();
     let mut ctl = Controller::new(&robot, ControllerConfig::default(), Method::Vor).unwrap();
     let mut q = vec![0.0; robot.nq()];
-    ctl.set_encoders(EncoderSample { t: 0.1, q: &q, qd: &q });
+    ctl.set_encoders(EncoderSample {
+        t: 0.1,
+        q: &q,
+        qd: &q,
+    });
     // A huge head rate: the eyes saturate, keeping the direction of the command.
-    ctl.push_gyro(GyroSample { t: 0.1, omega: Vector3::new(0.0, 20.0, 10.0) });
+    ctl.push_gyro(GyroSample {
+        t: 0.1,
+        omega: Vector3::new(0.0, 20.0, 10.0),
+    });
     let cmd = ctl.step(0.1).to_vec();
     let (tilt, pan) = (cmd[robot.eye_tilt], cmd[robot.eye_pan]);
     assert!(ctl.diagnostics().faults.contains(Faults::SATURATED));
-    assert!((tilt.abs().max(pan.abs()) - 3.0).abs() < 1e-12, "{tilt} {pan}");
-    assert!((tilt / pan - 20.0 / 10.0).abs() < 1e-9, "direction kept: {tilt}/{pan}");
+    assert!(
+        (tilt.abs().max(pan.abs()) - 3.0).abs() < 1e-12,
+        "{tilt} {pan}"
+    );
+    assert!(
+        (tilt / pan - 20.0 / 10.0).abs() < 1e-9,
+        "direction kept: {tilt}/{pan}"
+    );
     // At the pan's upper limit, no further push.
     q[robot.eye_pan] = robot.model.q_limits(robot.eye_pan).1;
-    ctl.set_encoders(EncoderSample { t: 0.11, q: &q, qd: &vec![0.0; robot.nq()] });
-    ctl.push_gyro(GyroSample { t: 0.11, omega: Vector3::new(0.0, 0.0, 1.0) });
+    ctl.set_encoders(EncoderSample {
+        t: 0.11,
+        q: &q,
+        qd: &vec![0.0; robot.nq()],
+    });
+    ctl.push_gyro(GyroSample {
+        t: 0.11,
+        omega: Vector3::new(0.0, 0.0, 1.0),
+    });
     let cmd = ctl.step(0.11);
     assert!(cmd[robot.eye_pan] <= 0.0);
     assert!(ctl.diagnostics().faults.contains(Faults::POSITION_LIMITED));

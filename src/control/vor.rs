@@ -14,7 +14,11 @@ impl Vor {
     /// rate `omega_imu` measured in the IMU frame; `camera_from_imu` rotates IMU-frame vectors
     /// into the camera frame. Yaw (about the IMU's z) maps to the camera's horizontal rotation
     /// and pitch to its vertical one, as eq. (1) pairs `[ω_z, ω_y]` with `[q̇_yaw, q̇_pitch]`.
-    pub fn camera_rate(&self, omega_imu: &Vector3<f64>, camera_from_imu: &UnitQuaternion<f64>) -> [f64; 2] {
+    pub fn camera_rate(
+        &self,
+        omega_imu: &Vector3<f64>,
+        camera_from_imu: &UnitQuaternion<f64>,
+    ) -> [f64; 2] {
         let w = camera_from_imu * omega_imu * (-self.gain);
         [w.x, w.y]
     }

@@ -309,13 +309,15 @@ impl Robot {
             let qi = find_joint("joints.controlled", name, false)?;
             match roles[qi] {
                 Some(Role::Neck | Role::EyeTilt | Role::EyePan | Role::EyePanFollower) => {}
-                other => return Err(err(
-                    "joints.controlled",
-                    format!(
+                other => {
+                    return Err(err(
+                        "joints.controlled",
+                        format!(
                         "joint '{name}' has role {}; only neck and eye joints can be controlled",
                         other.unwrap_or(Role::Other).as_str()
                     ),
-                )),
+                    ))
+                }
             }
             if controlled.contains(&qi) {
                 return Err(err(

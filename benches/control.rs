@@ -1,0 +1,50 @@
+//! One full control step (forward model, VOR, OKR, IK, combination, safety) for ARMAR-III.
+//! Run: `cargo bench --bench control`.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use gazestab::control::{
+    Controller, ControllerConfig, EncoderSample, GyroSample, Method, SlipSample,
+};
+use gazestab::robot::Robot;
+use nalgebra::Vector3;
+use std::hint::black_box;
+
+fn bench(c: &mut Criterion) {
+    let robot = Robot::load("armar3").unwrap();
+    for method in [Method::Reafference, Method::Ik, Method::Vor] {
+        let mut ctl = Controller::new(&robot, ControllerConfig::default(), method).unwrap();
+        let q: Vec<f64> = (0..robot.nq()).map(|i| 0.02 * i as f64).collect();
+        let qd: Vec<f64> = (0..robot.nq()).map(|i| 0.1 - 0.01 * i as f64).collect();
+        // Fill the prediction history as in steady state.
+        let mut t = 0.0;
+        for _ in 0..200 {
+            t += 0.01;
+            ctl.set_encoders(EncoderSample { t, q: &q, qd: &qd });
+            ctl.step(t);
+        }
+        c.bench_function(&format!("control step armar3 {method}"), |b| {
+            b.iter(|| {
+                t += 0.01;
+                ctl.set_encoders(EncoderSample {
+                    t,
+                    q: black_box(&q),
+                    qd: black_box(&qd),
+                });
+                ctl.push_gyro(GyroSample {
+                    t: t - 0.01,
+                    omega: Vector3::new(0.01, -0.02, 0.3),
+                });
+                ctl.push_slip(SlipSample {
+                    t_prev: t - 0.093,
+                    t_next: t - 0.06,
+                    rate: [0.01, 0.02],
+                    confidence: 0.9,
+                });
+                black_box(ctl.step(t));
+            })
+        });
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
