@@ -8,3 +8,4 @@ pub mod kinematics;
 pub mod model;
 pub mod rng;
 pub mod robot;
+pub mod sim;
