@@ -293,8 +293,15 @@ impl Scenario {
             key: key.to_string(),
             problem,
         };
-        let file: ScenarioFile = toml::from_str(text)
-            .map_err(|e| err("", e.to_string().trim_end().replace('\n', " ")))?;
+        let file: ScenarioFile = toml::from_str(text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|span| text[..span.start.min(text.len())].matches('\n').count() + 1);
+            match line {
+                Some(l) => err("", format!("line {l}: {}", e.message().trim_end())),
+                None => err("", e.message().trim_end().to_string()),
+            }
+        })?;
         let resolve = |p: &str| -> PathBuf {
             match base_dir {
                 Some(d) if Path::new(p).is_relative() => d.join(p),
