@@ -217,3 +217,60 @@ fn slip_arrives_late_with_the_sign_of_the_target_motion() {
     }
     assert!(checked > 170, "{checked} slip samples");
 }
+
+/// A caller-supplied source that records what it is asked to render.
+#[derive(Default)]
+struct Recorder {
+    captures: Vec<(u64, u32, f64, f64)>,
+    frames: Vec<u64>,
+}
+
+impl gazestab::sim::sensors::SlipSource for Recorder {
+    fn capture(
+        &mut self,
+        request: &gazestab::sim::sensors::CaptureRequest,
+        view: &gazestab::sim::CameraView,
+    ) {
+        self.captures
+            .push((request.frame, request.subframe, request.t, view.t));
+    }
+    fn frame_complete(
+        &mut self,
+        frame: &gazestab::sim::sensors::FrameInfo,
+    ) -> Option<gazestab::sim::sensors::SlipEstimate> {
+        self.frames.push(frame.frame);
+        Some(gazestab::sim::sensors::SlipEstimate {
+            rate: [frame.frame as f64, 0.0],
+            confidence: 0.5,
+        })
+    }
+}
+
+#[test]
+fn capture_requests_cover_the_exposure_and_slip_follows_its_frames() {
+    let robot = Robot::load("armar3").unwrap();
+    let s = scenario("[sensors.camera]\nexposure_s = 0.008\nsubframes = 4\n");
+    let mut sim = SimBackend::new(&robot, &s, Recorder::default()).unwrap();
+    let zeros = vec![0.0; sim.nq()];
+    let mut slip = Vec::new();
+    while !sim.is_finished() {
+        sim.drain_slip(&mut slip);
+        sim.command(&zeros).unwrap();
+    }
+    let rec = sim.source();
+    let frames = rec.frames.len() as u64;
+    assert_eq!(frames, 120, "30 Hz over 4 s");
+    assert_eq!(rec.captures.len() as u64, 4 * frames);
+    for &(frame, sub, t, view_t) in &rec.captures {
+        let expected = frame as f64 / 30.0 + 0.001 + 0.002 * sub as f64;
+        assert!((t - expected).abs() < 1e-12 && view_t == t);
+    }
+    // Slip k pairs frames k−1 and k and is the source's estimate for frame k.
+    assert!(slip.len() >= 117);
+    for x in &slip {
+        let k = x.rate[0];
+        assert!((x.t_next - (k / 30.0 + 0.004)).abs() < 1e-12);
+        assert!((x.t_prev - ((k - 1.0) / 30.0 + 0.004)).abs() < 1e-12);
+        assert_eq!(x.confidence, 0.5);
+    }
+}

@@ -568,7 +568,7 @@ impl Scenario {
                 return Err(self.error(
                     &format!("joint_perturbation[{i}]"),
                     format!(
-                        "joint '{}' would move at {vel:.4} /s, above its velocity limit {vlim} /s",
+                        "joint '{}' would move at {vel:.4} rad/s (or m/s), above its velocity limit {vlim}",
                         jp.joint
                     ),
                 ));
