@@ -4,6 +4,7 @@
 //! (Habra, Grotz, Sippel, Asfour, Ronsse). See `README.md`.
 
 pub mod control;
+pub mod experiment;
 pub mod kinematics;
 pub mod model;
 pub mod rng;

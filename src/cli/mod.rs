@@ -1,6 +1,7 @@
 //! Argument parsing and dispatch; each subcommand lives in its own module.
 
 mod inspect;
+mod run;
 
 use clap::{Parser, Subcommand};
 
@@ -16,11 +17,14 @@ pub struct Cli {
 pub enum Command {
     /// Print a robot's joint table and every link's world pose and velocity.
     Inspect(inspect::InspectArgs),
+    /// Run one method in one scenario of the simulated robot; write a CSV and a JSON summary.
+    Run(run::RunArgs),
 }
 
 /// Runs one parsed command line. Errors are returned as text, printed once by `main`.
 pub fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
         Command::Inspect(a) => inspect::run(a),
+        Command::Run(a) => run::run(a),
     }
 }

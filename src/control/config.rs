@@ -3,7 +3,7 @@
 use serde::Deserialize;
 
 /// Every tunable of the controller, with the paper's values as defaults.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerConfig {
     /// VOR gain `k_vor` of eq. (1). Paper: 1.0.

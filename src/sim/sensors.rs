@@ -36,7 +36,7 @@ pub use gyro::{Gyro, GyroParams};
 use serde::Deserialize;
 
 /// The `[sensors]` table of a scenario: every sensor's parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, serde::Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SensorParams {
     /// Joint encoders.

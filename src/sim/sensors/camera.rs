@@ -36,7 +36,7 @@ pub const DEFAULT_PROCESSING_LATENCY_S: f64 = 0.025;
 pub const MAX_SUBFRAMES: u32 = 64;
 
 /// `[sensors.camera]`.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CameraParams {
     /// Frame rate (Hz); `None` = the robot's `camera.rate_hz` (30 Hz for ARMAR-III).

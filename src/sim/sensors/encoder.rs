@@ -11,7 +11,7 @@ use serde::Deserialize;
 pub const DEFAULT_RESOLUTION_RAD: f64 = std::f64::consts::TAU / 409_600.0;
 
 /// How the encoder velocity is obtained.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EncoderVelocity {
     /// Backward difference of the quantised positions over one control period (default). A
@@ -26,7 +26,7 @@ pub enum EncoderVelocity {
 }
 
 /// `[sensors.encoder]`.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct EncoderParams {
     /// Position quantum (rad, or m for prismatic joints); 0 = no quantisation.

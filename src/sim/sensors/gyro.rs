@@ -41,7 +41,7 @@ pub const DEFAULT_DELAY_S: f64 = 0.01;
 pub const DEFAULT_RANGE: f64 = 450.0 * std::f64::consts::PI / 180.0;
 
 /// `[sensors.gyro]`.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GyroParams {
     /// Sample rate (Hz); `None` = the robot's `imu.rate_hz` (100 Hz for ARMAR-III). Must be a

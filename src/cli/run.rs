@@ -1,0 +1,86 @@
+//! `gazestab run`: one method in one scenario, with a progress bar; writes a CSV time series
+//! and a JSON summary.
+
+use gazestab::control::{ControllerConfig, Method};
+use gazestab::experiment::{self, GeometricCamera};
+use gazestab::robot::Robot;
+use gazestab::sim::Scenario;
+use std::path::PathBuf;
+
+/// Arguments of `gazestab run`.
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// Built-in scenario (self-robot, external-robot, external-target, gaze-shift, combined)
+    /// or path to a scenario TOML.
+    #[arg(long)]
+    pub scenario: String,
+    /// none, ik, vor, okr, sum, mean, reafference (or reafference-full, ours).
+    #[arg(long, default_value = "reafference")]
+    pub method: String,
+    /// Built-in robot name or path to a head configuration TOML.
+    #[arg(long, default_value = "armar3")]
+    pub robot: String,
+    /// Simulated duration (s); default: the scenario's.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Random seed of the sensors; default: the scenario's.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Output folder for `timeseries.csv` and `summary.json`.
+    #[arg(long, default_value = "out/run")]
+    pub out: PathBuf,
+}
+
+/// Runs `gazestab run`.
+pub fn run(args: RunArgs) -> Result<(), String> {
+    let method: Method = args.method.parse()?;
+    let robot = Robot::load(&args.robot).map_err(|e| e.to_string())?;
+    let mut scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(format!(
+                "--duration {d}: must be a positive number of seconds"
+            ));
+        }
+        scenario.duration_s = d;
+    }
+    if let Some(s) = args.seed {
+        scenario.seed = s;
+    }
+    let bar = indicatif::ProgressBar::new(1000);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {percent}% {elapsed}")
+            .map_err(|e| e.to_string())?,
+    );
+    bar.set_message(format!("{} / {}", scenario.name, method));
+    let camera = GeometricCamera::new(robot.intrinsics);
+    let log = experiment::run(
+        &robot,
+        &scenario,
+        method,
+        ControllerConfig::default(),
+        camera,
+        |t, d| bar.set_position((1000.0 * t / d) as u64),
+    )?;
+    bar.finish_and_clear();
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| format!("{}: cannot create: {e}", args.out.display()))?;
+    let csv = args.out.join("timeseries.csv");
+    std::fs::write(&csv, log.to_csv())
+        .map_err(|e| format!("{}: cannot write: {e}", csv.display()))?;
+    let json = args.out.join("summary.json");
+    let text = serde_json::to_string_pretty(&log.summary_json()).map_err(|e| e.to_string())?;
+    std::fs::write(&json, text + "\n")
+        .map_err(|e| format!("{}: cannot write: {e}", json.display()))?;
+    println!(
+        "{} / {}: stabilization index {:.3} deg/s over {} frame pairs ({}); wrote {} and {}",
+        scenario.name,
+        method,
+        log.summary.stabilization_index_deg_s,
+        log.summary.frames,
+        log.parameters["metric"].as_str().unwrap_or(""),
+        csv.display(),
+        json.display()
+    );
+    Ok(())
+}

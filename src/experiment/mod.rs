@@ -1,0 +1,73 @@
+//! One closed-loop run of a method in a scenario: the simulator as a [`Backend`], the
+//! [`Controller`], and a camera model that produces both the OKR's slip and the per-frame
+//! image-motion metric. The same loop serves `gazestab run` and `gazestab paper`.
+
+mod geometric;
+mod log;
+
+pub use geometric::GeometricCamera;
+pub use log::{RunLog, RunSummary, TickRow};
+
+use crate::control::{Controller, ControllerConfig, GyroSample, Method, SlipSample};
+use crate::robot::Robot;
+use crate::sim::backend::{Backend, SimBackend};
+use crate::sim::scenario::Scenario;
+use crate::sim::sensors::SlipSource;
+use nalgebra::Vector3;
+
+/// A camera model for a run: a [`SlipSource`] for the OKR that also measures the image
+/// motion of each frame pair (φ_rmse of eq. 9, deg/s) for the evaluation.
+pub trait EvaluationCamera: SlipSource {
+    /// φ_rmse of the frame pairs completed since the last call, `(t, deg/s)`, oldest first.
+    fn drain_frame_metrics(&mut self, out: &mut Vec<(f64, f64)>);
+    /// What this camera computes the metric with, for the report.
+    fn metric_name(&self) -> &'static str;
+}
+
+/// Runs `method` in `scenario` on `robot` to the scenario's end and returns the time series
+/// and the summary. `on_tick(t, duration)` is called every control tick (progress bars).
+pub fn run<C: EvaluationCamera>(
+    robot: &Robot,
+    scenario: &Scenario,
+    method: Method,
+    config: ControllerConfig,
+    camera: C,
+    mut on_tick: impl FnMut(f64, f64),
+) -> Result<RunLog, String> {
+    let mut backend = SimBackend::new(robot, scenario, camera).map_err(|e| e.to_string())?;
+    let mut ctl = Controller::new(robot, config, method)?;
+    let metric_name = backend.source().metric_name();
+    let mut gyro: Vec<GyroSample> = Vec::with_capacity(16);
+    let mut slip: Vec<SlipSample> = Vec::with_capacity(16);
+    let mut frames: Vec<(f64, f64)> = Vec::with_capacity(16);
+    let mut log = RunLog::new(robot, scenario, method, config, metric_name);
+    let mut cmd = vec![0.0; robot.nq()];
+    let mut last_target: Option<Vector3<f64>> = None;
+    while !backend.is_finished() {
+        let t = backend.time();
+        let target = backend.world().gaze_target().coords;
+        if last_target != Some(target) {
+            ctl.set_target(target);
+            last_target = Some(target);
+        }
+        ctl.set_encoders(backend.encoders());
+        backend.drain_gyro(&mut gyro);
+        for g in gyro.drain(..) {
+            ctl.push_gyro(g);
+        }
+        backend.drain_slip(&mut slip);
+        for s in slip.drain(..) {
+            ctl.push_slip(s);
+        }
+        cmd.copy_from_slice(ctl.step(t));
+        log.push_tick(backend.world(), &cmd, ctl.diagnostics());
+        backend.command(&cmd).map_err(|e| e.to_string())?;
+        backend.source_mut().drain_frame_metrics(&mut frames);
+        for (tf, phi) in frames.drain(..) {
+            log.push_frame(tf, phi);
+        }
+        on_tick(t, scenario.duration_s);
+    }
+    log.finish();
+    Ok(log)
+}
