@@ -1,7 +1,7 @@
 //! `gazestab run`: one method in one scenario, with a progress bar; writes a CSV time series
 //! and a JSON summary.
 
-use gazestab::control::{ControllerConfig, Method};
+use gazestab::control::Method;
 use gazestab::experiment::{self, GeometricCamera};
 use gazestab::robot::Robot;
 use gazestab::sim::Scenario;
@@ -58,7 +58,7 @@ pub fn run(args: RunArgs) -> Result<(), String> {
         &robot,
         &scenario,
         method,
-        ControllerConfig::default(),
+        scenario.controller,
         camera,
         |t, d| bar.set_position((1000.0 * t / d) as u64),
     )?;

@@ -143,6 +143,9 @@ pub struct Scenario {
     pub gaze_shifts: Vec<GazeShift>,
     /// Sensor parameters.
     pub sensors: SensorParams,
+    /// Controller parameters for this scenario (`[controller]` table; the paper's values by
+    /// default), the same for every method.
+    pub controller: crate::control::ControllerConfig,
 }
 
 // ---- the file as written -------------------------------------------------------------
@@ -176,6 +179,8 @@ struct ScenarioFile {
     gaze_shift: Vec<GazeShiftFile>,
     #[serde(default)]
     sensors: SensorParams,
+    #[serde(default)]
+    controller: crate::control::ControllerConfig,
 }
 
 fn default_robot() -> String {
@@ -474,6 +479,10 @@ impl Scenario {
         file.sensors
             .check()
             .map_err(|(k, p)| err(&format!("sensors.{k}"), p))?;
+        file.controller.validate().map_err(|m| {
+            let (key, problem) = m.split_once(": ").unwrap_or(("controller", m.as_str()));
+            err(key.split(" = ").next().unwrap_or(key), problem.to_string())
+        })?;
 
         let robot = if crate::robot::builtin_names().any(|n| n == file.robot) {
             file.robot
@@ -497,6 +506,7 @@ impl Scenario {
             target,
             gaze_shifts,
             sensors: file.sensors,
+            controller: file.controller,
         })
     }
 

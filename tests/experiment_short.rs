@@ -1,0 +1,113 @@
+//! Short closed-loop runs of every built-in scenario on the simulated ARMAR-III, with the
+//! renderer-free geometric evaluation camera.
+
+use gazestab::control::Method;
+use gazestab::experiment::{self, GeometricCamera, RunLog};
+use gazestab::robot::Robot;
+use gazestab::sim::Scenario;
+
+fn run(scenario: &str, method: Method, seconds: f64) -> RunLog {
+    let robot = Robot::load("armar3").unwrap();
+    let mut sc = Scenario::load(scenario).unwrap();
+    sc.duration_s = seconds;
+    let camera = GeometricCamera::new(robot.intrinsics);
+    experiment::run(&robot, &sc, method, sc.controller, camera, |_, _| {}).unwrap()
+}
+
+#[test]
+fn every_scenario_runs_and_reafference_beats_none() {
+    for name in Scenario::builtin_names() {
+        let none = run(name, Method::None, 8.0);
+        let reaf = run(name, Method::Reafference, 8.0);
+        let (a, b) = (
+            none.summary.stabilization_index_deg_s,
+            reaf.summary.stabilization_index_deg_s,
+        );
+        eprintln!("{name}: none {a:.3} deg/s, reafference {b:.3} deg/s");
+        assert!(
+            none.summary.frames > 200,
+            "{name}: {} frames",
+            none.summary.frames
+        );
+        assert!(a.is_finite() && b.is_finite());
+        assert!(b < a, "{name}: reafference {b} should beat none {a}");
+        assert_eq!(
+            reaf.summary.worst_limit_violation, 0.0,
+            "{name}: a joint passed its limit"
+        );
+        for r in &reaf.ticks {
+            assert!(r.command.iter().all(|v| v.is_finite()));
+        }
+    }
+}
+
+#[test]
+fn same_seed_same_log_other_seed_other_noise() {
+    let a = run("external-robot", Method::Reafference, 3.0).to_csv();
+    let b = run("external-robot", Method::Reafference, 3.0).to_csv();
+    assert_eq!(a, b);
+    let robot = Robot::load("armar3").unwrap();
+    let mut sc = Scenario::load("external-robot").unwrap();
+    sc.duration_s = 3.0;
+    sc.seed += 1;
+    let c = experiment::run(
+        &robot,
+        &sc,
+        Method::Reafference,
+        sc.controller,
+        GeometricCamera::new(robot.intrinsics),
+        |_, _| {},
+    )
+    .unwrap()
+    .to_csv();
+    assert_ne!(a, c);
+}
+
+#[test]
+fn run_command_writes_csv_and_json() {
+    let dir = std::env::temp_dir().join(format!("gazestab-run-{}", std::process::id()));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_gazestab"))
+        .args([
+            "run",
+            "--scenario",
+            "self-robot",
+            "--method",
+            "ik",
+            "--duration",
+            "2",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(json["method"], "ik");
+    assert!(json["stabilization_index_deg_s"].as_f64().unwrap() > 0.0);
+    assert!(json["parameters"]["sensors"].is_object());
+    let csv = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    for col in [
+        "t_s",
+        "q_Hip_Yaw",
+        "cmd_Eye_Left",
+        "gyro_exafference_z",
+        "slip_reafference_u",
+        "phi_rmse_deg_s",
+    ] {
+        assert!(header.contains(col), "CSV lacks {col}");
+    }
+    assert!(csv.lines().count() > 190);
+    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_gazestab"))
+        .args(["run", "--scenario", "self-robot", "--duration=-1"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--duration"));
+    std::fs::remove_dir_all(&dir).ok();
+}
