@@ -7,6 +7,8 @@ pub mod control;
 pub mod experiment;
 pub mod kinematics;
 pub mod model;
+pub mod paper;
+pub mod report;
 pub mod rng;
 pub mod robot;
 pub mod sim;

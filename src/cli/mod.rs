@@ -1,6 +1,7 @@
 //! Argument parsing and dispatch; each subcommand lives in its own module.
 
 mod inspect;
+mod paper;
 mod run;
 
 use clap::{Parser, Subcommand};
@@ -19,6 +20,8 @@ pub enum Command {
     Inspect(inspect::InspectArgs),
     /// Run one method in one scenario of the simulated robot; write a CSV and a JSON summary.
     Run(run::RunArgs),
+    /// Reproduce the paper's experiment (Fig. 5–8): every method in every scenario, a report.
+    Paper(paper::PaperArgs),
 }
 
 /// Runs one parsed command line. Errors are returned as text, printed once by `main`.
@@ -26,5 +29,6 @@ pub fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
         Command::Inspect(a) => inspect::run(a),
         Command::Run(a) => run::run(a),
+        Command::Paper(a) => paper::run(a),
     }
 }

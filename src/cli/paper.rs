@@ -1,0 +1,64 @@
+//! `gazestab paper`: reproduce the paper's Fig. 5–8 and write the report.
+
+use gazestab::paper::{self, CameraKind, PaperOptions, EXTRA_SCENARIOS, PAPER_SCENARIOS};
+use gazestab::report;
+use gazestab::robot::Robot;
+use std::path::PathBuf;
+
+/// Simulated seconds per run with `--quick`.
+const QUICK_DURATION_S: f64 = 6.0;
+
+/// Arguments of `gazestab paper`.
+#[derive(Debug, clap::Args)]
+pub struct PaperArgs {
+    /// Output folder for report.md, the figures and results.json.
+    #[arg(long, default_value = "out/paper")]
+    pub out: PathBuf,
+    /// Short runs (6 s simulated each) for a quick look and for tests.
+    #[arg(long)]
+    pub quick: bool,
+}
+
+/// Runs `gazestab paper`.
+pub fn run(args: PaperArgs) -> Result<(), String> {
+    let robot = Robot::load("armar3").map_err(|e| e.to_string())?;
+    let options = PaperOptions {
+        duration_s: args.quick.then_some(QUICK_DURATION_S),
+        camera: CameraKind::Geometric,
+    };
+    let bar = indicatif::ProgressBar::new(0);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("runs {pos}/{len} [{bar:40}] {elapsed}")
+            .map_err(|e| e.to_string())?,
+    );
+    let results = paper::run_all(&robot, &options, |done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    })?;
+    bar.finish_and_clear();
+    let command = if args.quick {
+        "gazestab paper --quick"
+    } else {
+        "gazestab paper"
+    };
+    report::write(&results, &args.out, command)?;
+    println!("Stabilization index (deg/s), the paper's scenarios:\n");
+    println!("{}", report::index_table(&results, &PAPER_SCENARIOS));
+    println!("Beyond the paper:\n");
+    println!("{}", report::index_table(&results, &EXTRA_SCENARIOS));
+    for c in report::claims::evaluate(&results) {
+        println!(
+            "{} {} — {}",
+            if c.holds { "[holds]" } else { "[FAILS]" },
+            c.text,
+            c.evidence
+        );
+    }
+    println!(
+        "\n{} runs in {:.1} s; wrote {}",
+        results.runs.len(),
+        results.wall_s,
+        args.out.join("report.md").display()
+    );
+    Ok(())
+}

@@ -1,0 +1,91 @@
+//! `gazestab paper`: the paper's experiment (3 scenarios × 7 methods, plus ours) and two
+//! scenarios beyond it, run in parallel, then the report.
+
+use crate::control::Method;
+use crate::experiment::{self, GeometricCamera, RunLog};
+use crate::robot::Robot;
+use crate::sim::Scenario;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// The paper's scenarios (Fig. 5–6), in its order.
+pub const PAPER_SCENARIOS: [&str; 3] = ["self-robot", "external-robot", "external-target"];
+/// Scenarios beyond the paper (the second table).
+pub const EXTRA_SCENARIOS: [&str; 2] = ["gaze-shift", "combined"];
+
+/// How the runs' frames are evaluated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CameraKind {
+    /// Exact image motion of a planar scene (no rendering).
+    Geometric,
+}
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct PaperOptions {
+    /// Simulated seconds per run; `None` = each scenario's duration.
+    pub duration_s: Option<f64>,
+    /// The evaluation camera.
+    pub camera: CameraKind,
+}
+
+/// Every run of the experiment.
+#[derive(Debug, Clone)]
+pub struct PaperResults {
+    /// One log per (scenario, method), paper scenarios first.
+    pub runs: Vec<RunLog>,
+    /// Wall time of all the runs (s).
+    pub wall_s: f64,
+}
+
+impl PaperResults {
+    /// The run of `method` in `scenario`.
+    pub fn run(&self, scenario: &str, method: Method) -> Option<&RunLog> {
+        self.runs
+            .iter()
+            .find(|r| r.summary.scenario == scenario && r.summary.method == method)
+    }
+
+    /// The stabilization index of `method` in `scenario` (deg/s), NaN if absent.
+    pub fn index(&self, scenario: &str, method: Method) -> f64 {
+        self.run(scenario, method)
+            .map_or(f64::NAN, |r| r.summary.stabilization_index_deg_s)
+    }
+}
+
+/// Runs every (scenario, method) pair in parallel; `progress(done, total)` after each.
+pub fn run_all(
+    robot: &Robot,
+    options: &PaperOptions,
+    progress: impl Fn(usize, usize) + Sync,
+) -> Result<PaperResults, String> {
+    let mut jobs: Vec<(Scenario, Method)> = Vec::new();
+    for name in PAPER_SCENARIOS.iter().chain(EXTRA_SCENARIOS.iter()) {
+        let mut sc = Scenario::load(name).map_err(|e| e.to_string())?;
+        if let Some(d) = options.duration_s {
+            sc.duration_s = d;
+        }
+        for m in Method::ALL {
+            jobs.push((sc.clone(), m));
+        }
+    }
+    let total = jobs.len();
+    let done = AtomicUsize::new(0);
+    let start = std::time::Instant::now();
+    let runs: Result<Vec<RunLog>, String> = jobs
+        .par_iter()
+        .map(|(sc, m)| {
+            let camera = match options.camera {
+                CameraKind::Geometric => GeometricCamera::new(robot.intrinsics),
+            };
+            let log = experiment::run(robot, sc, *m, sc.controller, camera, |_, _| {})
+                .map_err(|e| format!("{} / {m}: {e}", sc.name))?;
+            progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+            Ok(log)
+        })
+        .collect();
+    Ok(PaperResults {
+        runs: runs?,
+        wall_s: start.elapsed().as_secs_f64(),
+    })
+}
