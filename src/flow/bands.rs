@@ -1,0 +1,116 @@
+//! Row-parallel execution over horizontal bands, each with its own preallocated scratch.
+//!
+//! Every stage of the flow computation writes whole output rows, so the image is cut into
+//! bands of consecutive rows processed in parallel by rayon. Each band gets one [`Scratch`]
+//! from a pool allocated with the workspace: no heap allocation happens per call.
+
+use std::ops::Range;
+
+use rayon::prelude::*;
+
+/// Per-band scratch buffers, sized once for the largest image the workspace serves.
+#[derive(Debug, Default)]
+pub(crate) struct Scratch {
+    /// Single-precision scratch.
+    pub f: Vec<f32>,
+    /// Double-precision scratch.
+    pub d: Vec<f64>,
+}
+
+impl Scratch {
+    /// Scratch with `nf` f32 and `nd` f64 values.
+    pub fn new(nf: usize, nd: usize) -> Self {
+        Scratch {
+            f: vec![0.0; nf],
+            d: vec![0.0; nd],
+        }
+    }
+}
+
+/// Bands for `rows` rows: at most `pool` bands of at least `min_rows` rows; returns rows per band.
+fn rows_per_band(rows: usize, pool: usize, min_rows: usize) -> usize {
+    let bands = pool.min(rows.div_ceil(min_rows.max(1))).max(1);
+    rows.div_ceil(bands).max(1)
+}
+
+/// Calls `f(rows, out_rows, scratch)` for bands of the first `rows` rows of `out` (rows of
+/// `row_len` values), in parallel.
+pub(crate) fn par_rows<T, F>(
+    out: &mut [T],
+    row_len: usize,
+    rows: usize,
+    scratch: &mut [Scratch],
+    min_rows: usize,
+    f: F,
+) where
+    T: Send,
+    F: Fn(Range<usize>, &mut [T], &mut Scratch) + Sync + Send,
+{
+    if rows == 0 || row_len == 0 {
+        return;
+    }
+    let per = rows_per_band(rows, scratch.len(), min_rows);
+    out[..rows * row_len]
+        .par_chunks_mut(per * row_len)
+        .zip(scratch.par_iter_mut())
+        .enumerate()
+        .for_each(|(b, (chunk, s))| {
+            let y0 = b * per;
+            f(y0..y0 + chunk.len() / row_len, chunk, s)
+        });
+}
+
+/// Like [`par_rows`] with two outputs cut into the same bands (rows of `len_a` and `len_b`).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn par_rows2<A, B, F>(
+    out_a: &mut [A],
+    len_a: usize,
+    out_b: &mut [B],
+    len_b: usize,
+    rows: usize,
+    scratch: &mut [Scratch],
+    min_rows: usize,
+    f: F,
+) where
+    A: Send,
+    B: Send,
+    F: Fn(Range<usize>, &mut [A], &mut [B], &mut Scratch) + Sync + Send,
+{
+    if rows == 0 || len_a == 0 || len_b == 0 {
+        return;
+    }
+    let per = rows_per_band(rows, scratch.len(), min_rows);
+    out_a[..rows * len_a]
+        .par_chunks_mut(per * len_a)
+        .zip(out_b[..rows * len_b].par_chunks_mut(per * len_b))
+        .zip(scratch.par_iter_mut())
+        .enumerate()
+        .for_each(|(b, ((ca, cb), s))| {
+            let y0 = b * per;
+            f(y0..y0 + ca.len() / len_a, ca, cb, s)
+        });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bands_cover_every_row_once() {
+        for rows in [1usize, 7, 31, 100, 481] {
+            let mut out = vec![0u32; rows * 3];
+            let mut pool: Vec<Scratch> = (0..5).map(|_| Scratch::default()).collect();
+            par_rows(&mut out, 3, rows, &mut pool, 4, |r, o, _| {
+                assert_eq!(o.len(), r.len() * 3);
+                for (i, y) in r.enumerate() {
+                    o[3 * i..3 * i + 3]
+                        .iter_mut()
+                        .for_each(|v| *v += y as u32 + 1);
+                }
+            });
+            for y in 0..rows {
+                assert!(out[3 * y..3 * y + 3].iter().all(|&v| v == y as u32 + 1));
+            }
+        }
+    }
+}

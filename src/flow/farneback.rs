@@ -1,0 +1,586 @@
+//! Farnebäck dense optical flow with the exact semantics of OpenCV's
+//! `cv::calcOpticalFlowFarneback` (OpenCV 5.1), computed on a reusable workspace.
+//!
+//! Pipeline, coarse to fine over the levels planned by [`super::pyramid`]:
+//! 1. build the level of both frames (pre-blur + bilinear resize from full resolution);
+//! 2. polynomial expansion of both ([`super::poly_exp`]);
+//! 3. start from the upsampled coarser flow (×1/pyr_scale), or zero / the initial flow at the
+//!    coarsest level; compute the matrices ([`super::matrices`]);
+//! 4. `iterations` times: window-average the matrices and solve for the flow, then recompute the
+//!    matrices from the new flow ([`super::window`]).
+//!
+//! Every stage is row-parallel (rayon) over bands with preallocated scratch.
+
+use super::bands::{par_rows, Scratch};
+use super::error::invalid;
+use super::matrices::{update_row, M_CHANNELS};
+use super::poly_exp::{expand, PolyBasis, CHANNELS};
+use super::pyramid::{
+    area_resize_flow, area_taps, border_weight, build_level, plan_levels, upsample_flow, AreaTap,
+    Level, MIN_SIDE,
+};
+use super::window::{solve_band, UpdateInputs, WindowKernel};
+use super::{FlowError, FlowField, GrayView};
+
+/// The averaging window of the solve (OpenCV's `OPTFLOW_FARNEBACK_GAUSSIAN` flag).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Window {
+    /// A winsize × winsize box (flags = 0).
+    #[default]
+    Box,
+    /// A Gaussian of σ = 0.3·(winsize/2) over the same support (`OPTFLOW_FARNEBACK_GAUSSIAN`).
+    Gaussian,
+}
+
+/// The parameters of `cv::calcOpticalFlowFarneback`, with the same names and meanings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FarnebackParams {
+    /// Scale between pyramid levels, in (0, 1); 0.5 is the classical pyramid.
+    pub pyr_scale: f64,
+    /// Number of levels **besides** the full-resolution one (OpenCV's `levels`); fewer are used
+    /// when a side would drop below 32 px.
+    pub levels: u32,
+    /// Averaging window size (px), ≥ 3; OpenCV uses 2·(winsize/2) + 1 taps and, for the box,
+    /// normalises by winsize².
+    pub winsize: u32,
+    /// Iterations of the solve at every level, ≥ 1.
+    pub iterations: u32,
+    /// Half-width of the polynomial-expansion neighbourhood (5 → 11×11 taps), 1 ..= 15.
+    pub poly_n: u32,
+    /// σ of the expansion's Gaussian applicability; ≤ f32::EPSILON means 0.3·poly_n.
+    pub poly_sigma: f64,
+    /// Box or Gaussian averaging window.
+    pub window: Window,
+    /// Start from the flow already in the output field (`OPTFLOW_USE_INITIAL_FLOW`): it is
+    /// area-resampled to the coarsest level and scaled; the field must match the frame size.
+    pub use_initial_flow: bool,
+}
+
+impl FarnebackParams {
+    /// The paper's parameters (Habra et al., §IV-A): pyr_scale 0.5, levels 3, winsize 15,
+    /// iterations 3, poly_n 5, poly_sigma 1.2, box window, no initial flow.
+    pub const PAPER: FarnebackParams = FarnebackParams {
+        pyr_scale: 0.5,
+        levels: 3,
+        winsize: 15,
+        iterations: 3,
+        poly_n: 5,
+        poly_sigma: 1.2,
+        window: Window::Box,
+        use_initial_flow: false,
+    };
+
+    /// Checks every parameter; the error names the first one out of range.
+    pub fn validate(&self) -> Result<(), FlowError> {
+        if !(self.pyr_scale > 0.0 && self.pyr_scale < 1.0) {
+            return Err(invalid(
+                "pyr_scale",
+                self.pyr_scale,
+                "must be in (0, 1) (each level is pyr_scale times the previous)",
+            ));
+        }
+        if self.levels > 64 {
+            return Err(invalid("levels", self.levels, "must be at most 64"));
+        }
+        if !(3..=255).contains(&self.winsize) {
+            return Err(invalid(
+                "winsize",
+                self.winsize,
+                "must be in 3 ..= 255 (OpenCV's box filter needs a window of at least 3)",
+            ));
+        }
+        if !(1..=1000).contains(&self.iterations) {
+            return Err(invalid(
+                "iterations",
+                self.iterations,
+                "must be in 1 ..= 1000",
+            ));
+        }
+        if !(1..=15).contains(&self.poly_n) {
+            return Err(invalid(
+                "poly_n",
+                self.poly_n,
+                "must be in 1 ..= 15 (typically 5 or 7)",
+            ));
+        }
+        if !self.poly_sigma.is_finite() {
+            return Err(invalid("poly_sigma", self.poly_sigma, "must be finite"));
+        }
+        PolyBasis::new(self.poly_n as usize, self.poly_sigma).map(|_| ())
+    }
+}
+
+impl Default for FarnebackParams {
+    /// [`FarnebackParams::PAPER`].
+    fn default() -> Self {
+        FarnebackParams::PAPER
+    }
+}
+
+/// Dense optical flow by Farnebäck's algorithm, matching OpenCV's `calcOpticalFlowFarneback`.
+///
+/// Holds the parameters and a workspace sized for the last frame size: after the first call
+/// at a given size, [`Farneback::calc`] allocates nothing (when called on a rayon worker
+/// thread, e.g. inside `ThreadPool::install`; from another thread rayon's injector may
+/// allocate one small block every 63 calls).
+///
+/// ```
+/// use gazestab::flow::{Farneback, FarnebackParams, FlowField, GrayView};
+/// let (w, h) = (64, 48);
+/// let a: Vec<u8> = (0..w * h).map(|i| ((i % w) * 4 + (i / w) * 3) as u8).collect();
+/// let mut fb = Farneback::new(FarnebackParams::PAPER).unwrap();
+/// let mut flow = FlowField::default();
+/// fb.calc(GrayView::new(w, h, &a).unwrap(), GrayView::new(w, h, &a).unwrap(), &mut flow).unwrap();
+/// assert_eq!((flow.width(), flow.height()), (w, h));
+/// ```
+#[derive(Debug)]
+pub struct Farneback {
+    params: FarnebackParams,
+    basis: PolyBasis,
+    window: WindowKernel,
+    ws: Option<Workspace>,
+}
+
+#[derive(Debug)]
+struct Workspace {
+    width: usize,
+    height: usize,
+    levels: Vec<Level>,
+    img: [Vec<f32>; 2],
+    r: [Vec<f32>; 2],
+    m: [Vec<f32>; 2],
+    flows: [Vec<f32>; 2],
+    hbuf: Vec<f32>,
+    vbuf: Vec<f32>,
+    scratch: Vec<Scratch>,
+    area_x: Vec<AreaTap>,
+    area_y: Vec<AreaTap>,
+    area_row: Vec<f32>,
+}
+
+impl Farneback {
+    /// A flow estimator with these parameters (validated).
+    pub fn new(params: FarnebackParams) -> Result<Self, FlowError> {
+        params.validate()?;
+        Ok(Farneback {
+            params,
+            basis: PolyBasis::new(params.poly_n as usize, params.poly_sigma)?,
+            window: WindowKernel::new(params.winsize as usize, params.window == Window::Gaussian),
+            ws: None,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &FarnebackParams {
+        &self.params
+    }
+
+    /// Computes the flow from `prev` to `next` into `flow`, so that
+    /// `prev(y, x) ≈ next(y + v, x + u)`. Without `use_initial_flow` the field is resized to
+    /// the frames (keeping its allocation); with it, its contents are the initial estimate and
+    /// its size must match.
+    pub fn calc(
+        &mut self,
+        prev: GrayView<'_>,
+        next: GrayView<'_>,
+        flow: &mut FlowField,
+    ) -> Result<(), FlowError> {
+        let (w, h) = (prev.width(), prev.height());
+        if (next.width(), next.height()) != (w, h) {
+            return Err(FlowError::SizeMismatch {
+                prev: (w, h),
+                next: (next.width(), next.height()),
+            });
+        }
+        if w < MIN_SIDE || h < MIN_SIDE {
+            return Err(FlowError::ImageTooSmall {
+                width: w,
+                height: h,
+                min_side: MIN_SIDE,
+            });
+        }
+        if self.params.use_initial_flow {
+            if (flow.width(), flow.height()) != (w, h) {
+                return Err(FlowError::InitialFlowSize {
+                    expected: (w, h),
+                    found: (flow.width(), flow.height()),
+                });
+            }
+        } else if (flow.width(), flow.height()) != (w, h) {
+            flow.resize(w, h);
+        }
+        if self
+            .ws
+            .as_ref()
+            .is_none_or(|ws| (ws.width, ws.height) != (w, h))
+        {
+            self.ws = Some(Workspace::new(
+                w,
+                h,
+                &self.params,
+                &self.basis,
+                &self.window,
+            ));
+        }
+        let ws = self.ws.as_mut().expect("workspace was just created");
+        run(
+            &self.params,
+            &self.basis,
+            &self.window,
+            ws,
+            prev,
+            next,
+            flow,
+        );
+        Ok(())
+    }
+
+    /// Convenience: a new field with the flow from `prev` to `next` (allocates the result).
+    pub fn compute(
+        &mut self,
+        prev: GrayView<'_>,
+        next: GrayView<'_>,
+    ) -> Result<FlowField, FlowError> {
+        let mut flow = FlowField::new(prev.width(), prev.height());
+        self.calc(prev, next, &mut flow)?;
+        Ok(flow)
+    }
+}
+
+impl Workspace {
+    fn new(
+        w: usize,
+        h: usize,
+        p: &FarnebackParams,
+        basis: &PolyBasis,
+        window: &WindowKernel,
+    ) -> Self {
+        let levels = plan_levels(w, h, p.pyr_scale, p.levels);
+        let n = w * h;
+        let max_r = levels.iter().map(|l| l.blur.len()).max().unwrap_or(1);
+        let (wf, wd) = window.scratch_len(w);
+        let nf = (w + 2 * max_r).max(basis.scratch_len(w)).max(wf);
+        let bands = 4 * rayon::current_num_threads().max(1);
+        let top = levels.last().expect("at least one level");
+        let (area_x, area_y) = if p.use_initial_flow && levels.len() > 1 {
+            (area_taps(w, top.width), area_taps(h, top.height))
+        } else {
+            (Vec::new(), Vec::new())
+        };
+        let area_row = vec![0.0; 2 * top.width];
+        Workspace {
+            width: w,
+            height: h,
+            img: [vec![0.0; n], vec![0.0; n]],
+            r: [vec![0.0; CHANNELS * n], vec![0.0; CHANNELS * n]],
+            m: [vec![0.0; M_CHANNELS * n], vec![0.0; M_CHANNELS * n]],
+            flows: [vec![0.0; 2 * n], vec![0.0; 2 * n]],
+            hbuf: vec![0.0; n],
+            vbuf: vec![0.0; n],
+            scratch: (0..bands).map(|_| Scratch::new(nf, wd)).collect(),
+            levels,
+            area_x,
+            area_y,
+            area_row,
+        }
+    }
+}
+
+fn run(
+    p: &FarnebackParams,
+    basis: &PolyBasis,
+    window: &WindowKernel,
+    ws: &mut Workspace,
+    prev: GrayView<'_>,
+    next: GrayView<'_>,
+    out: &mut FlowField,
+) {
+    let Workspace {
+        levels,
+        img,
+        r,
+        m,
+        flows,
+        hbuf,
+        vbuf,
+        scratch,
+        area_x,
+        area_y,
+        area_row,
+        width,
+        ..
+    } = ws;
+    let top = levels.len() - 1;
+    let [flow_a, flow_b] = flows;
+    for k in (0..=top).rev() {
+        let level = &levels[k];
+        let (lw, lh) = (level.width, level.height);
+        let n = lw * lh;
+        if k == top && p.use_initial_flow && k > 0 {
+            // OPTFLOW_USE_INITIAL_FLOW: area-resample the given flow to the coarsest level.
+            let dst = if k % 2 == 0 {
+                &mut flow_a[..]
+            } else {
+                &mut flow_b[..]
+            };
+            area_resize_flow(
+                out.data(),
+                *width,
+                area_x,
+                area_y,
+                lw,
+                level.scale as f32,
+                area_row,
+                dst,
+            );
+        }
+        // The flow of this level; level k+1's flow is in the other buffer.
+        let (cur, coarser): (&mut [f32], &[f32]) = match (k, k % 2) {
+            (0, _) => (out.data_mut(), &flow_b[..]),
+            (_, 0) => (&mut flow_a[..2 * n], &flow_b[..]),
+            _ => (&mut flow_b[..2 * n], &flow_a[..]),
+        };
+        if k == top {
+            if !p.use_initial_flow {
+                cur.fill(0.0);
+            }
+            // Otherwise the initial flow is in `cur` already (resampled above, or `out` at k = 0).
+        } else {
+            let cw = levels[k + 1].width;
+            upsample_flow(coarser, cw, level, (1.0 / p.pyr_scale) as f32, cur, scratch);
+        }
+        for (i, frame) in [prev, next].into_iter().enumerate() {
+            build_level(frame, level, hbuf, vbuf, &mut img[i][..n], scratch);
+            expand(
+                &img[i][..n],
+                lw,
+                lh,
+                basis,
+                &mut r[i][..CHANNELS * n],
+                scratch,
+            );
+        }
+        let [r0, r1] = &*r;
+        let (r0, r1) = (&r0[..CHANNELS * n], &r1[..CHANNELS * n]);
+        let [ma, mb] = m;
+        let (mut ma, mut mb) = (&mut ma[..M_CHANNELS * n], &mut mb[..M_CHANNELS * n]);
+        {
+            let cur = &*cur;
+            par_rows(ma, M_CHANNELS * lw, lh, scratch, 8, |rows, dst, _s| {
+                for (i, y) in rows.enumerate() {
+                    update_row(
+                        y,
+                        lw,
+                        lh,
+                        &cur[2 * y * lw..2 * (y + 1) * lw],
+                        &r0[y * CHANNELS * lw..(y + 1) * CHANNELS * lw],
+                        r1,
+                        &level.border_x,
+                        border_weight(y, lh),
+                        &mut dst[i * M_CHANNELS * lw..(i + 1) * M_CHANNELS * lw],
+                    );
+                }
+            });
+        }
+        let inputs = UpdateInputs {
+            r0,
+            r1,
+            border_x: &level.border_x,
+        };
+        for it in 0..p.iterations {
+            let last = it + 1 == p.iterations;
+            let mat: &[f32] = ma;
+            let upd = (!last).then_some(&inputs);
+            super::bands::par_rows2(
+                cur,
+                2 * lw,
+                mb,
+                M_CHANNELS * lw,
+                lh,
+                scratch,
+                16,
+                |rows, f, mo, s| {
+                    solve_band(window, rows, lw, lh, mat, f, mo, upd, s);
+                },
+            );
+            std::mem::swap(&mut ma, &mut mb);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn texture(w: usize, h: usize, dx: f64, dy: f64) -> Vec<u8> {
+        (0..h)
+            .flat_map(|y| {
+                (0..w).map(move |x| {
+                    let (u, v) = (x as f64 - dx, y as f64 - dy);
+                    let s =
+                        (u * 0.31).sin() * (v * 0.23).cos() + 0.5 * ((u + 2.0 * v) * 0.11).sin();
+                    (128.0 + 80.0 * s).round() as u8
+                })
+            })
+            .collect()
+    }
+
+    #[test]
+    fn recovers_a_shift() {
+        let (w, h) = (96, 80);
+        let a = texture(w, h, 0.0, 0.0);
+        let b = texture(w, h, 1.5, -0.75);
+        for window in [Window::Box, Window::Gaussian] {
+            let mut fb = Farneback::new(FarnebackParams {
+                window,
+                ..FarnebackParams::PAPER
+            })
+            .unwrap();
+            let flow = fb
+                .compute(
+                    GrayView::new(w, h, &a).unwrap(),
+                    GrayView::new(w, h, &b).unwrap(),
+                )
+                .unwrap();
+            let c = flow.get(w / 2, h / 2).unwrap();
+            assert!(
+                (c[0] - 1.5).abs() < 0.05 && (c[1] + 0.75).abs() < 0.05,
+                "{c:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn bad_input_is_an_error_not_a_panic() {
+        let mut fb = Farneback::new(FarnebackParams::PAPER).unwrap();
+        let small = vec![0u8; 31 * 40];
+        let v = GrayView::new(31, 40, &small).unwrap();
+        assert!(matches!(
+            fb.compute(v, v),
+            Err(FlowError::ImageTooSmall { .. })
+        ));
+        let a = vec![0u8; 40 * 40];
+        let b = vec![0u8; 41 * 40];
+        assert!(matches!(
+            fb.compute(
+                GrayView::new(40, 40, &a).unwrap(),
+                GrayView::new(41, 40, &b).unwrap()
+            ),
+            Err(FlowError::SizeMismatch { .. })
+        ));
+        for bad in [
+            FarnebackParams {
+                pyr_scale: 1.0,
+                ..FarnebackParams::PAPER
+            },
+            FarnebackParams {
+                pyr_scale: 0.0,
+                ..FarnebackParams::PAPER
+            },
+            FarnebackParams {
+                pyr_scale: f64::NAN,
+                ..FarnebackParams::PAPER
+            },
+            FarnebackParams {
+                winsize: 1,
+                ..FarnebackParams::PAPER
+            },
+            FarnebackParams {
+                iterations: 0,
+                ..FarnebackParams::PAPER
+            },
+            FarnebackParams {
+                poly_n: 0,
+                ..FarnebackParams::PAPER
+            },
+            FarnebackParams {
+                poly_sigma: f64::INFINITY,
+                ..FarnebackParams::PAPER
+            },
+            FarnebackParams {
+                poly_sigma: 1e-3,
+                ..FarnebackParams::PAPER
+            },
+        ] {
+            let e = Farneback::new(bad).unwrap_err();
+            assert!(matches!(e, FlowError::InvalidParameter { .. }), "{e}");
+        }
+        let mut init = Farneback::new(FarnebackParams {
+            use_initial_flow: true,
+            ..FarnebackParams::PAPER
+        })
+        .unwrap();
+        let v = GrayView::new(40, 40, &a).unwrap();
+        let mut f = FlowField::new(10, 10);
+        assert!(matches!(
+            init.calc(v, v, &mut f),
+            Err(FlowError::InitialFlowSize { .. })
+        ));
+    }
+
+    #[test]
+    fn simd_paths_are_bit_identical() {
+        let (w, h) = (130, 97);
+        let a = texture(w, h, 0.0, 0.0);
+        let b = texture(w, h, 2.2, 1.1);
+        let (va, vb) = (
+            GrayView::new(w, h, &a).unwrap(),
+            GrayView::new(w, h, &b).unwrap(),
+        );
+        for window in [Window::Box, Window::Gaussian] {
+            let p = FarnebackParams {
+                window,
+                ..FarnebackParams::PAPER
+            };
+            let wide = Farneback::new(p).unwrap().compute(va, vb).unwrap();
+            super::super::simd::force_portable(true);
+            let portable = Farneback::new(p).unwrap().compute(va, vb).unwrap();
+            super::super::simd::force_portable(false);
+            assert!(wide
+                .data()
+                .iter()
+                .zip(portable.data())
+                .all(|(x, y)| x.to_bits() == y.to_bits()));
+        }
+    }
+
+    #[test]
+    fn initial_flow_is_used() {
+        let (w, h) = (96, 80);
+        let a = texture(w, h, 0.0, 0.0);
+        let b = texture(w, h, 6.0, 0.0);
+        let (va, vb) = (
+            GrayView::new(w, h, &a).unwrap(),
+            GrayView::new(w, h, &b).unwrap(),
+        );
+        // One level only: a 6-px shift is beyond reach without a good start.
+        let p = FarnebackParams {
+            levels: 0,
+            ..FarnebackParams::PAPER
+        };
+        let cold = Farneback::new(p).unwrap().compute(va, vb).unwrap();
+        let mut warm = Farneback::new(FarnebackParams {
+            use_initial_flow: true,
+            ..p
+        })
+        .unwrap();
+        let mut f = FlowField::from_data(w, h, [5.5f32, 0.0].repeat(w * h)).unwrap();
+        warm.calc(va, vb, &mut f).unwrap();
+        let (c, wm) = (cold.get(48, 40).unwrap(), f.get(48, 40).unwrap());
+        assert!((wm[0] - 6.0).abs() < 0.1, "warm {wm:?}");
+        assert!(
+            (c[0] - 6.0).abs() > (wm[0] - 6.0).abs(),
+            "cold {c:?} warm {wm:?}"
+        );
+        // With a pyramid the initial flow is area-resampled to the coarsest level.
+        let mut warm = Farneback::new(FarnebackParams {
+            use_initial_flow: true,
+            ..FarnebackParams::PAPER
+        })
+        .unwrap();
+        let mut f = FlowField::from_data(w, h, [5.5f32, 0.0].repeat(w * h)).unwrap();
+        warm.calc(va, vb, &mut f).unwrap();
+        let wm = f.get(48, 40).unwrap();
+        assert!((wm[0] - 6.0).abs() < 0.1, "warm pyramid {wm:?}");
+    }
+}

@@ -1,0 +1,237 @@
+//! Farnebäck's polynomial expansion: each pixel's neighbourhood is fitted, by weighted least
+//! squares with a Gaussian applicability, with `f(x, y) ≈ r₁ + r₂x + r₃y + r₄x² + r₅y² + r₆xy`
+//! (Farnebäck 2003, §2; OpenCV's `FarnebackPolyExp`).
+//!
+//! The fit is separable: a column pass gives, per pixel, the Gaussian-weighted sums of f, y·f
+//! and y²·f over the 2n + 1 rows (rows clamped at the edges), then a row pass combines them
+//! into the six moments, which the inverse of the 6×6 Gram matrix turns into coefficients.
+//! Five values per pixel are stored (r₁ is never needed), in OpenCV's order:
+//! `[r₃ (y), r₂ (x), r₅ (y²), r₄ (x²), r₆ (xy)]`.
+
+use super::bands::{par_rows, Scratch};
+use super::error::invalid;
+use super::simd::kernel;
+use super::FlowError;
+
+/// Values stored per pixel by the expansion.
+pub(crate) const CHANNELS: usize = 5;
+
+/// The applicability (Gaussian weights) and the needed entries of the inverse Gram matrix.
+#[derive(Clone, Debug)]
+pub(crate) struct PolyBasis {
+    /// Half-width n (taps −n ..= n).
+    pub n: usize,
+    /// g[k], k = 0..=n (normalised over −n..=n).
+    pub g: Vec<f32>,
+    /// k·g[k].
+    pub xg: Vec<f32>,
+    /// k²·g[k].
+    pub xxg: Vec<f32>,
+    /// Inverse Gram matrix entries (1,1), (0,3), (3,3), (5,5) (OpenCV's indices).
+    pub ig: [f32; 4],
+}
+
+impl PolyBasis {
+    /// The basis of OpenCV's `FarnebackPrepareGaussian(n, sigma)`; a σ below f32's epsilon
+    /// means 0.3·n, as in OpenCV.
+    pub fn new(n: usize, sigma: f64) -> Result<Self, FlowError> {
+        let sigma = if sigma < f32::EPSILON as f64 {
+            n as f64 * 0.3
+        } else {
+            sigma
+        };
+        let ni = n as i64;
+        let raw: Vec<f32> = (-ni..=ni)
+            .map(|x| (-((x * x) as f64) / (2.0 * sigma * sigma)).exp() as f32)
+            .collect();
+        let s = 1.0 / raw.iter().map(|&v| v as f64).sum::<f64>();
+        let gf: Vec<f32> = raw.iter().map(|&v| (v as f64 * s) as f32).collect();
+        let at = |x: i64| gf[(x + ni) as usize];
+        // Gram matrix entries, products in f32 as OpenCV computes them.
+        let (mut a, mut b, mut c, mut d) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        for y in -ni..=ni {
+            for x in -ni..=ni {
+                let gg = at(y) * at(x);
+                let (xf, yf) = (x as f32, y as f32);
+                a += gg as f64;
+                b += (gg * xf * xf) as f64;
+                c += (gg * xf * xf * xf * xf) as f64;
+                d += (gg * xf * xf * yf * yf) as f64;
+            }
+        }
+        // G restricted to (1, x², y²) is [[a, b, b], [b, c, d], [b, d, c]]; its inverse gives
+        // ig03 and ig33. The x, y and xy entries are diagonal.
+        let det3 = a * (c * c - d * d) - b * (b * c - b * d) + b * (b * d - c * b);
+        if !(b > 0.0 && d > 0.0 && det3.abs() > 1e-12 * (a * c * c).abs().max(1e-300)) {
+            return Err(invalid(
+                "poly_sigma",
+                sigma,
+                "too small for poly_n: the polynomial fit is singular",
+            ));
+        }
+        let ig03 = -(b * c - b * d) / det3;
+        let ig33 = (a * c - b * b) / det3;
+        let ig = [(1.0 / b) as f32, ig03 as f32, ig33 as f32, (1.0 / d) as f32];
+        let half = |f: &dyn Fn(i64) -> f32| (0..=ni).map(f).collect::<Vec<f32>>();
+        Ok(PolyBasis {
+            n,
+            g: half(&|k| at(k)),
+            xg: half(&|k| k as f32 * at(k)),
+            xxg: half(&|k| (k * k) as f32 * at(k)),
+            ig,
+        })
+    }
+
+    /// f32 scratch values a band needs for an image `width` wide.
+    pub fn scratch_len(&self, width: usize) -> usize {
+        3 * (width + 2 * self.n) + 6 * width
+    }
+}
+
+kernel! {
+    /// Expansion of row `y` of `src` (`w × h`) into `dst` (`5 w` values).
+    fn expand_row(src: &[f32], w: usize, h: usize, y: usize, basis: &PolyBasis, scratch: &mut [f32], dst: &mut [f32]) {
+        let n = basis.n;
+        let wp = w + 2 * n;
+        let (v0, rest) = scratch.split_at_mut(wp);
+        let (v1, rest) = rest.split_at_mut(wp);
+        let (v2, rest) = rest.split_at_mut(wp);
+        let (b1, rest) = rest.split_at_mut(w);
+        let (b2, rest) = rest.split_at_mut(w);
+        let (b3, rest) = rest.split_at_mut(w);
+        let (b4, rest) = rest.split_at_mut(w);
+        let (b5, rest) = rest.split_at_mut(w);
+        let b6 = &mut rest[..w];
+        let row = |yy: i64| {
+            let yy = yy.clamp(0, h as i64 - 1) as usize;
+            &src[yy * w..(yy + 1) * w]
+        };
+        // Column pass: Σ g f, Σ k g f, Σ k² g f over rows y−n ..= y+n.
+        {
+            let (c0, c1, c2) = (&mut v0[n..n + w], &mut v1[n..n + w], &mut v2[n..n + w]);
+            let g0 = basis.g[0];
+            for (((a, b), c), &s) in c0.iter_mut().zip(c1.iter_mut()).zip(c2.iter_mut()).zip(row(y as i64)) {
+                *a = s * g0;
+                *b = 0.0;
+                *c = 0.0;
+            }
+            for k in 1..=n {
+                let (gk, xgk, xxgk) = (basis.g[k], basis.xg[k], basis.xxg[k]);
+                let lo = row(y as i64 - k as i64);
+                let hi = row(y as i64 + k as i64);
+                for ((((a, b), c), &l), &u) in c0
+                    .iter_mut()
+                    .zip(c1.iter_mut())
+                    .zip(c2.iter_mut())
+                    .zip(lo)
+                    .zip(hi)
+                {
+                    let p = l + u;
+                    *a += gk * p;
+                    *b += xgk * (u - l);
+                    *c += xxgk * p;
+                }
+            }
+        }
+        for v in [&mut *v0, &mut *v1, &mut *v2] {
+            let (left, right) = (v[n], v[n + w - 1]);
+            v[..n].fill(left);
+            v[n + w..].fill(right);
+        }
+        // Row pass: the six moments.
+        let g0 = basis.g[0];
+        for x in 0..w {
+            b1[x] = v0[n + x] * g0;
+            b3[x] = v1[n + x] * g0;
+            b5[x] = v2[n + x] * g0;
+        }
+        b2.fill(0.0);
+        b4.fill(0.0);
+        b6.fill(0.0);
+        for k in 1..=n {
+            let (gk, xgk, xxgk) = (basis.g[k], basis.xg[k], basis.xxg[k]);
+            let (l0, u0) = (&v0[n - k..n - k + w], &v0[n + k..n + k + w]);
+            let (l1, u1) = (&v1[n - k..n - k + w], &v1[n + k..n + k + w]);
+            let (l2, u2) = (&v2[n - k..n - k + w], &v2[n + k..n + k + w]);
+            for x in 0..w {
+                let s0 = u0[x] + l0[x];
+                b1[x] += s0 * gk;
+                b4[x] += s0 * xxgk;
+                b2[x] += (u0[x] - l0[x]) * xgk;
+                b3[x] += (u1[x] + l1[x]) * gk;
+                b6[x] += (u1[x] - l1[x]) * xgk;
+                b5[x] += (u2[x] + l2[x]) * gk;
+            }
+        }
+        let [ig11, ig03, ig33, ig55] = basis.ig;
+        for (x, d) in dst[..CHANNELS * w].chunks_exact_mut(CHANNELS).enumerate() {
+            d[0] = b3[x] * ig11;
+            d[1] = b2[x] * ig11;
+            d[2] = b1[x] * ig03 + b5[x] * ig33;
+            d[3] = b1[x] * ig03 + b4[x] * ig33;
+            d[4] = b6[x] * ig55;
+        }
+    }
+}
+
+/// Expands the `w × h` image `src` into `dst` (`5 w h` values), row-parallel.
+pub(crate) fn expand(
+    src: &[f32],
+    w: usize,
+    h: usize,
+    basis: &PolyBasis,
+    dst: &mut [f32],
+    scratch: &mut [Scratch],
+) {
+    par_rows(dst, CHANNELS * w, h, scratch, 8, |rows, out, s| {
+        for (i, y) in rows.enumerate() {
+            expand_row(
+                src,
+                w,
+                h,
+                y,
+                basis,
+                &mut s.f,
+                &mut out[i * CHANNELS * w..(i + 1) * CHANNELS * w],
+            );
+        }
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The expansion of an exact quadratic recovers its coefficients away from the borders.
+    #[test]
+    fn recovers_a_quadratic() {
+        let (w, h) = (40usize, 36usize);
+        let (r2, r3, r4, r5, r6) = (0.7f64, -1.3, 0.05, -0.02, 0.03);
+        let (cx, cy) = (20.0, 18.0);
+        let mut img = vec![0f32; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                let (u, v) = (x as f64 - cx, y as f64 - cy);
+                img[y * w + x] =
+                    (100.0 + r2 * u + r3 * v + r4 * u * u + r5 * v * v + r6 * u * v) as f32;
+            }
+        }
+        let basis = PolyBasis::new(5, 1.2).unwrap();
+        let mut out = vec![0f32; CHANNELS * w * h];
+        let mut pool: Vec<Scratch> = (0..3)
+            .map(|_| Scratch::new(basis.scratch_len(w), 0))
+            .collect();
+        expand(&img, w, h, &basis, &mut out, &mut pool);
+        let p = &out[CHANNELS * (18 * w + 20)..][..CHANNELS];
+        let want = [r3, r2, r5, r4, r6];
+        for (got, want) in p.iter().zip(want) {
+            assert!((*got as f64 - want).abs() < 1e-3, "{p:?}");
+        }
+    }
+
+    #[test]
+    fn degenerate_basis_is_an_error() {
+        assert!(PolyBasis::new(5, 1e-3).is_err());
+        assert!(PolyBasis::new(1, 0.0).is_ok());
+    }
+}

@@ -1,0 +1,494 @@
+//! The image pyramid as OpenCV's `calcOpticalFlowFarneback` builds it, and the resampling of
+//! flow between levels.
+//!
+//! Level k (scale s = pyr_scaleᵏ) is made from the **full-resolution** frame: a Gaussian blur
+//! with σ = (1/s − 1)/2 and an odd kernel of `max(round(5σ) | 1, 3)` taps (level 0, σ = 0,
+//! gets OpenCV's fixed 3-tap kernel [¼, ½, ¼]), border `BORDER_REFLECT_101`, then a bilinear
+//! resize to `round(W s) × round(H s)` (OpenCV's `INTER_LINEAR` sample positions
+//! `(d + ½)·W/w − ½`, clamped at the edges).
+//!
+//! The blur is separable (rows first, as OpenCV's `sepFilter2D`), and only the rows and
+//! columns that the bilinear resize reads are computed in the column pass: at scale ⅛ that is
+//! a quarter of the rows. The values computed are the same as those of a full blur.
+
+use std::ops::Range;
+
+use super::bands::{par_rows, Scratch};
+use super::simd::kernel;
+use super::GrayView;
+
+/// Smallest side of a pyramid level (OpenCV's `min_size`).
+pub(crate) const MIN_SIDE: usize = 32;
+
+/// One bilinear tap pair: `value = src[i0]·w0 + src[i1]·w1`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Tap {
+    pub i0: u32,
+    pub i1: u32,
+    pub w0: f32,
+    pub w1: f32,
+}
+
+/// Bilinear taps of OpenCV's `resize(…, INTER_LINEAR)` from `src` to `dst` samples.
+/// Horizontal taps (`clamp_weights`) move an out-of-range position onto the edge sample with
+/// weight 1, as OpenCV does for columns; vertical taps keep the weights and clamp the rows.
+pub(crate) fn linear_taps(src: usize, dst: usize, clamp_weights: bool) -> Vec<Tap> {
+    let scale = src as f64 / dst as f64;
+    let last = src as i64 - 1;
+    (0..dst)
+        .map(|d| {
+            let f = ((d as f64 + 0.5) * scale - 0.5) as f32;
+            let fl = f.floor();
+            let mut s = fl as i64;
+            let mut frac = f - fl;
+            if clamp_weights {
+                if s < 0 {
+                    s = 0;
+                    frac = 0.0;
+                }
+                if s >= last {
+                    s = last;
+                    frac = 0.0;
+                }
+            }
+            Tap {
+                i0: s.clamp(0, last) as u32,
+                i1: (s + 1).clamp(0, last) as u32,
+                w0: 1.0 - frac,
+                w1: frac,
+            }
+        })
+        .collect()
+}
+
+/// OpenCV's `borderInterpolate(p, len, BORDER_REFLECT_101)`.
+pub(crate) fn reflect101(mut p: i64, len: usize) -> usize {
+    let n = len as i64;
+    if n == 1 {
+        return 0;
+    }
+    while p < 0 || p >= n {
+        p = if p < 0 { -p } else { 2 * n - 2 - p };
+    }
+    p as usize
+}
+
+/// Half of OpenCV's `getGaussianKernel(n, sigma, CV_32F)`: `[k₀, k₁, …, k_r]`, n = 2r + 1.
+pub(crate) fn gaussian_half_kernel(n: usize, sigma: f64) -> Vec<f32> {
+    let r = n / 2;
+    if sigma <= 0.0 && n == 3 {
+        return vec![0.5, 0.25];
+    }
+    let sigma = if sigma > 0.0 {
+        sigma
+    } else {
+        ((n as f64 - 1.0) * 0.5 - 1.0) * 0.3 + 0.8
+    };
+    let c = -0.5 / (sigma * sigma);
+    let full: Vec<f64> = (0..n)
+        .map(|i| {
+            let x = i as f64 - r as f64;
+            (c * x * x).exp()
+        })
+        .collect();
+    let sum: f64 = full.iter().sum();
+    full[r..].iter().map(|v| (v / sum) as f32).collect()
+}
+
+/// Everything about one pyramid level that depends only on the frame size and parameters.
+#[derive(Debug)]
+pub(crate) struct Level {
+    /// Level width (px).
+    pub width: usize,
+    /// Level height (px).
+    pub height: usize,
+    /// pyr_scaleᵏ.
+    pub scale: f64,
+    /// Half of the pre-blur kernel.
+    pub blur: Vec<f32>,
+    /// Horizontal resize taps (full resolution → level).
+    pub down_x: Vec<Tap>,
+    /// Vertical resize taps (full resolution → level).
+    pub down_y: Vec<Tap>,
+    /// Full-resolution rows the row pass must filter.
+    pub row_pass: Vec<bool>,
+    /// Full-resolution rows the column pass must filter (the rows the resize reads).
+    pub col_pass: Vec<bool>,
+    /// Per-column weight of the matrix update's border attenuation (1 inside).
+    pub border_x: Vec<f32>,
+    /// Taps that upsample the next coarser level's flow to this one (empty at the coarsest).
+    pub up_x: Vec<Tap>,
+    /// See `up_x`.
+    pub up_y: Vec<Tap>,
+}
+
+/// OpenCV's attenuation of the 5 pixels nearest each edge in the matrix update.
+const BORDER_WEIGHTS: [f32; 5] = [0.14, 0.14, 0.4472, 0.4472, 0.4472];
+
+/// Border attenuation along one axis of length `n` at position `i`.
+pub(crate) fn border_weight(i: usize, n: usize) -> f32 {
+    let b = BORDER_WEIGHTS.len();
+    let a = if i < b { BORDER_WEIGHTS[i] } else { 1.0 };
+    let z = if i + b >= n {
+        BORDER_WEIGHTS[n - 1 - i]
+    } else {
+        1.0
+    };
+    a * z
+}
+
+/// Number of coarser levels OpenCV uses: it stops before a side would drop below 32 px.
+pub(crate) fn effective_levels(width: usize, height: usize, pyr_scale: f64, levels: u32) -> usize {
+    let mut scale = 1.0;
+    let mut k = 0;
+    while k < levels as usize {
+        scale *= pyr_scale;
+        if (width as f64) * scale < MIN_SIDE as f64 || (height as f64) * scale < MIN_SIDE as f64 {
+            break;
+        }
+        k += 1;
+    }
+    k
+}
+
+/// Plans levels 0 (full resolution) ..= `effective_levels`.
+pub(crate) fn plan_levels(width: usize, height: usize, pyr_scale: f64, levels: u32) -> Vec<Level> {
+    let top = effective_levels(width, height, pyr_scale, levels);
+    let mut out: Vec<Level> = Vec::with_capacity(top + 1);
+    for k in 0..=top {
+        let mut scale = 1.0f64;
+        for _ in 0..k {
+            scale *= pyr_scale;
+        }
+        let sigma = (1.0 / scale - 1.0) * 0.5;
+        let ksize = (((sigma * 5.0).round_ties_even() as usize) | 1).max(3);
+        let blur = gaussian_half_kernel(ksize, sigma);
+        let w = ((width as f64) * scale).round_ties_even() as usize;
+        let h = ((height as f64) * scale).round_ties_even() as usize;
+        let down_x = linear_taps(width, w, true);
+        let down_y = linear_taps(height, h, false);
+        let mut col_pass = vec![false; height];
+        if k == 0 {
+            col_pass.iter_mut().for_each(|v| *v = true);
+        } else {
+            for t in &down_y {
+                col_pass[t.i0 as usize] = true;
+                col_pass[t.i1 as usize] = true;
+            }
+        }
+        let r = blur.len() as i64 - 1;
+        let mut row_pass = vec![false; height];
+        for (y, _) in col_pass.iter().enumerate().filter(|(_, &n)| n) {
+            for t in -r..=r {
+                row_pass[reflect101(y as i64 + t, height)] = true;
+            }
+        }
+        out.push(Level {
+            width: w,
+            height: h,
+            scale,
+            blur,
+            down_x,
+            down_y,
+            row_pass,
+            col_pass,
+            border_x: (0..w).map(|x| border_weight(x, w)).collect(),
+            up_x: Vec::new(),
+            up_y: Vec::new(),
+        });
+    }
+    for k in 0..top {
+        let (cw, ch) = (out[k + 1].width, out[k + 1].height);
+        out[k].up_x = linear_taps(cw, out[k].width, true);
+        out[k].up_y = linear_taps(ch, out[k].height, false);
+    }
+    out
+}
+
+kernel! {
+    /// Row pass of the separable blur: `dst[x] = k₀ p[x] + Σₜ kₜ (p[x−t] + p[x+t])` where `p` is
+    /// `src` padded by reflection (`pad` holds `src.len() + 2r` values).
+    fn blur_row(src: &[u8], k: &[f32], pad: &mut [f32], dst: &mut [f32]) {
+        let n = src.len();
+        let r = k.len() - 1;
+        let pad = &mut pad[..n + 2 * r];
+        for (p, &s) in pad[r..r + n].iter_mut().zip(src) {
+            *p = s as f32;
+        }
+        for j in 0..r {
+            pad[r - 1 - j] = src[reflect101(-(j as i64) - 1, n)] as f32;
+            pad[r + n + j] = src[reflect101((n + j) as i64, n)] as f32;
+        }
+        let dst = &mut dst[..n];
+        let k0 = k[0];
+        for (d, &p) in dst.iter_mut().zip(&pad[r..r + n]) {
+            *d = p * k0;
+        }
+        for (t, &kt) in k.iter().enumerate().skip(1) {
+            let lo = &pad[r - t..r - t + n];
+            let hi = &pad[r + t..r + t + n];
+            for ((d, &a), &b) in dst.iter_mut().zip(lo).zip(hi) {
+                *d += kt * (a + b);
+            }
+        }
+    }
+}
+
+kernel! {
+    /// Column pass of the separable blur for row `y` of the row-filtered image `hbuf`
+    /// (`w` wide, `h` high, reflected at the top and bottom).
+    fn blur_col(hbuf: &[f32], w: usize, h: usize, y: usize, k: &[f32], dst: &mut [f32]) {
+        let row = |t: i64| {
+            let yy = reflect101(y as i64 + t, h);
+            &hbuf[yy * w..(yy + 1) * w]
+        };
+        let dst = &mut dst[..w];
+        let k0 = k[0];
+        for (d, &c) in dst.iter_mut().zip(row(0)) {
+            *d = c * k0;
+        }
+        for (t, &kt) in k.iter().enumerate().skip(1) {
+            let lo = row(-(t as i64));
+            let hi = row(t as i64);
+            for ((d, &a), &b) in dst.iter_mut().zip(lo).zip(hi) {
+                *d += kt * (a + b);
+            }
+        }
+    }
+}
+
+kernel! {
+    /// Bilinear resize of one row: rows `s0`, `s1` of the source with vertical weights
+    /// `(b0, b1)` and horizontal taps `xt`; `channels` interleaved values per pixel.
+    fn resize_row(s0: &[f32], s1: &[f32], b0: f32, b1: f32, xt: &[Tap], channels: usize, dst: &mut [f32]) {
+        for (x, t) in xt.iter().enumerate() {
+            let (i0, i1) = (t.i0 as usize * channels, t.i1 as usize * channels);
+            for c in 0..channels {
+                let a = s0[i0 + c] * t.w0 + s0[i1 + c] * t.w1;
+                let b = s1[i0 + c] * t.w0 + s1[i1 + c] * t.w1;
+                dst[x * channels + c] = a * b0 + b * b1;
+            }
+        }
+    }
+}
+
+/// Builds level `level` of `src` into `out` (`level.width × level.height` values), using the
+/// full-resolution buffers `hbuf` (row pass) and `vbuf` (column pass). At level 0 the column
+/// pass writes `out` directly.
+pub(crate) fn build_level(
+    src: GrayView<'_>,
+    level: &Level,
+    hbuf: &mut [f32],
+    vbuf: &mut [f32],
+    out: &mut [f32],
+    scratch: &mut [Scratch],
+) {
+    let (w, h) = (src.width(), src.height());
+    let k = &level.blur[..];
+    par_rows(hbuf, w, h, scratch, 8, |rows: Range<usize>, dst, s| {
+        for (i, y) in rows.enumerate() {
+            if level.row_pass[y] {
+                blur_row(src.row(y), k, &mut s.f, &mut dst[i * w..(i + 1) * w]);
+            }
+        }
+    });
+    let hbuf = &*hbuf;
+    let col_pass = |rows: Range<usize>, dst: &mut [f32], _s: &mut Scratch| {
+        for (i, y) in rows.enumerate() {
+            if level.col_pass[y] {
+                blur_col(hbuf, w, h, y, k, &mut dst[i * w..(i + 1) * w]);
+            }
+        }
+    };
+    if level.width == w && level.height == h {
+        par_rows(out, w, h, scratch, 8, col_pass);
+        return;
+    }
+    par_rows(vbuf, w, h, scratch, 8, col_pass);
+    let vbuf = &*vbuf;
+    let lw = level.width;
+    par_rows(out, lw, level.height, scratch, 8, |rows, dst, _s| {
+        for (i, y) in rows.enumerate() {
+            let t = level.down_y[y];
+            let s0 = &vbuf[t.i0 as usize * w..(t.i0 as usize + 1) * w];
+            let s1 = &vbuf[t.i1 as usize * w..(t.i1 as usize + 1) * w];
+            resize_row(
+                s0,
+                s1,
+                t.w0,
+                t.w1,
+                &level.down_x,
+                1,
+                &mut dst[i * lw..(i + 1) * lw],
+            );
+        }
+    });
+}
+
+/// Upsamples the coarser flow `src` (`sw × sh`, interleaved u, v) to `level` and multiplies it
+/// by `gain` (= 1/pyr_scale), as OpenCV's `resize(…, INTER_LINEAR)` then `flow *= 1/pyr_scale`.
+pub(crate) fn upsample_flow(
+    src: &[f32],
+    sw: usize,
+    level: &Level,
+    gain: f32,
+    dst: &mut [f32],
+    scratch: &mut [Scratch],
+) {
+    let lw = level.width;
+    par_rows(dst, 2 * lw, level.height, scratch, 8, |rows, out, _s| {
+        for (i, y) in rows.enumerate() {
+            let t = level.up_y[y];
+            let s0 = &src[2 * t.i0 as usize * sw..2 * (t.i0 as usize + 1) * sw];
+            let s1 = &src[2 * t.i1 as usize * sw..2 * (t.i1 as usize + 1) * sw];
+            let row = &mut out[2 * i * lw..2 * (i + 1) * lw];
+            resize_row(s0, s1, t.w0, t.w1, &level.up_x, 2, row);
+            row.iter_mut().for_each(|v| *v *= gain);
+        }
+    });
+}
+
+/// One entry of an area-resampling table: destination index, source index, weight.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct AreaTap {
+    pub d: u32,
+    pub s: u32,
+    pub w: f32,
+}
+
+/// OpenCV's `INTER_AREA` table for shrinking `src` samples to `dst` (dst ≤ src): every source
+/// sample overlapping the destination cell `[d·S, (d+1)·S)`, S = src/dst, weighted by its
+/// overlap divided by the cell width; slivers ≤ 10⁻³ are dropped.
+pub(crate) fn area_taps(src: usize, dst: usize) -> Vec<AreaTap> {
+    let scale = src as f64 / dst as f64;
+    let mut out = Vec::new();
+    for d in 0..dst {
+        let f1 = d as f64 * scale;
+        let f2 = f1 + scale;
+        let cell = scale.min(src as f64 - f1);
+        let s2 = (f2.floor() as usize).min(src - 1);
+        let s1 = (f1.ceil() as usize).min(s2);
+        if s1 as f64 - f1 > 1e-3 {
+            out.push(AreaTap {
+                d: d as u32,
+                s: (s1 - 1) as u32,
+                w: ((s1 as f64 - f1) / cell) as f32,
+            });
+        }
+        for s in s1..s2 {
+            out.push(AreaTap {
+                d: d as u32,
+                s: s as u32,
+                w: (1.0 / cell) as f32,
+            });
+        }
+        if f2 - s2 as f64 > 1e-3 {
+            out.push(AreaTap {
+                d: d as u32,
+                s: s2 as u32,
+                w: ((f2 - s2 as f64).min(1.0).min(cell) / cell) as f32,
+            });
+        }
+    }
+    out
+}
+
+/// Area-resamples the 2-channel field `src` (`sw` wide) to `dw × dh` with the tables `xt`, `yt`
+/// (from [`area_taps`]) and multiplies it by `gain`; `row` is scratch of `2 dw` values.
+pub(crate) fn area_resize_flow(
+    src: &[f32],
+    sw: usize,
+    xt: &[AreaTap],
+    yt: &[AreaTap],
+    dw: usize,
+    gain: f32,
+    row: &mut [f32],
+    dst: &mut [f32],
+) {
+    dst[..2 * dw * (yt.last().map_or(0, |t| t.d as usize + 1))].fill(0.0);
+    let row = &mut row[..2 * dw];
+    for ty in yt {
+        row.fill(0.0);
+        let s = &src[2 * ty.s as usize * sw..];
+        for tx in xt {
+            let (d, si) = (2 * tx.d as usize, 2 * tx.s as usize);
+            row[d] += s[si] * tx.w;
+            row[d + 1] += s[si + 1] * tx.w;
+        }
+        let out = &mut dst[2 * ty.d as usize * dw..2 * (ty.d as usize + 1) * dw];
+        for (o, &v) in out.iter_mut().zip(row.iter()) {
+            *o += v * ty.w;
+        }
+    }
+    dst.iter_mut().for_each(|v| *v *= gain);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn levels_follow_opencv() {
+        // 320×240: scales 1, ½, ¼ (⅛ would give a 30-px side).
+        assert_eq!(effective_levels(320, 240, 0.5, 3), 2);
+        assert_eq!(effective_levels(640, 480, 0.5, 3), 3);
+        assert_eq!(effective_levels(32, 32, 0.5, 3), 0);
+        let lv = plan_levels(640, 480, 0.5, 3);
+        let sizes: Vec<_> = lv
+            .iter()
+            .map(|l| (l.width, l.height, l.blur.len()))
+            .collect();
+        // Kernel taps: 3 (fixed), 3 (σ ½), 9 (σ 1.5), 19 (σ 3.5).
+        assert_eq!(
+            sizes,
+            vec![(640, 480, 2), (320, 240, 2), (160, 120, 5), (80, 60, 10)]
+        );
+        assert_eq!(lv[0].blur, vec![0.5, 0.25]);
+    }
+
+    #[test]
+    fn gaussian_kernel_is_normalised() {
+        for (n, s) in [(3, 0.5), (9, 1.5), (19, 3.5)] {
+            let k = gaussian_half_kernel(n, s);
+            let sum: f64 = k[0] as f64 + 2.0 * k[1..].iter().map(|&v| v as f64).sum::<f64>();
+            assert!((sum - 1.0).abs() < 1e-6);
+            assert!(k.windows(2).all(|p| p[0] > p[1]));
+        }
+    }
+
+    #[test]
+    fn reflect_and_border() {
+        assert_eq!(reflect101(-1, 5), 1);
+        assert_eq!(reflect101(-2, 5), 2);
+        assert_eq!(reflect101(5, 5), 3);
+        assert_eq!(reflect101(6, 5), 2);
+        assert_eq!(reflect101(3, 1), 0);
+        assert_eq!(border_weight(0, 40), 0.14);
+        assert_eq!(border_weight(39, 40), 0.14);
+        assert_eq!(border_weight(4, 40), 0.4472);
+        assert_eq!(border_weight(5, 40), 1.0);
+    }
+
+    #[test]
+    fn linear_taps_match_opencv_positions() {
+        // Halving: sample at 2d + ½.
+        let t = linear_taps(8, 4, true);
+        assert_eq!((t[1].i0, t[1].i1, t[1].w1), (2, 3, 0.5));
+        // Doubling: first sample clamps to 0 horizontally, keeps weights vertically.
+        let t = linear_taps(4, 8, true);
+        assert_eq!((t[0].i0, t[0].w0, t[0].w1), (0, 1.0, 0.0));
+        assert_eq!((t[7].i0, t[7].w0), (3, 1.0));
+        let t = linear_taps(4, 8, false);
+        assert_eq!((t[0].i0, t[0].i1, t[0].w1), (0, 0, 0.75));
+    }
+
+    #[test]
+    fn area_taps_average_blocks() {
+        let t = area_taps(8, 2);
+        assert_eq!(t.len(), 8);
+        assert!(t.iter().all(|a| (a.w - 0.25).abs() < 1e-7));
+        let t = area_taps(5, 2);
+        let total: f32 = t.iter().filter(|a| a.d == 0).map(|a| a.w).sum();
+        assert!((total - 1.0).abs() < 1e-6);
+    }
+}

@@ -1,0 +1,4 @@
+//! Retinal slip (placeholder, replaced below).
+pub struct SlipConfig;
+pub struct SlipEstimate;
+pub struct SlipEstimator;
