@@ -15,14 +15,17 @@ pub(crate) struct Scratch {
     pub f: Vec<f32>,
     /// Double-precision scratch.
     pub d: Vec<f64>,
+    /// Ring buffers of matrix rows (see `solver`).
+    pub ring: Vec<f32>,
 }
 
 impl Scratch {
-    /// Scratch with `nf` f32 and `nd` f64 values.
-    pub fn new(nf: usize, nd: usize) -> Self {
+    /// Scratch with `nf` f32, `nd` f64 and `nr` ring values.
+    pub fn new(nf: usize, nd: usize, nr: usize) -> Self {
         Scratch {
             f: vec![0.0; nf],
             d: vec![0.0; nd],
+            ring: vec![0.0; nr],
         }
     }
 }
@@ -57,37 +60,6 @@ pub(crate) fn par_rows<T, F>(
         .for_each(|(b, (chunk, s))| {
             let y0 = b * per;
             f(y0..y0 + chunk.len() / row_len, chunk, s)
-        });
-}
-
-/// Like [`par_rows`] with two outputs cut into the same bands (rows of `len_a` and `len_b`).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn par_rows2<A, B, F>(
-    out_a: &mut [A],
-    len_a: usize,
-    out_b: &mut [B],
-    len_b: usize,
-    rows: usize,
-    scratch: &mut [Scratch],
-    min_rows: usize,
-    f: F,
-) where
-    A: Send,
-    B: Send,
-    F: Fn(Range<usize>, &mut [A], &mut [B], &mut Scratch) + Sync + Send,
-{
-    if rows == 0 || len_a == 0 || len_b == 0 {
-        return;
-    }
-    let per = rows_per_band(rows, scratch.len(), min_rows);
-    out_a[..rows * len_a]
-        .par_chunks_mut(per * len_a)
-        .zip(out_b[..rows * len_b].par_chunks_mut(per * len_b))
-        .zip(scratch.par_iter_mut())
-        .enumerate()
-        .for_each(|(b, ((ca, cb), s))| {
-            let y0 = b * per;
-            f(y0..y0 + ca.len() / len_a, ca, cb, s)
         });
 }
 

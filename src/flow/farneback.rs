@@ -7,19 +7,18 @@
 //! 3. start from the upsampled coarser flow (×1/pyr_scale), or zero / the initial flow at the
 //!    coarsest level; compute the matrices ([`super::matrices`]);
 //! 4. `iterations` times: window-average the matrices and solve for the flow, then recompute the
-//!    matrices from the new flow ([`super::window`]).
+//!    matrices from the new flow ([`super::window`]), as a row pipeline ([`super::solver`]).
 //!
 //! Every stage is row-parallel (rayon) over bands with preallocated scratch.
 
-use super::bands::{par_rows, Scratch};
+use super::bands::Scratch;
 use super::error::invalid;
-use super::matrices::{update_row, M_CHANNELS};
-use super::poly_exp::{expand, PolyBasis, CHANNELS};
+use super::poly_exp::{expand, Layout, PolyBasis, CHANNELS};
 use super::pyramid::{
-    area_resize_flow, area_taps, border_weight, build_level, plan_levels, upsample_flow, AreaTap,
-    Level, MIN_SIDE,
+    area_resize_flow, area_taps, build_level, plan_levels, upsample_flow, AreaTap, Level, MIN_SIDE,
 };
-use super::window::{solve_band, UpdateInputs, WindowKernel};
+use super::solver::{self, solve_level, LevelInputs};
+use super::window::WindowKernel;
 use super::{FlowError, FlowField, GrayView};
 
 /// The averaging window of the solve (OpenCV's `OPTFLOW_FARNEBACK_GAUSSIAN` flag).
@@ -148,8 +147,8 @@ struct Workspace {
     levels: Vec<Level>,
     img: [Vec<f32>; 2],
     r: [Vec<f32>; 2],
-    m: [Vec<f32>; 2],
-    flows: [Vec<f32>; 2],
+    init: Vec<f32>,
+    coarse: Vec<f32>,
     hbuf: Vec<f32>,
     vbuf: Vec<f32>,
     scratch: Vec<Scratch>,
@@ -258,7 +257,7 @@ impl Workspace {
         let levels = plan_levels(w, h, p.pyr_scale, p.levels);
         let n = w * h;
         let max_r = levels.iter().map(|l| l.blur.len()).max().unwrap_or(1);
-        let (wf, wd) = window.scratch_len(w);
+        let (nr, wf, wd) = solver::scratch_len(window, w);
         let nf = (w + 2 * max_r).max(basis.scratch_len(w)).max(wf);
         let bands = 4 * rayon::current_num_threads().max(1);
         let top = levels.last().expect("at least one level");
@@ -273,11 +272,11 @@ impl Workspace {
             height: h,
             img: [vec![0.0; n], vec![0.0; n]],
             r: [vec![0.0; CHANNELS * n], vec![0.0; CHANNELS * n]],
-            m: [vec![0.0; M_CHANNELS * n], vec![0.0; M_CHANNELS * n]],
-            flows: [vec![0.0; 2 * n], vec![0.0; 2 * n]],
+            init: vec![0.0; 2 * n],
+            coarse: vec![0.0; 2 * n],
             hbuf: vec![0.0; n],
             vbuf: vec![0.0; n],
-            scratch: (0..bands).map(|_| Scratch::new(nf, wd)).collect(),
+            scratch: (0..bands).map(|_| Scratch::new(nf, wd, nr)).collect(),
             levels,
             area_x,
             area_y,
@@ -299,8 +298,8 @@ fn run(
         levels,
         img,
         r,
-        m,
-        flows,
+        init,
+        coarse,
         hbuf,
         vbuf,
         scratch,
@@ -311,100 +310,62 @@ fn run(
         ..
     } = ws;
     let top = levels.len() - 1;
-    let [flow_a, flow_b] = flows;
     for k in (0..=top).rev() {
         let level = &levels[k];
         let (lw, lh) = (level.width, level.height);
         let n = lw * lh;
-        if k == top && p.use_initial_flow && k > 0 {
+        let init = &mut init[..2 * n];
+        // The starting flow of this level.
+        if k < top {
+            let cw = levels[k + 1].width;
+            upsample_flow(coarse, cw, level, (1.0 / p.pyr_scale) as f32, init, scratch);
+        } else if !p.use_initial_flow {
+            init.fill(0.0);
+        } else if k > 0 {
             // OPTFLOW_USE_INITIAL_FLOW: area-resample the given flow to the coarsest level.
-            let dst = if k % 2 == 0 {
-                &mut flow_a[..]
-            } else {
-                &mut flow_b[..]
-            };
+            let scale = level.scale as f32;
             area_resize_flow(
                 out.data(),
                 *width,
                 area_x,
                 area_y,
                 lw,
-                level.scale as f32,
+                scale,
                 area_row,
-                dst,
+                init,
             );
-        }
-        // The flow of this level; level k+1's flow is in the other buffer.
-        let (cur, coarser): (&mut [f32], &[f32]) = match (k, k % 2) {
-            (0, _) => (out.data_mut(), &flow_b[..]),
-            (_, 0) => (&mut flow_a[..2 * n], &flow_b[..]),
-            _ => (&mut flow_b[..2 * n], &flow_a[..]),
-        };
-        if k == top {
-            if !p.use_initial_flow {
-                cur.fill(0.0);
-            }
-            // Otherwise the initial flow is in `cur` already (resampled above, or `out` at k = 0).
         } else {
-            let cw = levels[k + 1].width;
-            upsample_flow(coarser, cw, level, (1.0 / p.pyr_scale) as f32, cur, scratch);
+            init.copy_from_slice(out.data());
         }
-        for (i, frame) in [prev, next].into_iter().enumerate() {
+        for (i, (frame, layout)) in [(prev, Layout::RowPlanar), (next, Layout::Interleaved)]
+            .into_iter()
+            .enumerate()
+        {
             build_level(frame, level, hbuf, vbuf, &mut img[i][..n], scratch);
+            let len = layout.row_len(lw) * lh;
             expand(
                 &img[i][..n],
                 lw,
                 lh,
                 basis,
-                &mut r[i][..CHANNELS * n],
+                layout,
+                &mut r[i][..len],
                 scratch,
             );
         }
-        let [r0, r1] = &*r;
-        let (r0, r1) = (&r0[..CHANNELS * n], &r1[..CHANNELS * n]);
-        let [ma, mb] = m;
-        let (mut ma, mut mb) = (&mut ma[..M_CHANNELS * n], &mut mb[..M_CHANNELS * n]);
-        {
-            let cur = &*cur;
-            par_rows(ma, M_CHANNELS * lw, lh, scratch, 8, |rows, dst, _s| {
-                for (i, y) in rows.enumerate() {
-                    update_row(
-                        y,
-                        lw,
-                        lh,
-                        &cur[2 * y * lw..2 * (y + 1) * lw],
-                        &r0[y * CHANNELS * lw..(y + 1) * CHANNELS * lw],
-                        r1,
-                        &level.border_x,
-                        border_weight(y, lh),
-                        &mut dst[i * M_CHANNELS * lw..(i + 1) * M_CHANNELS * lw],
-                    );
-                }
-            });
-        }
-        let inputs = UpdateInputs {
-            r0,
-            r1,
+        let inputs = LevelInputs {
+            w: lw,
+            h: lh,
+            r0: &r[0][..CHANNELS * n],
+            r1: &r[1][..CHANNELS * n],
             border_x: &level.border_x,
         };
-        for it in 0..p.iterations {
-            let last = it + 1 == p.iterations;
-            let mat: &[f32] = ma;
-            let upd = (!last).then_some(&inputs);
-            super::bands::par_rows2(
-                cur,
-                2 * lw,
-                mb,
-                M_CHANNELS * lw,
-                lh,
-                scratch,
-                16,
-                |rows, f, mo, s| {
-                    solve_band(window, rows, lw, lh, mat, f, mo, upd, s);
-                },
-            );
-            std::mem::swap(&mut ma, &mut mb);
-        }
+        let dst = if k == 0 {
+            out.data_mut()
+        } else {
+            &mut coarse[..2 * n]
+        };
+        solve_level(window, p.iterations as usize, &inputs, init, dst, scratch);
     }
 }
 

@@ -4,80 +4,308 @@
 //! With the expansions of both frames, `A = (A₁(x) + A₂(x + d))/2` and
 //! `Δb = −(b₂(x + d) − b₁(x))/2 + A d` (Farnebäck 2003, eqs. 6–7, with the current displacement
 //! d sampled bilinearly in the second frame), every pixel contributes `AᵀA` and `AᵀΔb` — three
-//! distinct entries of the symmetric 2×2 matrix G and the two of h, stored as
+//! distinct entries of the symmetric 2×2 matrix G and the two of h, stored row-planar as
 //! `[G₁₁, G₁₂, G₂₂, h₁, h₂]`. A displaced sample is used only when its bilinear cell lies inside
 //! the frame (otherwise A₁ alone and Δb = A d); the 5 pixels nearest each edge are attenuated
 //! by OpenCV's weights.
+//!
+//! This is the hottest loop of the algorithm (a data-dependent bilinear gather of 5 channels
+//! per pixel) and the one loop LLVM cannot vectorize by itself, so it has an explicit AVX2
+//! version ([`avx2`]) next to the portable one; both evaluate the same operations in the same
+//! order (no fused multiply-add) and give bit-identical results (tested below).
 
 use super::poly_exp::CHANNELS;
-use super::simd::kernel;
 
 /// Values per pixel of the matrix field.
 pub(crate) const M_CHANNELS: usize = 5;
 
-kernel! {
-    /// Matrix entries of row `y` from that row's flow (`2 w` values), the expansion row of the
-    /// first frame and the whole expansion of the second; `border_x` are the column weights and
-    /// `border_y` this row's weight.
-    pub(crate) fn update_row(
-        y: usize,
-        w: usize,
-        h: usize,
-        flow: &[f32],
-        r0: &[f32],
-        r1: &[f32],
-        border_x: &[f32],
-        border_y: f32,
-        m: &mut [f32],
-    ) {
-        let step = CHANNELS * w;
-        let (xmax, ymax) = ((w - 1) as f32, (h - 1) as f32);
-        let yf = y as f32;
-        for x in 0..w {
-            let (dx, dy) = (flow[2 * x], flow[2 * x + 1]);
-            let fx = x as f32 + dx;
-            let fy = yf + dy;
-            let (x1, y1) = (fx.floor(), fy.floor());
-            let p0 = &r0[CHANNELS * x..CHANNELS * x + CHANNELS];
-            let (mut r2, mut r3, r4, r5, r6);
-            // Written as `0 <= x1 < w−1` in floating point so that NaN falls outside.
-            if x1 >= 0.0 && x1 < xmax && y1 >= 0.0 && y1 < ymax {
-                let (ax, ay) = (fx - x1, fy - y1);
-                let a00 = (1.0 - ax) * (1.0 - ay);
-                let a01 = ax * (1.0 - ay);
-                let a10 = (1.0 - ax) * ay;
-                let a11 = ax * ay;
-                let base = y1 as usize * step + x1 as usize * CHANNELS;
-                let p = &r1[base..base + 2 * CHANNELS];
-                let q = &r1[base + step..base + step + 2 * CHANNELS];
-                let mut s = [0f32; CHANNELS];
-                for c in 0..CHANNELS {
-                    s[c] = a00 * p[c] + a01 * p[CHANNELS + c] + a10 * q[c] + a11 * q[CHANNELS + c];
-                }
-                r2 = s[0];
-                r3 = s[1];
-                r4 = (p0[2] + s[2]) * 0.5;
-                r5 = (p0[3] + s[3]) * 0.5;
-                r6 = (p0[4] + s[4]) * 0.25;
-            } else {
-                r2 = 0.0;
-                r3 = 0.0;
-                r4 = p0[2];
-                r5 = p0[3];
-                r6 = p0[4] * 0.5;
+/// The inputs of one row's update.
+#[derive(Clone, Copy)]
+pub(crate) struct RowInputs<'a> {
+    /// Row index.
+    pub y: usize,
+    /// Level width.
+    pub w: usize,
+    /// Level height.
+    pub h: usize,
+    /// The row's flow, `2 w` interleaved values.
+    pub flow: &'a [f32],
+    /// The first expansion's row (row-planar, `5 w`).
+    pub r0: &'a [f32],
+    /// The whole second expansion (interleaved, 5 values per pixel).
+    pub r1: &'a [f32],
+    /// Border weight per column.
+    pub border_x: &'a [f32],
+    /// Border weight of this row.
+    pub border_y: f32,
+}
+
+/// Matrix entries of one row into `m` (row-planar, `5 w` values).
+pub(crate) fn update_row(inp: &RowInputs<'_>, m: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if super::simd::wide_enabled() && avx2::fits(inp) {
+        // SAFETY: `wide_enabled()` has checked that the CPU supports AVX2; `fits` has checked
+        // the buffer sizes that `avx2::update_row` relies on (see its documentation).
+        let done = unsafe { avx2::update_row(inp, m) };
+        update_scalar(inp, done, m);
+        return;
+    }
+    update_scalar(inp, 0, m);
+}
+
+/// The portable update of pixels `x0..w` of the row.
+fn update_scalar(inp: &RowInputs<'_>, x0: usize, m: &mut [f32]) {
+    let (w, h) = (inp.w, inp.h);
+    let step = CHANNELS * w;
+    let (xmax, ymax) = ((w - 1) as f32, (h - 1) as f32);
+    let yf = inp.y as f32;
+    let p = |c: usize, x: usize| inp.r0[c * w + x];
+    for x in x0..w {
+        let (dx, dy) = (inp.flow[2 * x], inp.flow[2 * x + 1]);
+        let fx = x as f32 + dx;
+        let fy = yf + dy;
+        let (x1, y1) = (fx.floor(), fy.floor());
+        let (mut r2, mut r3, r4, r5, r6);
+        // Written as `0 <= x1 < w−1` in floating point so that NaN falls outside.
+        if x1 >= 0.0 && x1 < xmax && y1 >= 0.0 && y1 < ymax {
+            let (ax, ay) = (fx - x1, fy - y1);
+            let a00 = (1.0 - ax) * (1.0 - ay);
+            let a01 = ax * (1.0 - ay);
+            let a10 = (1.0 - ax) * ay;
+            let a11 = ax * ay;
+            let base = y1 as usize * step + x1 as usize * CHANNELS;
+            let s = |c: usize| {
+                let q = &inp.r1[base + c..];
+                a00 * q[0] + a01 * q[CHANNELS] + a10 * q[step] + a11 * q[step + CHANNELS]
+            };
+            r2 = s(0);
+            r3 = s(1);
+            r4 = (p(2, x) + s(2)) * 0.5;
+            r5 = (p(3, x) + s(3)) * 0.5;
+            r6 = (p(4, x) + s(4)) * 0.25;
+        } else {
+            r2 = 0.0;
+            r3 = 0.0;
+            r4 = p(2, x);
+            r5 = p(3, x);
+            r6 = p(4, x) * 0.5;
+        }
+        r2 = (p(0, x) - r2) * 0.5;
+        r3 = (p(1, x) - r3) * 0.5;
+        r2 += r4 * dy + r6 * dx;
+        r3 += r6 * dy + r5 * dx;
+        let scale = inp.border_x[x] * inp.border_y;
+        let (r2, r3, r4, r5, r6) = (r2 * scale, r3 * scale, r4 * scale, r5 * scale, r6 * scale);
+        m[x] = r4 * r4 + r6 * r6;
+        m[w + x] = (r4 + r5) * r6;
+        m[2 * w + x] = r5 * r5 + r6 * r6;
+        m[3 * w + x] = r4 * r2 + r6 * r3;
+        m[4 * w + x] = r6 * r2 + r5 * r3;
+    }
+}
+
+/// The AVX2 update, 8 pixels at a time with hardware gathers.
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod avx2 {
+    use super::{RowInputs, CHANNELS, M_CHANNELS};
+    use std::arch::x86_64::*;
+
+    /// Whether the buffers have the sizes [`update_row`] requires and every gather index fits
+    /// in an `i32`.
+    pub fn fits(inp: &RowInputs<'_>) -> bool {
+        let (w, h) = (inp.w, inp.h);
+        w >= 2
+            && h >= 2
+            && inp.y < h
+            && inp.flow.len() >= 2 * w
+            && inp.r0.len() >= CHANNELS * w
+            && inp.border_x.len() >= w
+            && inp.r1.len() >= CHANNELS * w * h
+            && CHANNELS * w * h < i32::MAX as usize
+    }
+
+    /// Updates pixels `0..8⌊w/8⌋` of the row into `m` (row-planar, `5 w` values) and returns
+    /// how many were done; the caller finishes the row with the portable code.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and [`fits`] must hold for `inp`; `m` must hold `5 w` values
+    /// (checked). Every gathered index is either 0 (masked lanes) or that of a bilinear cell
+    /// whose four corners lie inside the frame (`0 ≤ x₁ < w − 1`, `0 ≤ y₁ < h − 1`), hence inside
+    /// `r1`; all other accesses are plain loads and stores within the checked lengths.
+    #[target_feature(enable = "avx2")]
+    pub unsafe fn update_row(inp: &RowInputs<'_>, m: &mut [f32]) -> usize {
+        let (w, h) = (inp.w, inp.h);
+        assert!(m.len() >= M_CHANNELS * w);
+        let n8 = w / 8 * 8;
+        let step = (CHANNELS * w) as i32;
+        let r1 = inp.r1.as_ptr();
+        let r0 = inp.r0.as_ptr();
+        let flow = inp.flow.as_ptr();
+        let out = m.as_mut_ptr();
+        let xmax = _mm256_set1_ps((w - 1) as f32);
+        let ymax = _mm256_set1_ps((h - 1) as f32);
+        let zero = _mm256_setzero_ps();
+        let one = _mm256_set1_ps(1.0);
+        let half = _mm256_set1_ps(0.5);
+        let quarter = _mm256_set1_ps(0.25);
+        let yv = _mm256_set1_ps(inp.y as f32);
+        let lane = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
+        let by = _mm256_set1_ps(inp.border_y);
+        let stepv = _mm256_set1_epi32(step);
+        let five = _mm256_set1_epi32(CHANNELS as i32);
+        // De-interleaves (u, v) pairs: even lanes then odd lanes of each 128-bit half.
+        let perm = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
+        let mut x = 0;
+        while x < n8 {
+            let f0 = _mm256_permutevar8x32_ps(_mm256_loadu_ps(flow.add(2 * x)), perm);
+            let f1 = _mm256_permutevar8x32_ps(_mm256_loadu_ps(flow.add(2 * x + 8)), perm);
+            let dx = _mm256_permute2f128_ps::<0x20>(f0, f1);
+            let dy = _mm256_permute2f128_ps::<0x31>(f0, f1);
+            let fx = _mm256_add_ps(_mm256_add_ps(_mm256_set1_ps(x as f32), lane), dx);
+            let fy = _mm256_add_ps(yv, dy);
+            let x1 = _mm256_floor_ps(fx);
+            let y1 = _mm256_floor_ps(fy);
+            let inside = _mm256_and_ps(
+                _mm256_and_ps(
+                    _mm256_cmp_ps::<_CMP_GE_OQ>(x1, zero),
+                    _mm256_cmp_ps::<_CMP_LT_OQ>(x1, xmax),
+                ),
+                _mm256_and_ps(
+                    _mm256_cmp_ps::<_CMP_GE_OQ>(y1, zero),
+                    _mm256_cmp_ps::<_CMP_LT_OQ>(y1, ymax),
+                ),
+            );
+            let ax = _mm256_sub_ps(fx, x1);
+            let ay = _mm256_sub_ps(fy, y1);
+            let bx = _mm256_sub_ps(one, ax);
+            let byy = _mm256_sub_ps(one, ay);
+            let a00 = _mm256_mul_ps(bx, byy);
+            let a01 = _mm256_mul_ps(ax, byy);
+            let a10 = _mm256_mul_ps(bx, ay);
+            let a11 = _mm256_mul_ps(ax, ay);
+            // Masked lanes gather index 0 (always valid).
+            let imask = _mm256_castps_si256(inside);
+            let xi = _mm256_and_si256(_mm256_cvttps_epi32(x1), imask);
+            let yi = _mm256_and_si256(_mm256_cvttps_epi32(y1), imask);
+            let idx = _mm256_add_epi32(_mm256_mullo_epi32(yi, stepv), _mm256_mullo_epi32(xi, five));
+            let sample = |c: usize| {
+                let p = r1.add(c);
+                let v00 = _mm256_i32gather_ps::<4>(p, idx);
+                let v01 = _mm256_i32gather_ps::<4>(p.add(CHANNELS), idx);
+                let v10 = _mm256_i32gather_ps::<4>(p.add(step as usize), idx);
+                let v11 = _mm256_i32gather_ps::<4>(p.add(step as usize + CHANNELS), idx);
+                let t = _mm256_add_ps(_mm256_mul_ps(a00, v00), _mm256_mul_ps(a01, v01));
+                let t = _mm256_add_ps(t, _mm256_mul_ps(a10, v10));
+                _mm256_add_ps(t, _mm256_mul_ps(a11, v11))
+            };
+            let p = |c: usize| _mm256_loadu_ps(r0.add(c * w + x));
+            let (p0, p1, p2, p3, p4) = (p(0), p(1), p(2), p(3), p(4));
+            let s0 = _mm256_and_ps(sample(0), inside);
+            let s1 = _mm256_and_ps(sample(1), inside);
+            let r4 = _mm256_blendv_ps(
+                p2,
+                _mm256_mul_ps(_mm256_add_ps(p2, sample(2)), half),
+                inside,
+            );
+            let r5 = _mm256_blendv_ps(
+                p3,
+                _mm256_mul_ps(_mm256_add_ps(p3, sample(3)), half),
+                inside,
+            );
+            let r6 = _mm256_blendv_ps(
+                _mm256_mul_ps(p4, half),
+                _mm256_mul_ps(_mm256_add_ps(p4, sample(4)), quarter),
+                inside,
+            );
+            let r2 = _mm256_mul_ps(_mm256_sub_ps(p0, s0), half);
+            let r3 = _mm256_mul_ps(_mm256_sub_ps(p1, s1), half);
+            let r2 = _mm256_add_ps(
+                r2,
+                _mm256_add_ps(_mm256_mul_ps(r4, dy), _mm256_mul_ps(r6, dx)),
+            );
+            let r3 = _mm256_add_ps(
+                r3,
+                _mm256_add_ps(_mm256_mul_ps(r6, dy), _mm256_mul_ps(r5, dx)),
+            );
+            let scale = _mm256_mul_ps(_mm256_loadu_ps(inp.border_x.as_ptr().add(x)), by);
+            let (r2, r3) = (_mm256_mul_ps(r2, scale), _mm256_mul_ps(r3, scale));
+            let (r4, r5, r6) = (
+                _mm256_mul_ps(r4, scale),
+                _mm256_mul_ps(r5, scale),
+                _mm256_mul_ps(r6, scale),
+            );
+            let store = |c: usize, v: __m256| _mm256_storeu_ps(out.add(c * w + x), v);
+            store(
+                0,
+                _mm256_add_ps(_mm256_mul_ps(r4, r4), _mm256_mul_ps(r6, r6)),
+            );
+            store(1, _mm256_mul_ps(_mm256_add_ps(r4, r5), r6));
+            store(
+                2,
+                _mm256_add_ps(_mm256_mul_ps(r5, r5), _mm256_mul_ps(r6, r6)),
+            );
+            store(
+                3,
+                _mm256_add_ps(_mm256_mul_ps(r4, r2), _mm256_mul_ps(r6, r3)),
+            );
+            store(
+                4,
+                _mm256_add_ps(_mm256_mul_ps(r6, r2), _mm256_mul_ps(r5, r3)),
+            );
+            x += 8;
+        }
+        n8
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A deterministic pseudo-random sequence in [−1, 1).
+    fn noise(seed: u64) -> impl FnMut() -> f32 {
+        let mut s = seed;
+        move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+        }
+    }
+
+    /// The AVX2 and portable updates agree bit for bit, including displaced samples outside the
+    /// frame, NaN flow and a row width that is not a multiple of 8.
+    #[test]
+    fn avx2_matches_portable_bit_for_bit() {
+        let (w, h) = (45usize, 33usize);
+        let mut rnd = noise(7);
+        let r1: Vec<f32> = (0..CHANNELS * w * h).map(|_| rnd() * 50.0).collect();
+        let r0: Vec<f32> = (0..CHANNELS * w).map(|_| rnd() * 50.0).collect();
+        let border_x: Vec<f32> = (0..w)
+            .map(|x| super::super::pyramid::border_weight(x, w))
+            .collect();
+        for y in [0usize, 1, 16, 31, 32] {
+            let mut flow: Vec<f32> = (0..2 * w).map(|_| rnd() * 6.0).collect();
+            flow[4] = f32::NAN;
+            flow[11] = 1e9;
+            flow[20] = -40.0;
+            let inp = RowInputs {
+                y,
+                w,
+                h,
+                flow: &flow,
+                r0: &r0,
+                r1: &r1,
+                border_x: &border_x,
+                border_y: super::super::pyramid::border_weight(y, h),
+            };
+            let mut portable = vec![0f32; M_CHANNELS * w];
+            update_scalar(&inp, 0, &mut portable);
+            let mut fast = vec![0f32; M_CHANNELS * w];
+            update_row(&inp, &mut fast);
+            for (i, (a, b)) in portable.iter().zip(&fast).enumerate() {
+                assert_eq!(a.to_bits(), b.to_bits(), "row {y} value {i}: {a} vs {b}");
             }
-            r2 = (p0[0] - r2) * 0.5;
-            r3 = (p0[1] - r3) * 0.5;
-            r2 += r4 * dy + r6 * dx;
-            r3 += r6 * dy + r5 * dx;
-            let scale = border_x[x] * border_y;
-            let (r2, r3, r4, r5, r6) = (r2 * scale, r3 * scale, r4 * scale, r5 * scale, r6 * scale);
-            let o = &mut m[M_CHANNELS * x..M_CHANNELS * x + M_CHANNELS];
-            o[0] = r4 * r4 + r6 * r6;
-            o[1] = (r4 + r5) * r6;
-            o[2] = r5 * r5 + r6 * r6;
-            o[3] = r4 * r2 + r6 * r3;
-            o[4] = r6 * r2 + r5 * r3;
         }
     }
 }

@@ -18,6 +18,7 @@ mod poly_exp;
 mod pyramid;
 pub(crate) mod simd;
 mod slip;
+mod solver;
 mod window;
 
 pub use error::FlowError;

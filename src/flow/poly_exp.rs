@@ -6,7 +6,9 @@
 //! and y²·f over the 2n + 1 rows (rows clamped at the edges), then a row pass combines them
 //! into the six moments, which the inverse of the 6×6 Gram matrix turns into coefficients.
 //! Five values per pixel are stored (r₁ is never needed), in OpenCV's order:
-//! `[r₃ (y), r₂ (x), r₅ (y²), r₄ (x²), r₆ (xy)]`.
+//! `[r₃ (y), r₂ (x), r₅ (y²), r₄ (x²), r₆ (xy)]`, in one of two layouts ([`Layout`]): row-planar
+//! (each image row holds five consecutive channel rows, for the vectorized per-row passes) or
+//! interleaved (five values per pixel, for the bilinear gather in the second frame).
 
 use super::bands::{par_rows, Scratch};
 use super::error::invalid;
@@ -15,6 +17,22 @@ use super::FlowError;
 
 /// Values stored per pixel by the expansion.
 pub(crate) const CHANNELS: usize = 5;
+
+/// Memory layout of an expansion.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Layout {
+    /// Row y, channel c, column x at `(5 y + c) w + x`.
+    RowPlanar,
+    /// Pixel (x, y), channel c at `5 (y w + x) + c`.
+    Interleaved,
+}
+
+impl Layout {
+    /// Values per image row.
+    pub fn row_len(self, w: usize) -> usize {
+        CHANNELS * w
+    }
+}
 
 /// The applicability (Gaussian weights) and the needed entries of the inverse Gram matrix.
 #[derive(Clone, Debug)]
@@ -89,8 +107,8 @@ impl PolyBasis {
 }
 
 kernel! {
-    /// Expansion of row `y` of `src` (`w × h`) into `dst` (`5 w` values).
-    fn expand_row(src: &[f32], w: usize, h: usize, y: usize, basis: &PolyBasis, scratch: &mut [f32], dst: &mut [f32]) {
+    /// Expansion of row `y` of `src` (`w × h`) into the row `dst` in `layout`.
+    fn expand_row(src: &[f32], w: usize, h: usize, y: usize, basis: &PolyBasis, layout: Layout, scratch: &mut [f32], dst: &mut [f32]) {
         let n = basis.n;
         let wp = w + 2 * n;
         let (v0, rest) = scratch.split_at_mut(wp);
@@ -164,26 +182,45 @@ kernel! {
             }
         }
         let [ig11, ig03, ig33, ig55] = basis.ig;
-        for (x, d) in dst[..CHANNELS * w].chunks_exact_mut(CHANNELS).enumerate() {
-            d[0] = b3[x] * ig11;
-            d[1] = b2[x] * ig11;
-            d[2] = b1[x] * ig03 + b5[x] * ig33;
-            d[3] = b1[x] * ig03 + b4[x] * ig33;
-            d[4] = b6[x] * ig55;
+        match layout {
+            Layout::RowPlanar => {
+                let (d0, rest) = dst[..CHANNELS * w].split_at_mut(w);
+                let (d1, rest) = rest.split_at_mut(w);
+                let (d2, rest) = rest.split_at_mut(w);
+                let (d3, d4) = rest.split_at_mut(w);
+                for x in 0..w {
+                    d0[x] = b3[x] * ig11;
+                    d1[x] = b2[x] * ig11;
+                    d2[x] = b1[x] * ig03 + b5[x] * ig33;
+                    d3[x] = b1[x] * ig03 + b4[x] * ig33;
+                    d4[x] = b6[x] * ig55;
+                }
+            }
+            Layout::Interleaved => {
+                for (x, d) in dst[..CHANNELS * w].chunks_exact_mut(CHANNELS).enumerate() {
+                    d[0] = b3[x] * ig11;
+                    d[1] = b2[x] * ig11;
+                    d[2] = b1[x] * ig03 + b5[x] * ig33;
+                    d[3] = b1[x] * ig03 + b4[x] * ig33;
+                    d[4] = b6[x] * ig55;
+                }
+            }
         }
     }
 }
 
-/// Expands the `w × h` image `src` into `dst` (`5 w h` values), row-parallel.
+/// Expands the `w × h` image `src` into `dst` (`layout.row_len(w) · h` values), row-parallel.
 pub(crate) fn expand(
     src: &[f32],
     w: usize,
     h: usize,
     basis: &PolyBasis,
+    layout: Layout,
     dst: &mut [f32],
     scratch: &mut [Scratch],
 ) {
-    par_rows(dst, CHANNELS * w, h, scratch, 8, |rows, out, s| {
+    let len = layout.row_len(w);
+    par_rows(dst, len, h, scratch, 8, |rows, out, s| {
         for (i, y) in rows.enumerate() {
             expand_row(
                 src,
@@ -191,8 +228,9 @@ pub(crate) fn expand(
                 h,
                 y,
                 basis,
+                layout,
                 &mut s.f,
-                &mut out[i * CHANNELS * w..(i + 1) * CHANNELS * w],
+                &mut out[i * len..(i + 1) * len],
             );
         }
     });
@@ -217,15 +255,35 @@ mod tests {
             }
         }
         let basis = PolyBasis::new(5, 1.2).unwrap();
-        let mut out = vec![0f32; CHANNELS * w * h];
         let mut pool: Vec<Scratch> = (0..3)
-            .map(|_| Scratch::new(basis.scratch_len(w), 0))
+            .map(|_| Scratch::new(basis.scratch_len(w), 0, 0))
             .collect();
-        expand(&img, w, h, &basis, &mut out, &mut pool);
-        let p = &out[CHANNELS * (18 * w + 20)..][..CHANNELS];
         let want = [r3, r2, r5, r4, r6];
-        for (got, want) in p.iter().zip(want) {
-            assert!((*got as f64 - want).abs() < 1e-3, "{p:?}");
+        let mut planar = vec![0f32; CHANNELS * w * h];
+        expand(
+            &img,
+            w,
+            h,
+            &basis,
+            Layout::RowPlanar,
+            &mut planar,
+            &mut pool,
+        );
+        let mut inter = vec![0f32; CHANNELS * w * h];
+        expand(
+            &img,
+            w,
+            h,
+            &basis,
+            Layout::Interleaved,
+            &mut inter,
+            &mut pool,
+        );
+        for c in 0..CHANNELS {
+            let a = planar[(CHANNELS * 18 + c) * w + 20];
+            let b = inter[CHANNELS * (18 * w + 20) + c];
+            assert_eq!(a, b);
+            assert!((a as f64 - want[c]).abs() < 1e-3, "channel {c}: {a}");
         }
     }
 

@@ -2,29 +2,16 @@
 //! pixel's displacement is the solution of the 2×2 system `G d = h` (Farnebäck 2003, eq. 12;
 //! OpenCV's `FarnebackUpdateFlow_Blur` and `_GaussianBlur`), with 10⁻³ added to det G.
 //!
-//! Each band of rows is solved independently: the box path keeps a running sum of the 2m + 1
-//! rows in f64 (as OpenCV does) and slides a running sum along each row; the Gaussian path
-//! applies the separable kernel (f32, as OpenCV). Both replicate the edge rows and columns.
-//! When another iteration follows, the new flow row is fed straight into the matrix update of
-//! that row (written to a second matrix buffer), while the row is still in cache.
+//! The box path keeps a running sum of the 2m + 1 rows in f64 (as OpenCV does) and slides a
+//! running sum along each row; the Gaussian path applies the separable kernel (f32, as
+//! OpenCV). Both replicate the edge rows and columns. The matrix rows are row-planar (each
+//! row holds the five channel rows), so every pass runs over contiguous values. The rows come
+//! from a caller-provided function (a ring buffer in [`super::solver`]).
 
-use std::ops::Range;
-
-use super::bands::Scratch;
-use super::matrices::{update_row, M_CHANNELS};
+use super::matrices::M_CHANNELS;
 use super::simd::kernel;
 
 const C: usize = M_CHANNELS;
-
-/// What a band needs to update the matrices after solving a row.
-pub(crate) struct UpdateInputs<'a> {
-    /// Expansion of the first frame.
-    pub r0: &'a [f32],
-    /// Expansion of the second frame.
-    pub r1: &'a [f32],
-    /// Border weights per column.
-    pub border_x: &'a [f32],
-}
 
 /// The averaging window.
 #[derive(Clone, Debug)]
@@ -60,19 +47,11 @@ impl WindowKernel {
         WindowKernel::Gaussian { k }
     }
 
-    fn half(&self) -> usize {
+    /// m: the window covers rows and columns −m ..= m.
+    pub fn half(&self) -> usize {
         match self {
             WindowKernel::Box { m, .. } => *m,
             WindowKernel::Gaussian { k } => k.len() - 1,
-        }
-    }
-
-    /// (f32, f64) scratch values a band needs for rows `width` wide.
-    pub fn scratch_len(&self, width: usize) -> (usize, usize) {
-        let pad = self.half() + 1;
-        match self {
-            WindowKernel::Box { .. } => (0, (width + 2 * pad) * C + C * width),
-            WindowKernel::Gaussian { .. } => ((width + 2 * pad) * C + C * width, 0),
         }
     }
 }
@@ -87,12 +66,22 @@ kernel! {
 }
 
 kernel! {
+    /// `acc[i] += new[i]` in f64.
+    fn add_row(acc: &mut [f64], new: &[f32]) {
+        for (a, &n) in acc.iter_mut().zip(new) {
+            *a += n as f64;
+        }
+    }
+}
+
+kernel! {
     /// Solves `G d = h` for a row of window sums given as five planes `g11 … h2`.
     fn solve_planes(s: &[f64], w: usize, flow: &mut [f32]) {
         let (g11, rest) = s.split_at(w);
         let (g12, rest) = rest.split_at(w);
         let (g22, rest) = rest.split_at(w);
         let (h1, h2) = rest.split_at(w);
+        let h2 = &h2[..w];
         for (x, f) in flow[..2 * w].chunks_exact_mut(2).enumerate() {
             let idet = 1.0 / (g11[x] * g22[x] - g12[x] * g12[x] + 1e-3);
             f[0] = ((g11[x] * h2[x] - g12[x] * h1[x]) * idet) as f32;
@@ -101,132 +90,180 @@ kernel! {
     }
 }
 
-/// Sliding horizontal box sum of the padded row `v` (pixel x at `v[C (x + pad)]`, edges
-/// replicated), scaled, into five planes.
-fn box_rows(v: &[f64], w: usize, m: usize, pad: usize, scale: f64, planes: &mut [f64]) {
-    let mut acc = [0f64; C];
-    let at = |x: usize, c: usize| v[C * x + c];
-    for c in 0..C {
-        // Window of pixel 0: pixels −m ..= m (padded positions pad−m ..= pad+m).
-        acc[c] = (pad - m..=pad + m).map(|x| at(x, c)).sum();
-    }
-    for x in 0..w {
-        if x > 0 {
-            for (c, a) in acc.iter_mut().enumerate() {
-                *a += at(pad + x + m, c) - at(pad + x - m - 1, c);
-            }
-        }
-        for (c, a) in acc.iter().enumerate() {
-            planes[c * w + x] = a * scale;
+kernel! {
+    /// [`solve_planes`] for f32 sums (the Gaussian path), solved in f64 as OpenCV.
+    fn solve_planes_f32(s: &[f32], w: usize, flow: &mut [f32]) {
+        let (g11, rest) = s.split_at(w);
+        let (g12, rest) = rest.split_at(w);
+        let (g22, rest) = rest.split_at(w);
+        let (h1, h2) = rest.split_at(w);
+        let h2 = &h2[..w];
+        for (x, f) in flow[..2 * w].chunks_exact_mut(2).enumerate() {
+            let (g11, g12, g22) = (g11[x] as f64, g12[x] as f64, g22[x] as f64);
+            let (h1, h2) = (h1[x] as f64, h2[x] as f64);
+            let idet = 1.0 / (g11 * g22 - g12 * g12 + 1e-3);
+            f[0] = ((g11 * h2 - g12 * h1) * idet) as f32;
+            f[1] = ((g22 * h1 - g12 * h2) * idet) as f32;
         }
     }
 }
 
-/// Solves rows `rows` of the flow (`flow` holds exactly those rows) from the matrix field `mat`
-/// (`w × h`), and, when `update` is given, writes the matrices of the new flow for those rows
-/// into `mat_out`.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn solve_band(
-    window: &WindowKernel,
-    rows: Range<usize>,
-    w: usize,
-    h: usize,
-    mat: &[f32],
-    flow: &mut [f32],
-    mat_out: &mut [f32],
-    update: Option<&UpdateInputs<'_>>,
-    s: &mut Scratch,
-) {
-    let row = |y: i64| {
-        let y = y.clamp(0, h as i64 - 1) as usize;
-        &mat[y * C * w..(y + 1) * C * w]
-    };
-    let y0 = rows.start;
-    match window {
-        WindowKernel::Box { m, scale } => {
-            let (m, pad) = (*m, *m + 1);
-            let (vsum, planes) = s.d.split_at_mut((w + 2 * pad) * C);
-            let vrow = &mut vsum[pad * C..(pad + w) * C];
-            vrow.fill(0.0);
-            for t in -(m as i64)..=(m as i64) {
-                for (a, &b) in vrow.iter_mut().zip(row(y0 as i64 + t)) {
-                    *a += b as f64;
-                }
-            }
-            for (i, y) in rows.clone().enumerate() {
-                let yi = y as i64;
-                if i > 0 {
-                    slide_rows(
-                        &mut vsum[pad * C..(pad + w) * C],
-                        row(yi + m as i64),
-                        row(yi - m as i64 - 1),
-                    );
-                }
-                let (first, last) = (pad * C, (pad + w - 1) * C);
-                for j in 0..pad {
-                    for c in 0..C {
-                        vsum[j * C + c] = vsum[first + c];
-                        vsum[(pad + w + j) * C + c] = vsum[last + c];
-                    }
-                }
-                box_rows(vsum, w, m, pad, *scale, planes);
-                let frow = &mut flow[2 * i * w..2 * (i + 1) * w];
-                solve_planes(planes, w, frow);
-                if let Some(u) = update {
-                    update_one(u, y, w, h, frow, &mut mat_out[i * C * w..(i + 1) * C * w]);
-                }
-            }
-        }
-        WindowKernel::Gaussian { k } => {
-            let m = k.len() - 1;
-            let pad = m + 1;
-            let (vsum, hsum) = s.f.split_at_mut((w + 2 * pad) * C);
-            for (i, y) in rows.clone().enumerate() {
-                let yi = y as i64;
-                gauss_col(&mut vsum[pad * C..(pad + w) * C], k, &row, yi);
-                let (first, last) = (pad * C, (pad + w - 1) * C);
-                for j in 0..pad {
-                    for c in 0..C {
-                        vsum[j * C + c] = vsum[first + c];
-                        vsum[(pad + w + j) * C + c] = vsum[last + c];
-                    }
-                }
-                gauss_row(vsum, k, pad, &mut hsum[..C * w]);
-                let frow = &mut flow[2 * i * w..2 * (i + 1) * w];
-                solve_interleaved(&hsum[..C * w], frow);
-                if let Some(u) = update {
-                    update_one(u, y, w, h, frow, &mut mat_out[i * C * w..(i + 1) * C * w]);
-                }
-            }
-        }
-    }
-}
-
-fn update_one(u: &UpdateInputs<'_>, y: usize, w: usize, h: usize, flow: &[f32], out: &mut [f32]) {
-    use super::poly_exp::CHANNELS;
-    update_row(
-        y,
-        w,
-        h,
-        flow,
-        &u.r0[y * CHANNELS * w..(y + 1) * CHANNELS * w],
-        u.r1,
-        u.border_x,
-        super::pyramid::border_weight(y, h),
-        out,
-    );
-}
-
-/// Vertical Gaussian of the matrix rows around `y` into `dst` (rows clamped).
-fn gauss_col<'a>(dst: &mut [f32], k: &[f32], row: &dyn Fn(i64) -> &'a [f32], y: i64) {
-    gauss_col_kernel(dst, k[0], row(y));
-    for (t, &kt) in k.iter().enumerate().skip(1) {
-        gauss_col_add(dst, kt, row(y + t as i64), row(y - t as i64));
-    }
+/// Replicates the first and last of the `w` values at `seg[pad..pad + w]` into the pads.
+fn replicate<T: Copy>(seg: &mut [T], pad: usize, w: usize) {
+    let (first, last) = (seg[pad], seg[pad + w - 1]);
+    seg[..pad].fill(first);
+    seg[pad + w..pad + w + pad].fill(last);
 }
 
 kernel! {
-    fn gauss_col_kernel(dst: &mut [f32], k0: f32, src: &[f32]) {
+    /// Sliding horizontal box sums of the five padded segments `v` (segment c at `c · seg`,
+    /// pixel x at `pad + x`), scaled, into five planes. The row is cut in two halves with their
+    /// own running sums, so that ten independent additions are in flight.
+    fn box_rows(v: &[f64], w: usize, m: usize, pad: usize, scale: f64, planes: &mut [f64]) {
+        let seg = w + 2 * pad;
+        let half = w / 2;
+        let start = [0, half];
+        let mut acc = [[0f64; C]; 2];
+        for (k, &x0) in start.iter().enumerate() {
+            for c in 0..C {
+                let s = &v[c * seg + pad + x0 - m..c * seg + pad + x0 + m + 1];
+                acc[k][c] = s.iter().sum();
+            }
+        }
+        for c in 0..C {
+            planes[c * w] = acc[0][c] * scale;
+            planes[c * w + half] = acc[1][c] * scale;
+        }
+        for j in 1..w - half {
+            for (k, &x0) in start.iter().enumerate() {
+                let x = x0 + j;
+                if k == 0 && x >= half {
+                    continue;
+                }
+                for c in 0..C {
+                    let b = c * seg + pad + x;
+                    acc[k][c] += v[b + m] - v[b - m - 1];
+                    planes[c * w + x] = acc[k][c] * scale;
+                }
+            }
+        }
+    }
+}
+
+/// The f64 scratch of a box window's running vertical sum (five padded segments).
+pub(crate) fn vsum_len(window: &WindowKernel, w: usize) -> usize {
+    C * (w + 2 * (window.half() + 1))
+}
+
+/// Box window: starts the running vertical sum `vsum` at row `y` (rows y−m ..= y+m, clamped;
+/// `row(r)` gives the row-planar matrix row r for r in 0..h).
+pub(crate) fn box_start<'a>(
+    vsum: &mut [f64],
+    w: usize,
+    h: usize,
+    m: usize,
+    y: usize,
+    row: &dyn Fn(usize) -> &'a [f32],
+) {
+    let pad = m + 1;
+    let seg = w + 2 * pad;
+    for c in 0..C {
+        vsum[c * seg + pad..c * seg + pad + w].fill(0.0);
+    }
+    for t in -(m as i64)..=(m as i64) {
+        let r = row((y as i64 + t).clamp(0, h as i64 - 1) as usize);
+        for c in 0..C {
+            add_row(
+                &mut vsum[c * seg + pad..c * seg + pad + w],
+                &r[c * w..(c + 1) * w],
+            );
+        }
+    }
+}
+
+/// Box window: moves the running vertical sum from row y − 1 to row `y`.
+pub(crate) fn box_advance<'a>(
+    vsum: &mut [f64],
+    w: usize,
+    h: usize,
+    m: usize,
+    y: usize,
+    row: &dyn Fn(usize) -> &'a [f32],
+) {
+    let pad = m + 1;
+    let seg = w + 2 * pad;
+    let clamp = |r: i64| r.clamp(0, h as i64 - 1) as usize;
+    let (new, old) = (
+        row(clamp(y as i64 + m as i64)),
+        row(clamp(y as i64 - m as i64 - 1)),
+    );
+    for c in 0..C {
+        slide_rows(
+            &mut vsum[c * seg + pad..c * seg + pad + w],
+            &new[c * w..(c + 1) * w],
+            &old[c * w..(c + 1) * w],
+        );
+    }
+}
+
+/// Box window: the flow row (`2 w` values) from the running vertical sum; `planes` is scratch
+/// of `5 w` f64.
+pub(crate) fn box_solve(
+    vsum: &mut [f64],
+    w: usize,
+    m: usize,
+    scale: f64,
+    planes: &mut [f64],
+    flow: &mut [f32],
+) {
+    let pad = m + 1;
+    let seg = w + 2 * pad;
+    for c in 0..C {
+        replicate(&mut vsum[c * seg..(c + 1) * seg], pad, w);
+    }
+    box_rows(vsum, w, m, pad, scale, planes);
+    solve_planes(planes, w, flow);
+}
+
+/// The f32 scratch of [`gauss_solve`].
+pub(crate) fn gauss_len(window: &WindowKernel, w: usize) -> usize {
+    C * (w + 2 * (window.half() + 1)) + C * w
+}
+
+/// Gaussian window: the flow row `y` (`2 w` values) from the matrix rows around it; `tmp` holds
+/// [`gauss_len`] values.
+pub(crate) fn gauss_solve<'a>(
+    k: &[f32],
+    w: usize,
+    h: usize,
+    y: usize,
+    row: &dyn Fn(usize) -> &'a [f32],
+    tmp: &mut [f32],
+    flow: &mut [f32],
+) {
+    let m = k.len() - 1;
+    let pad = m + 1;
+    let seg = w + 2 * pad;
+    let (vsum, hsum) = tmp.split_at_mut(C * seg);
+    let clamp = |r: i64| r.clamp(0, h as i64 - 1) as usize;
+    let centre = row(y);
+    for c in 0..C {
+        let sg = &mut vsum[c * seg..(c + 1) * seg];
+        let dst = &mut sg[pad..pad + w];
+        gauss_col_first(dst, k[0], &centre[c * w..(c + 1) * w]);
+        for (t, &kt) in k.iter().enumerate().skip(1) {
+            let hi = row(clamp(y as i64 + t as i64));
+            let lo = row(clamp(y as i64 - t as i64));
+            gauss_col_add(dst, kt, &hi[c * w..(c + 1) * w], &lo[c * w..(c + 1) * w]);
+        }
+        replicate(sg, pad, w);
+        gauss_row(sg, k, pad, &mut hsum[c * w..(c + 1) * w]);
+    }
+    solve_planes_f32(&hsum[..C * w], w, flow);
+}
+
+kernel! {
+    fn gauss_col_first(dst: &mut [f32], k0: f32, src: &[f32]) {
         for (d, &s) in dst.iter_mut().zip(src) {
             *d = s * k0;
         }
@@ -242,32 +279,18 @@ kernel! {
 }
 
 kernel! {
-    /// Horizontal Gaussian of the padded interleaved row `v` (pixel x at `v[C (x + pad)]`).
+    /// Horizontal Gaussian of the padded segment `v` (pixel x at `v[pad + x]`) into `dst`.
     fn gauss_row(v: &[f32], k: &[f32], pad: usize, dst: &mut [f32]) {
         let n = dst.len();
-        let base = pad * C;
-        for (d, &s) in dst.iter_mut().zip(&v[base..base + n]) {
+        for (d, &s) in dst.iter_mut().zip(&v[pad..pad + n]) {
             *d = s * k[0];
         }
         for (t, &kt) in k.iter().enumerate().skip(1) {
-            let lo = &v[base - C * t..base - C * t + n];
-            let hi = &v[base + C * t..base + C * t + n];
+            let lo = &v[pad - t..pad - t + n];
+            let hi = &v[pad + t..pad + t + n];
             for ((d, &a), &b) in dst.iter_mut().zip(lo).zip(hi) {
                 *d += kt * (a + b);
             }
-        }
-    }
-}
-
-kernel! {
-    /// Solves `G d = h` per pixel from interleaved f32 sums `[g11, g12, g22, h1, h2]`.
-    fn solve_interleaved(s: &[f32], flow: &mut [f32]) {
-        for (p, f) in s.chunks_exact(C).zip(flow.chunks_exact_mut(2)) {
-            let (g11, g12, g22, h1, h2) =
-                (p[0] as f64, p[1] as f64, p[2] as f64, p[3] as f64, p[4] as f64);
-            let idet = 1.0 / (g11 * g22 - g12 * g12 + 1e-3);
-            f[0] = ((g11 * h2 - g12 * h1) * idet) as f32;
-            f[1] = ((g22 * h1 - g12 * h2) * idet) as f32;
         }
     }
 }
@@ -286,26 +309,44 @@ mod tests {
         assert!((sum - 1.0).abs() < 1e-6);
     }
 
-    /// The box path with a constant matrix field solves the constant system exactly.
+    /// Both windows, on a constant matrix field, solve the constant system.
     #[test]
     fn constant_system() {
         let (w, h) = (40usize, 33usize);
         let cell = [2.0f32, 0.5, 1.0, 1.0, -0.5];
-        let mat: Vec<f32> = (0..w * h).flat_map(|_| cell).collect();
-        for gaussian in [false, true] {
-            let win = WindowKernel::new(15, gaussian);
-            let (nf, nd) = win.scratch_len(w);
-            let mut s = Scratch::new(nf, nd);
-            let mut flow = vec![0f32; 2 * w * h];
-            solve_band(&win, 0..h, w, h, &mat, &mut flow, &mut [], None, &mut s);
-            // Box: window sums are (225/225)·cell; Gaussian: normalised kernel.
-            let (g11, g12, g22, h1, h2) = (2.0f64, 0.5, 1.0, 1.0, -0.5);
-            let det = g11 * g22 - g12 * g12 + 1e-3;
-            let want = [(g11 * h2 - g12 * h1) / det, (g22 * h1 - g12 * h2) / det];
+        let row: Vec<f32> = cell
+            .iter()
+            .flat_map(|&v| std::iter::repeat_n(v, w))
+            .collect();
+        let get = |_r: usize| -> &[f32] { &row };
+        let (g11, g12, g22, h1, h2) = (2.0f64, 0.5, 1.0, 1.0, -0.5);
+        let det = g11 * g22 - g12 * g12 + 1e-3;
+        let want = [(g11 * h2 - g12 * h1) / det, (g22 * h1 - g12 * h2) / det];
+        let check = |flow: &[f32]| {
             for p in flow.chunks_exact(2) {
                 assert!((p[0] as f64 - want[0]).abs() < 1e-5, "{p:?} {want:?}");
                 assert!((p[1] as f64 - want[1]).abs() < 1e-5, "{p:?} {want:?}");
             }
-        }
+        };
+        let mut flow = vec![0f32; 2 * w];
+        let win = WindowKernel::new(15, false);
+        let WindowKernel::Box { m, scale } = win else {
+            panic!()
+        };
+        let mut vsum = vec![0f64; vsum_len(&win, w)];
+        let mut planes = vec![0f64; C * w];
+        box_start(&mut vsum, w, h, m, 0, &get);
+        box_solve(&mut vsum, w, m, scale, &mut planes, &mut flow);
+        check(&flow);
+        box_advance(&mut vsum, w, h, m, 1, &get);
+        box_solve(&mut vsum, w, m, scale, &mut planes, &mut flow);
+        check(&flow);
+        let win = WindowKernel::new(15, true);
+        let WindowKernel::Gaussian { k } = &win else {
+            panic!()
+        };
+        let mut tmp = vec![0f32; gauss_len(&win, w)];
+        gauss_solve(k, w, h, 3, &get, &mut tmp, &mut flow);
+        check(&flow);
     }
 }

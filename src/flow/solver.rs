@@ -1,0 +1,207 @@
+//! The iterations of one pyramid level, run as a row pipeline over bands.
+//!
+//! OpenCV alternates, over the whole level, "window-average the matrices and solve for the
+//! flow" and "recompute the matrices from the new flow". Each row of iteration i needs only
+//! rows y − m ..= y + m of iteration i − 1's matrices, so a band of rows can run all
+//! iterations as a wavefront: stage 0 computes the matrices of the starting flow, stage i
+//! solves iteration i (and, before the last, recomputes that row's matrices), each stage a few
+//! rows behind the one before. The matrices live in ring buffers of 2m + 3 rows per stage, so
+//! they never leave the cache; the expansions are read from memory once per level instead of
+//! once per iteration. Every row is computed by the same arithmetic as in the level-wide
+//! order, so the result is OpenCV's.
+//!
+//! A band of rows [y₀, y₁) recomputes a halo of (stages − s)·m rows on each side at stage s; at
+//! most [`MAX_STAGES`] iterations share one pipeline (more run as successive passes, each
+//! starting from the previous flow, exactly as OpenCV continues).
+
+use std::ops::Range;
+
+use super::bands::Scratch;
+use super::matrices::{update_row, RowInputs, M_CHANNELS};
+use super::poly_exp::CHANNELS;
+use super::pyramid::border_weight;
+use super::window::{
+    box_advance, box_solve, box_start, gauss_len, gauss_solve, vsum_len, WindowKernel,
+};
+
+/// Most iterations run in one pipeline.
+pub(crate) const MAX_STAGES: usize = 4;
+
+/// Rows in each stage's ring of matrix rows (the consumer may still subtract row p − m − 1
+/// while the producer writes row p + m + 1).
+fn ring_rows(m: usize) -> usize {
+    2 * m + 3
+}
+
+/// The inputs of a level that every band reads.
+pub(crate) struct LevelInputs<'a> {
+    /// Level width (px).
+    pub w: usize,
+    /// Level height (px).
+    pub h: usize,
+    /// Expansion of the first frame (row-planar).
+    pub r0: &'a [f32],
+    /// Expansion of the second frame (interleaved).
+    pub r1: &'a [f32],
+    /// Border weights per column.
+    pub border_x: &'a [f32],
+}
+
+/// Scratch sizes (f32 ring, f32 other, f64) for one band at width `w`.
+pub(crate) fn scratch_len(window: &WindowKernel, w: usize) -> (usize, usize, usize) {
+    let m = window.half();
+    let ring = MAX_STAGES * ring_rows(m) * M_CHANNELS * w;
+    let f = gauss_len(window, w) + 2 * w;
+    let d = MAX_STAGES * vsum_len(window, w) + M_CHANNELS * w;
+    (ring, f, d)
+}
+
+/// Runs `iterations` iterations of the level: `init` is the starting flow (overwritten when
+/// more than [`MAX_STAGES`] iterations need several passes), `out` receives the result.
+pub(crate) fn solve_level(
+    window: &WindowKernel,
+    iterations: usize,
+    inp: &LevelInputs<'_>,
+    init: &mut [f32],
+    out: &mut [f32],
+    pool: &mut [Scratch],
+) {
+    let (w, h) = (inp.w, inp.h);
+    let mut done = 0;
+    while done < iterations {
+        let stages = (iterations - done).min(MAX_STAGES);
+        let src = &*init;
+        let m = window.half();
+        // Bands of at least ~4 halos, and at least one per thread.
+        let min_rows = (4 * stages * m).clamp(16, 160);
+        super::bands::par_rows(out, 2 * w, h, pool, min_rows, |rows, dst, s| {
+            band(window, stages, inp, src, rows, dst, s)
+        });
+        done += stages;
+        if done < iterations {
+            init[..2 * w * h].copy_from_slice(&out[..2 * w * h]);
+        }
+    }
+}
+
+/// Rows of stage `s` (0 ..= stages) for the band `rows`.
+fn stage_rows(rows: &Range<usize>, s: usize, stages: usize, m: usize, h: usize) -> Range<usize> {
+    let halo = (stages - s) * m;
+    rows.start.saturating_sub(halo)..(rows.end + halo).min(h)
+}
+
+fn band(
+    window: &WindowKernel,
+    stages: usize,
+    inp: &LevelInputs<'_>,
+    src: &[f32],
+    rows: Range<usize>,
+    dst: &mut [f32],
+    s: &mut Scratch,
+) {
+    let (w, h) = (inp.w, inp.h);
+    let m = window.half();
+    let cap = ring_rows(m);
+    let row_len = M_CHANNELS * w;
+    let ring_len = cap * row_len;
+    let ranges: [Range<usize>; MAX_STAGES + 1] = std::array::from_fn(|i| {
+        if i <= stages {
+            stage_rows(&rows, i, stages, m, h)
+        } else {
+            0..0
+        }
+    });
+    let mut next: [usize; MAX_STAGES + 1] = std::array::from_fn(|i| ranges[i].start);
+    let Scratch { f, d, ring, .. } = s;
+    let (gtmp, frow) = f.split_at_mut(gauss_len(window, w));
+    let frow = &mut frow[..2 * w];
+    let vlen = vsum_len(window, w);
+    let (vsums, planes) = d.split_at_mut(MAX_STAGES * vlen);
+    let clamp = |r: i64| r.clamp(0, h as i64 - 1) as usize;
+    loop {
+        let mut progressed = false;
+        for st in 0..=stages {
+            let y = next[st];
+            if y >= ranges[st].end {
+                continue;
+            }
+            // Inputs ready: the previous stage has produced rows up to y + m.
+            if st > 0 && next[st - 1] <= (y + m).min(h - 1) {
+                continue;
+            }
+            // Output slot free: the row it replaces is no longer needed by the next stage.
+            if st < stages && y >= cap {
+                let c = st + 1;
+                let needed_from = if next[c] >= ranges[c].end {
+                    usize::MAX
+                } else {
+                    clamp(next[c] as i64 - m as i64 - 1)
+                };
+                if y - cap >= needed_from {
+                    continue;
+                }
+            }
+            let (before, after) = ring.split_at_mut(st * ring_len);
+            let out_ring = &mut after[..ring_len];
+            let slot = (y % cap) * row_len;
+            if st == 0 {
+                update_row(
+                    &row_inputs(inp, y, &src[2 * y * w..2 * (y + 1) * w]),
+                    &mut out_ring[slot..slot + row_len],
+                );
+            } else {
+                let in_ring = &before[(st - 1) * ring_len..st * ring_len];
+                let get = |r: usize| -> &[f32] {
+                    let o = (r % cap) * row_len;
+                    &in_ring[o..o + row_len]
+                };
+                let flow: &mut [f32] = if st == stages {
+                    &mut dst[2 * (y - rows.start) * w..2 * (y - rows.start + 1) * w]
+                } else {
+                    &mut *frow
+                };
+                match window {
+                    WindowKernel::Box { m, scale } => {
+                        let vsum = &mut vsums[(st - 1) * vlen..st * vlen];
+                        if y == ranges[st].start {
+                            box_start(vsum, w, h, *m, y, &get);
+                        } else {
+                            box_advance(vsum, w, h, *m, y, &get);
+                        }
+                        box_solve(vsum, w, *m, *scale, planes, flow);
+                    }
+                    WindowKernel::Gaussian { k } => gauss_solve(k, w, h, y, &get, gtmp, flow),
+                }
+                if st < stages {
+                    update_row(
+                        &row_inputs(inp, y, flow),
+                        &mut out_ring[slot..slot + row_len],
+                    );
+                }
+            }
+            next[st] += 1;
+            progressed = true;
+        }
+        if next[stages] >= ranges[stages].end || !progressed {
+            debug_assert!(
+                progressed || next[stages] >= ranges[stages].end,
+                "pipeline stalled"
+            );
+            break;
+        }
+    }
+}
+
+fn row_inputs<'a>(inp: &LevelInputs<'a>, y: usize, flow: &'a [f32]) -> RowInputs<'a> {
+    let (w, h) = (inp.w, inp.h);
+    RowInputs {
+        y,
+        w,
+        h,
+        flow,
+        r0: &inp.r0[y * CHANNELS * w..(y + 1) * CHANNELS * w],
+        r1: inp.r1,
+        border_x: inp.border_x,
+        border_y: border_weight(y, h),
+    }
+}
