@@ -12,6 +12,7 @@
 //! Every stage is row-parallel (rayon) over bands with preallocated scratch.
 
 use super::bands::Scratch;
+use super::matrices::R1_TAIL;
 use super::error::invalid;
 use super::poly_exp::{expand, Layout, PolyBasis, CHANNELS};
 use super::pyramid::{
@@ -258,7 +259,7 @@ impl Workspace {
         let n = w * h;
         let max_r = levels.iter().map(|l| l.blur.len()).max().unwrap_or(1);
         let (nr, wf, wd) = solver::scratch_len(window, w);
-        let nf = (w + 2 * max_r).max(basis.scratch_len(w)).max(wf);
+        let nf = (w + 2 * max_r).max(basis.scratch_len(w)).max(wf).max(4 * w);
         let bands = 4 * rayon::current_num_threads().max(1);
         let top = levels.last().expect("at least one level");
         let (area_x, area_y) = if p.use_initial_flow && levels.len() > 1 {
@@ -271,7 +272,7 @@ impl Workspace {
             width: w,
             height: h,
             img: [vec![0.0; n], vec![0.0; n]],
-            r: [vec![0.0; CHANNELS * n], vec![0.0; CHANNELS * n]],
+            r: [vec![0.0; CHANNELS * n], vec![0.0; CHANNELS * n + R1_TAIL]],
             init: vec![0.0; 2 * n],
             coarse: vec![0.0; 2 * n],
             hbuf: vec![0.0; n],
@@ -357,7 +358,7 @@ fn run(
             w: lw,
             h: lh,
             r0: &r[0][..CHANNELS * n],
-            r1: &r[1][..CHANNELS * n],
+            r1: &r[1][..CHANNELS * n + R1_TAIL],
             border_x: &level.border_x,
         };
         let dst = if k == 0 {

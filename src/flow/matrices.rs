@@ -19,6 +19,9 @@ use super::poly_exp::CHANNELS;
 /// Values per pixel of the matrix field.
 pub(crate) const M_CHANNELS: usize = 5;
 
+/// Spare values the second expansion needs after its last pixel (for the AVX2 loads).
+pub(crate) const R1_TAIL: usize = 8;
+
 /// The inputs of one row's update.
 #[derive(Clone, Copy)]
 pub(crate) struct RowInputs<'a> {
@@ -32,7 +35,8 @@ pub(crate) struct RowInputs<'a> {
     pub flow: &'a [f32],
     /// The first expansion's row (row-planar, `5 w`).
     pub r0: &'a [f32],
-    /// The whole second expansion (interleaved, 5 values per pixel).
+    /// The whole second expansion (interleaved, 5 values per pixel), followed by
+    /// [`R1_TAIL`] spare values for the vector loads.
     pub r1: &'a [f32],
     /// Border weight per column.
     pub border_x: &'a [f32],
@@ -107,11 +111,11 @@ fn update_scalar(inp: &RowInputs<'_>, x0: usize, m: &mut [f32]) {
 /// The AVX2 update, 8 pixels at a time with hardware gathers.
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod avx2 {
-    use super::{RowInputs, CHANNELS, M_CHANNELS};
+    use super::{RowInputs, CHANNELS, M_CHANNELS, R1_TAIL};
     use std::arch::x86_64::*;
 
-    /// Whether the buffers have the sizes [`update_row`] requires and every gather index fits
-    /// in an `i32`.
+    /// Whether the buffers have the sizes [`update_row`] requires and every offset fits in an
+    /// `i32`.
     pub fn fits(inp: &RowInputs<'_>) -> bool {
         let (w, h) = (inp.w, inp.h);
         w >= 2
@@ -120,7 +124,7 @@ pub(crate) mod avx2 {
             && inp.flow.len() >= 2 * w
             && inp.r0.len() >= CHANNELS * w
             && inp.border_x.len() >= w
-            && inp.r1.len() >= CHANNELS * w * h
+            && inp.r1.len() >= CHANNELS * w * h + R1_TAIL
             && CHANNELS * w * h < i32::MAX as usize
     }
 
@@ -129,9 +133,11 @@ pub(crate) mod avx2 {
     ///
     /// # Safety
     /// The CPU must support AVX2 and [`fits`] must hold for `inp`; `m` must hold `5 w` values
-    /// (checked). Every gathered index is either 0 (masked lanes) or that of a bilinear cell
-    /// whose four corners lie inside the frame (`0 ≤ x₁ < w − 1`, `0 ≤ y₁ < h − 1`), hence inside
-    /// `r1`; all other accesses are plain loads and stores within the checked lengths.
+    /// (checked). Every pixel offset read from `r1` is either 0 (masked lanes) or that of a
+    /// bilinear cell whose four corners lie inside the frame (`0 ≤ x₁ < w − 1`,
+    /// `0 ≤ y₁ < h − 1`); its 8-lane loads end at most [`R1_TAIL`] − 5 values past the last
+    /// pixel, inside `r1` by `fits`. All other accesses are loads and stores within the checked
+    /// lengths.
     #[target_feature(enable = "avx2")]
     pub unsafe fn update_row(inp: &RowInputs<'_>, m: &mut [f32]) -> usize {
         let (w, h) = (inp.w, inp.h);
@@ -183,21 +189,36 @@ pub(crate) mod avx2 {
             let a01 = _mm256_mul_ps(ax, byy);
             let a10 = _mm256_mul_ps(bx, ay);
             let a11 = _mm256_mul_ps(ax, ay);
-            // Masked lanes gather index 0 (always valid).
+            // Masked lanes read offset 0 (always valid).
             let imask = _mm256_castps_si256(inside);
             let xi = _mm256_and_si256(_mm256_cvttps_epi32(x1), imask);
             let yi = _mm256_and_si256(_mm256_cvttps_epi32(y1), imask);
             let idx = _mm256_add_epi32(_mm256_mullo_epi32(yi, stepv), _mm256_mullo_epi32(xi, five));
-            let sample = |c: usize| {
-                let p = r1.add(c);
-                let v00 = _mm256_i32gather_ps::<4>(p, idx);
-                let v01 = _mm256_i32gather_ps::<4>(p.add(CHANNELS), idx);
-                let v10 = _mm256_i32gather_ps::<4>(p.add(step as usize), idx);
-                let v11 = _mm256_i32gather_ps::<4>(p.add(step as usize + CHANNELS), idx);
-                let t = _mm256_add_ps(_mm256_mul_ps(a00, v00), _mm256_mul_ps(a01, v01));
-                let t = _mm256_add_ps(t, _mm256_mul_ps(a10, v10));
-                _mm256_add_ps(t, _mm256_mul_ps(a11, v11))
-            };
+            let mut offs = [0i32; 8];
+            let mut wts = [[0f32; 8]; 4];
+            _mm256_storeu_si256(offs.as_mut_ptr().cast(), idx);
+            for (dst, a) in wts.iter_mut().zip([a00, a01, a10, a11]) {
+                _mm256_storeu_ps(dst.as_mut_ptr(), a);
+            }
+            // Per pixel: the 5 channels of the 4 corners as 8-lane loads (lanes 5–7 unused),
+            // blended with the pixel's weights in OpenCV's order.
+            let mut v = [_mm256_setzero_ps(); 8];
+            for (i, vi) in v.iter_mut().enumerate() {
+                let p = r1.add(offs[i] as usize);
+                let q = p.add(step as usize);
+                let t = _mm256_add_ps(
+                    _mm256_mul_ps(_mm256_broadcast_ss(&wts[0][i]), _mm256_loadu_ps(p)),
+                    _mm256_mul_ps(_mm256_broadcast_ss(&wts[1][i]), _mm256_loadu_ps(p.add(CHANNELS))),
+                );
+                let t = _mm256_add_ps(t, _mm256_mul_ps(_mm256_broadcast_ss(&wts[2][i]), _mm256_loadu_ps(q)));
+                *vi = _mm256_add_ps(
+                    t,
+                    _mm256_mul_ps(_mm256_broadcast_ss(&wts[3][i]), _mm256_loadu_ps(q.add(CHANNELS))),
+                );
+            }
+            // Transpose: channel c of pixels 0..8.
+            let s = transpose5(&v);
+            let sample = |c: usize| s[c];
             let p = |c: usize| _mm256_loadu_ps(r0.add(c * w + x));
             let (p0, p1, p2, p3, p4) = (p(0), p(1), p(2), p(3), p(4));
             let s0 = _mm256_and_ps(sample(0), inside);
@@ -256,6 +277,35 @@ pub(crate) mod avx2 {
         }
         n8
     }
+
+    /// Channels 0..5 of eight pixel vectors (lane j = channel j), as five vectors of 8 pixels.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn transpose5(v: &[__m256; 8]) -> [__m256; 5] {
+        let t0 = _mm256_unpacklo_ps(v[0], v[1]);
+        let t1 = _mm256_unpackhi_ps(v[0], v[1]);
+        let t2 = _mm256_unpacklo_ps(v[2], v[3]);
+        let t3 = _mm256_unpackhi_ps(v[2], v[3]);
+        let t4 = _mm256_unpacklo_ps(v[4], v[5]);
+        let t5 = _mm256_unpackhi_ps(v[4], v[5]);
+        let t6 = _mm256_unpacklo_ps(v[6], v[7]);
+        let t7 = _mm256_unpackhi_ps(v[6], v[7]);
+        let u0 = _mm256_shuffle_ps::<0x44>(t0, t2);
+        let u1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
+        let u2 = _mm256_shuffle_ps::<0x44>(t1, t3);
+        let u3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
+        let u4 = _mm256_shuffle_ps::<0x44>(t4, t6);
+        let u5 = _mm256_shuffle_ps::<0xEE>(t4, t6);
+        let u6 = _mm256_shuffle_ps::<0x44>(t5, t7);
+        let u7 = _mm256_shuffle_ps::<0xEE>(t5, t7);
+        [
+            _mm256_permute2f128_ps::<0x20>(u0, u4),
+            _mm256_permute2f128_ps::<0x20>(u1, u5),
+            _mm256_permute2f128_ps::<0x20>(u2, u6),
+            _mm256_permute2f128_ps::<0x20>(u3, u7),
+            _mm256_permute2f128_ps::<0x31>(u0, u4),
+        ]
+    }
 }
 
 #[cfg(test)]
@@ -279,7 +329,7 @@ mod tests {
     fn avx2_matches_portable_bit_for_bit() {
         let (w, h) = (45usize, 33usize);
         let mut rnd = noise(7);
-        let r1: Vec<f32> = (0..CHANNELS * w * h).map(|_| rnd() * 50.0).collect();
+        let r1: Vec<f32> = (0..CHANNELS * w * h + R1_TAIL).map(|_| rnd() * 50.0).collect();
         let r0: Vec<f32> = (0..CHANNELS * w).map(|_| rnd() * 50.0).collect();
         let border_x: Vec<f32> = (0..w)
             .map(|x| super::super::pyramid::border_weight(x, w))

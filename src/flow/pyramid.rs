@@ -258,17 +258,76 @@ kernel! {
 }
 
 kernel! {
-    /// Bilinear resize of one row: rows `s0`, `s1` of the source with vertical weights
-    /// `(b0, b1)` and horizontal taps `xt`; `channels` interleaved values per pixel.
-    fn resize_row(s0: &[f32], s1: &[f32], b0: f32, b1: f32, xt: &[Tap], channels: usize, dst: &mut [f32]) {
-        for (x, t) in xt.iter().enumerate() {
-            let (i0, i1) = (t.i0 as usize * channels, t.i1 as usize * channels);
-            for c in 0..channels {
-                let a = s0[i0 + c] * t.w0 + s0[i1 + c] * t.w1;
-                let b = s1[i0 + c] * t.w0 + s1[i1 + c] * t.w1;
-                dst[x * channels + c] = a * b0 + b * b1;
+    /// Horizontal part of the bilinear resize: `dst[x] = src[i₀]·w₀ + src[i₁]·w₁` per channel
+    /// (`channels` interleaved values per pixel, 1 or 2).
+    fn hresize(src: &[f32], xt: &[Tap], channels: usize, dst: &mut [f32]) {
+        if channels == 1 {
+            for (d, t) in dst.iter_mut().zip(xt) {
+                *d = src[t.i0 as usize] * t.w0 + src[t.i1 as usize] * t.w1;
+            }
+        } else {
+            for (d, t) in dst.chunks_exact_mut(2).zip(xt) {
+                let (i0, i1) = (2 * t.i0 as usize, 2 * t.i1 as usize);
+                d[0] = src[i0] * t.w0 + src[i1] * t.w1;
+                d[1] = src[i0 + 1] * t.w0 + src[i1 + 1] * t.w1;
             }
         }
+    }
+}
+
+kernel! {
+    /// Vertical part of the bilinear resize: `dst = a·b₀ + b·b₁`, times `gain`.
+    fn vresize(a: &[f32], b: &[f32], b0: f32, b1: f32, gain: f32, dst: &mut [f32]) {
+        if gain == 1.0 {
+            for ((d, &x), &y) in dst.iter_mut().zip(a).zip(b) {
+                *d = x * b0 + y * b1;
+            }
+        } else {
+            for ((d, &x), &y) in dst.iter_mut().zip(a).zip(b) {
+                *d = (x * b0 + y * b1) * gain;
+            }
+        }
+    }
+}
+
+/// Bilinear resize of the rows `rows` of a `channels`-channel image whose source rows are
+/// given by `src_row`; horizontally resized source rows are cached in `cache` (two rows of
+/// `xt.len() · channels` values) so each is computed once.
+#[allow(clippy::too_many_arguments)]
+fn resize_rows<'a>(
+    src_row: &dyn Fn(usize) -> &'a [f32],
+    xt: &[Tap],
+    yt: &[Tap],
+    channels: usize,
+    gain: f32,
+    rows: Range<usize>,
+    cache: &mut [f32],
+    dst: &mut [f32],
+) {
+    let len = xt.len() * channels;
+    let (ca, cb) = cache[..2 * len].split_at_mut(len);
+    let mut slots = [(usize::MAX, &mut *ca), (usize::MAX, &mut *cb)];
+    for (i, y) in rows.enumerate() {
+        let t = yt[y];
+        for want in [t.i0 as usize, t.i1 as usize] {
+            if slots[0].0 != want && slots[1].0 != want {
+                // Replace the slot not holding the other row this output needs.
+                let other = if want == t.i0 as usize { t.i1 } else { t.i0 } as usize;
+                let k = usize::from(slots[0].0 == other);
+                hresize(src_row(want), xt, channels, slots[k].1);
+                slots[k].0 = want;
+            }
+        }
+        let pick = |r: usize| usize::from(slots[0].0 != r);
+        let (ka, kb) = (pick(t.i0 as usize), pick(t.i1 as usize));
+        vresize(
+            slots[ka].1,
+            slots[kb].1,
+            t.w0,
+            t.w1,
+            gain,
+            &mut dst[i * len..(i + 1) * len],
+        );
     }
 }
 
@@ -307,21 +366,9 @@ pub(crate) fn build_level(
     par_rows(vbuf, w, h, scratch, 8, col_pass);
     let vbuf = &*vbuf;
     let lw = level.width;
-    par_rows(out, lw, level.height, scratch, 8, |rows, dst, _s| {
-        for (i, y) in rows.enumerate() {
-            let t = level.down_y[y];
-            let s0 = &vbuf[t.i0 as usize * w..(t.i0 as usize + 1) * w];
-            let s1 = &vbuf[t.i1 as usize * w..(t.i1 as usize + 1) * w];
-            resize_row(
-                s0,
-                s1,
-                t.w0,
-                t.w1,
-                &level.down_x,
-                1,
-                &mut dst[i * lw..(i + 1) * lw],
-            );
-        }
+    par_rows(out, lw, level.height, scratch, 8, |rows, dst, s| {
+        let src_row = |r: usize| &vbuf[r * w..(r + 1) * w];
+        resize_rows(&src_row, &level.down_x, &level.down_y, 1, 1.0, rows, &mut s.f, dst);
     });
 }
 
@@ -336,15 +383,9 @@ pub(crate) fn upsample_flow(
     scratch: &mut [Scratch],
 ) {
     let lw = level.width;
-    par_rows(dst, 2 * lw, level.height, scratch, 8, |rows, out, _s| {
-        for (i, y) in rows.enumerate() {
-            let t = level.up_y[y];
-            let s0 = &src[2 * t.i0 as usize * sw..2 * (t.i0 as usize + 1) * sw];
-            let s1 = &src[2 * t.i1 as usize * sw..2 * (t.i1 as usize + 1) * sw];
-            let row = &mut out[2 * i * lw..2 * (i + 1) * lw];
-            resize_row(s0, s1, t.w0, t.w1, &level.up_x, 2, row);
-            row.iter_mut().for_each(|v| *v *= gain);
-        }
+    par_rows(dst, 2 * lw, level.height, scratch, 8, |rows, out, s| {
+        let src_row = |r: usize| &src[2 * r * sw..2 * (r + 1) * sw];
+        resize_rows(&src_row, &level.up_x, &level.up_y, 2, gain, rows, &mut s.f, out);
     });
 }
 

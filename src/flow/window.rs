@@ -122,29 +122,46 @@ kernel! {
     fn box_rows(v: &[f64], w: usize, m: usize, pad: usize, scale: f64, planes: &mut [f64]) {
         let seg = w + 2 * pad;
         let half = w / 2;
-        let start = [0, half];
+        let seg_of = |c: usize| &v[c * seg..(c + 1) * seg];
         let mut acc = [[0f64; C]; 2];
-        for (k, &x0) in start.iter().enumerate() {
+        for (k, x0) in [0, half].into_iter().enumerate() {
             for c in 0..C {
-                let s = &v[c * seg + pad + x0 - m..c * seg + pad + x0 + m + 1];
-                acc[k][c] = s.iter().sum();
+                acc[k][c] = seg_of(c)[pad + x0 - m..pad + x0 + m + 1].iter().sum();
+                planes[c * w + x0] = acc[k][c] * scale;
             }
         }
-        for c in 0..C {
-            planes[c * w] = acc[0][c] * scale;
-            planes[c * w + half] = acc[1][c] * scale;
+        // Pixel x adds v[x + m] and drops v[x − m − 1]; both halves advance together.
+        let add = |c: usize, x0: usize, n: usize| &seg_of(c)[pad + x0 + m + 1..pad + x0 + m + 1 + n];
+        let sub = |c: usize, x0: usize, n: usize| &seg_of(c)[pad + x0 - m..pad + x0 - m + n];
+        let n = half.saturating_sub(1);
+        let (a0, s0) = ([add(0, 0, n), add(1, 0, n), add(2, 0, n), add(3, 0, n), add(4, 0, n)],
+            [sub(0, 0, n), sub(1, 0, n), sub(2, 0, n), sub(3, 0, n), sub(4, 0, n)]);
+        let (a1, s1) = (
+            [add(0, half, n), add(1, half, n), add(2, half, n), add(3, half, n), add(4, half, n)],
+            [sub(0, half, n), sub(1, half, n), sub(2, half, n), sub(3, half, n), sub(4, half, n)],
+        );
+        let mut out: [&mut [f64]; C] = {
+            let (p0, rest) = planes.split_at_mut(w);
+            let (p1, rest) = rest.split_at_mut(w);
+            let (p2, rest) = rest.split_at_mut(w);
+            let (p3, p4) = rest.split_at_mut(w);
+            [p0, p1, p2, p3, &mut p4[..w]]
+        };
+        for j in 0..n {
+            for c in 0..C {
+                acc[0][c] += a0[c][j] - s0[c][j];
+                acc[1][c] += a1[c][j] - s1[c][j];
+            }
+            for c in 0..C {
+                out[c][1 + j] = acc[0][c] * scale;
+                out[c][half + 1 + j] = acc[1][c] * scale;
+            }
         }
-        for j in 1..w - half {
-            for (k, &x0) in start.iter().enumerate() {
-                let x = x0 + j;
-                if k == 0 && x >= half {
-                    continue;
-                }
-                for c in 0..C {
-                    let b = c * seg + pad + x;
-                    acc[k][c] += v[b + m] - v[b - m - 1];
-                    planes[c * w + x] = acc[k][c] * scale;
-                }
+        // The second half may be one pixel longer.
+        for x in half + 1 + n..w {
+            for (c, o) in out.iter_mut().enumerate() {
+                acc[1][c] += seg_of(c)[pad + x + m] - seg_of(c)[pad + x - m - 1];
+                o[x] = acc[1][c] * scale;
             }
         }
     }
