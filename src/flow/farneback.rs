@@ -12,8 +12,8 @@
 //! Every stage is row-parallel (rayon) over bands with preallocated scratch.
 
 use super::bands::Scratch;
-use super::matrices::R1_TAIL;
 use super::error::invalid;
+use super::matrices::R1_TAIL;
 use super::poly_exp::{expand, Layout, PolyBasis, CHANNELS};
 use super::pyramid::{
     area_resize_flow, area_taps, build_level, plan_levels, upsample_flow, AreaTap, Level, MIN_SIDE,

@@ -208,12 +208,21 @@ pub(crate) mod avx2 {
                 let q = p.add(step as usize);
                 let t = _mm256_add_ps(
                     _mm256_mul_ps(_mm256_broadcast_ss(&wts[0][i]), _mm256_loadu_ps(p)),
-                    _mm256_mul_ps(_mm256_broadcast_ss(&wts[1][i]), _mm256_loadu_ps(p.add(CHANNELS))),
+                    _mm256_mul_ps(
+                        _mm256_broadcast_ss(&wts[1][i]),
+                        _mm256_loadu_ps(p.add(CHANNELS)),
+                    ),
                 );
-                let t = _mm256_add_ps(t, _mm256_mul_ps(_mm256_broadcast_ss(&wts[2][i]), _mm256_loadu_ps(q)));
+                let t = _mm256_add_ps(
+                    t,
+                    _mm256_mul_ps(_mm256_broadcast_ss(&wts[2][i]), _mm256_loadu_ps(q)),
+                );
                 *vi = _mm256_add_ps(
                     t,
-                    _mm256_mul_ps(_mm256_broadcast_ss(&wts[3][i]), _mm256_loadu_ps(q.add(CHANNELS))),
+                    _mm256_mul_ps(
+                        _mm256_broadcast_ss(&wts[3][i]),
+                        _mm256_loadu_ps(q.add(CHANNELS)),
+                    ),
                 );
             }
             // Transpose: channel c of pixels 0..8.
@@ -329,7 +338,9 @@ mod tests {
     fn avx2_matches_portable_bit_for_bit() {
         let (w, h) = (45usize, 33usize);
         let mut rnd = noise(7);
-        let r1: Vec<f32> = (0..CHANNELS * w * h + R1_TAIL).map(|_| rnd() * 50.0).collect();
+        let r1: Vec<f32> = (0..CHANNELS * w * h + R1_TAIL)
+            .map(|_| rnd() * 50.0)
+            .collect();
         let r0: Vec<f32> = (0..CHANNELS * w).map(|_| rnd() * 50.0).collect();
         let border_x: Vec<f32> = (0..w)
             .map(|x| super::super::pyramid::border_weight(x, w))

@@ -368,7 +368,16 @@ pub(crate) fn build_level(
     let lw = level.width;
     par_rows(out, lw, level.height, scratch, 8, |rows, dst, s| {
         let src_row = |r: usize| &vbuf[r * w..(r + 1) * w];
-        resize_rows(&src_row, &level.down_x, &level.down_y, 1, 1.0, rows, &mut s.f, dst);
+        resize_rows(
+            &src_row,
+            &level.down_x,
+            &level.down_y,
+            1,
+            1.0,
+            rows,
+            &mut s.f,
+            dst,
+        );
     });
 }
 
@@ -385,7 +394,16 @@ pub(crate) fn upsample_flow(
     let lw = level.width;
     par_rows(dst, 2 * lw, level.height, scratch, 8, |rows, out, s| {
         let src_row = |r: usize| &src[2 * r * sw..2 * (r + 1) * sw];
-        resize_rows(&src_row, &level.up_x, &level.up_y, 2, gain, rows, &mut s.f, out);
+        resize_rows(
+            &src_row,
+            &level.up_x,
+            &level.up_y,
+            2,
+            gain,
+            rows,
+            &mut s.f,
+            out,
+        );
     });
 }
 

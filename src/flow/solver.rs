@@ -141,9 +141,10 @@ fn band(
                     continue;
                 }
             }
+            // Stage st reads ring st − 1 and (before the last stage) writes ring st.
             let (before, after) = ring.split_at_mut(st * ring_len);
-            let out_ring = &mut after[..ring_len];
             let slot = (y % cap) * row_len;
+            let out_ring = &mut after[..if st < stages { ring_len } else { 0 }];
             if st == 0 {
                 update_row(
                     &row_inputs(inp, y, &src[2 * y * w..2 * (y + 1) * w]),
@@ -203,5 +204,107 @@ fn row_inputs<'a>(inp: &LevelInputs<'a>, y: usize, flow: &'a [f32]) -> RowInputs
         r1: inp.r1,
         border_x: inp.border_x,
         border_y: border_weight(y, h),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::flow::pyramid::border_weight;
+    use crate::flow::window::{box_solve, box_start, gauss_len, gauss_solve, vsum_len};
+
+    fn noise(seed: u64) -> impl FnMut() -> f32 {
+        let mut s = seed;
+        move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+        }
+    }
+
+    /// The level-wide order of OpenCV, written plainly: all matrices, then all flow rows, …
+    fn reference(
+        window: &WindowKernel,
+        iterations: usize,
+        inp: &LevelInputs<'_>,
+        init: &[f32],
+    ) -> Vec<f32> {
+        let (w, h) = (inp.w, inp.h);
+        let rl = M_CHANNELS * w;
+        let mut flow = init.to_vec();
+        let mut mat = vec![0f32; rl * h];
+        let update_all = |flow: &[f32], mat: &mut [f32]| {
+            for y in 0..h {
+                update_row(
+                    &row_inputs(inp, y, &flow[2 * y * w..2 * (y + 1) * w]),
+                    &mut mat[y * rl..(y + 1) * rl],
+                );
+            }
+        };
+        update_all(&flow, &mut mat);
+        let mut vsum = vec![0f64; vsum_len(window, w)];
+        let mut planes = vec![0f64; M_CHANNELS * w];
+        let mut tmp = vec![0f32; gauss_len(window, w)];
+        for it in 0..iterations {
+            for y in 0..h {
+                let get = |r: usize| -> &[f32] { &mat[r * rl..(r + 1) * rl] };
+                let f = &mut flow[2 * y * w..2 * (y + 1) * w];
+                match window {
+                    WindowKernel::Box { m, scale } => {
+                        box_start(&mut vsum, w, h, *m, y, &get);
+                        box_solve(&mut vsum, w, *m, *scale, &mut planes, f);
+                    }
+                    WindowKernel::Gaussian { k } => gauss_solve(k, w, h, y, &get, &mut tmp, f),
+                }
+            }
+            if it + 1 < iterations {
+                update_all(&flow, &mut mat);
+            }
+        }
+        let _ = border_weight(0, h);
+        flow
+    }
+
+    /// The banded pipeline gives the level-wide result for any number of iterations (one
+    /// pipeline or several passes) and any number of bands.
+    #[test]
+    fn pipeline_matches_level_wide_order() {
+        let (w, h) = (37usize, 70usize);
+        let mut rnd = noise(3);
+        let r0: Vec<f32> = (0..CHANNELS * w * h).map(|_| rnd() * 20.0).collect();
+        let mut r1: Vec<f32> = r0.iter().map(|v| v + rnd()).collect();
+        r1.extend([0.0; crate::flow::matrices::R1_TAIL]);
+        let border_x: Vec<f32> = (0..w).map(|x| border_weight(x, w)).collect();
+        let inp = LevelInputs {
+            w,
+            h,
+            r0: &r0,
+            r1: &r1,
+            border_x: &border_x,
+        };
+        let init: Vec<f32> = (0..2 * w * h).map(|_| rnd() * 2.0).collect();
+        for window in [WindowKernel::new(9, false), WindowKernel::new(7, true)] {
+            for iterations in 1..=9 {
+                let want = reference(&window, iterations, &inp, &init);
+                for bands in [1usize, 3, 8] {
+                    let (nr, nf, nd) = scratch_len(&window, w);
+                    let mut pool: Vec<Scratch> =
+                        (0..bands).map(|_| Scratch::new(nf, nd, nr)).collect();
+                    let mut start = init.clone();
+                    let mut out = vec![0f32; 2 * w * h];
+                    solve_level(&window, iterations, &inp, &mut start, &mut out, &mut pool);
+                    let worst = out
+                        .iter()
+                        .zip(&want)
+                        .map(|(a, b)| (a - b).abs())
+                        .fold(0f32, f32::max);
+                    assert!(
+                        worst < 1e-4,
+                        "{window:?} iterations {iterations} bands {bands}: {worst}"
+                    );
+                }
+            }
+        }
     }
 }
