@@ -1,5 +1,6 @@
 //! Argument parsing and dispatch; each subcommand lives in its own module.
 
+mod flow;
 mod inspect;
 mod paper;
 mod run;
@@ -22,6 +23,8 @@ pub enum Command {
     Run(run::RunArgs),
     /// Reproduce the paper's experiment (Fig. 5–8): every method in every scenario, a report.
     Paper(paper::PaperArgs),
+    /// Dense optical flow between two PNG frames (Farnebäck, as OpenCV's calcOpticalFlowFarneback).
+    Flow(flow::FlowArgs),
 }
 
 /// Runs one parsed command line. Errors are returned as text, printed once by `main`.
@@ -30,5 +33,6 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Inspect(a) => inspect::run(a),
         Command::Run(a) => run::run(a),
         Command::Paper(a) => paper::run(a),
+        Command::Flow(args) => flow::run(args),
     }
 }

@@ -1,0 +1,369 @@
+//! The windowed solve: the matrix field is averaged over a window (box or Gaussian) and every
+//! pixel's displacement is the solution of the 2×2 system `G d = h` (Farnebäck 2003, eq. 12;
+//! OpenCV's `FarnebackUpdateFlow_Blur` and `_GaussianBlur`), with 10⁻³ added to det G.
+//!
+//! The box path keeps a running sum of the 2m + 1 rows in f64 (as OpenCV does) and slides a
+//! running sum along each row; the Gaussian path applies the separable kernel (f32, as
+//! OpenCV). Both replicate the edge rows and columns. The matrix rows are row-planar (each
+//! row holds the five channel rows), so every pass runs over contiguous values. The rows come
+//! from a caller-provided function (a ring buffer in [`super::solver`]).
+
+use super::matrices::M_CHANNELS;
+use super::simd::kernel;
+
+const C: usize = M_CHANNELS;
+
+/// The averaging window.
+#[derive(Clone, Debug)]
+pub(crate) enum WindowKernel {
+    /// A (2m + 1)² box; `scale` = 1/winsize² (OpenCV's normalisation).
+    Box { m: usize, scale: f64 },
+    /// Separable Gaussian, half kernel `[k₀ … k_m]` (σ = 0.3 m).
+    Gaussian { k: Vec<f32> },
+}
+
+impl WindowKernel {
+    /// The window of OpenCV for `winsize` (m = winsize / 2).
+    pub fn new(winsize: usize, gaussian: bool) -> Self {
+        let m = winsize / 2;
+        if !gaussian {
+            return WindowKernel::Box {
+                m,
+                scale: 1.0 / (winsize * winsize) as f64,
+            };
+        }
+        let sigma = m as f64 * 0.3;
+        let mut k = vec![1.0f32; m + 1];
+        let mut s = 1.0f64;
+        for (i, v) in k.iter_mut().enumerate().skip(1) {
+            let t = (-((i * i) as f64) / (2.0 * sigma * sigma)).exp() as f32;
+            *v = t;
+            s += t as f64 * 2.0;
+        }
+        let s = 1.0 / s;
+        for v in k.iter_mut() {
+            *v = (*v as f64 * s) as f32;
+        }
+        WindowKernel::Gaussian { k }
+    }
+
+    /// m: the window covers rows and columns −m ..= m.
+    pub fn half(&self) -> usize {
+        match self {
+            WindowKernel::Box { m, .. } => *m,
+            WindowKernel::Gaussian { k } => k.len() - 1,
+        }
+    }
+}
+
+kernel! {
+    /// `acc[i] += (new[i] − old[i])` in f64.
+    fn slide_rows(acc: &mut [f64], new: &[f32], old: &[f32]) {
+        for ((a, &n), &o) in acc.iter_mut().zip(new).zip(old) {
+            *a += n as f64 - o as f64;
+        }
+    }
+}
+
+kernel! {
+    /// `acc[i] += new[i]` in f64.
+    fn add_row(acc: &mut [f64], new: &[f32]) {
+        for (a, &n) in acc.iter_mut().zip(new) {
+            *a += n as f64;
+        }
+    }
+}
+
+kernel! {
+    /// Solves `G d = h` for a row of window sums given as five planes `g11 … h2`.
+    fn solve_planes(s: &[f64], w: usize, flow: &mut [f32]) {
+        let (g11, rest) = s.split_at(w);
+        let (g12, rest) = rest.split_at(w);
+        let (g22, rest) = rest.split_at(w);
+        let (h1, h2) = rest.split_at(w);
+        let h2 = &h2[..w];
+        for (x, f) in flow[..2 * w].chunks_exact_mut(2).enumerate() {
+            let idet = 1.0 / (g11[x] * g22[x] - g12[x] * g12[x] + 1e-3);
+            f[0] = ((g11[x] * h2[x] - g12[x] * h1[x]) * idet) as f32;
+            f[1] = ((g22[x] * h1[x] - g12[x] * h2[x]) * idet) as f32;
+        }
+    }
+}
+
+kernel! {
+    /// [`solve_planes`] for f32 sums (the Gaussian path), solved in f64 as OpenCV.
+    fn solve_planes_f32(s: &[f32], w: usize, flow: &mut [f32]) {
+        let (g11, rest) = s.split_at(w);
+        let (g12, rest) = rest.split_at(w);
+        let (g22, rest) = rest.split_at(w);
+        let (h1, h2) = rest.split_at(w);
+        let h2 = &h2[..w];
+        for (x, f) in flow[..2 * w].chunks_exact_mut(2).enumerate() {
+            let (g11, g12, g22) = (g11[x] as f64, g12[x] as f64, g22[x] as f64);
+            let (h1, h2) = (h1[x] as f64, h2[x] as f64);
+            let idet = 1.0 / (g11 * g22 - g12 * g12 + 1e-3);
+            f[0] = ((g11 * h2 - g12 * h1) * idet) as f32;
+            f[1] = ((g22 * h1 - g12 * h2) * idet) as f32;
+        }
+    }
+}
+
+/// Replicates the first and last of the `w` values at `seg[pad..pad + w]` into the pads.
+fn replicate<T: Copy>(seg: &mut [T], pad: usize, w: usize) {
+    let (first, last) = (seg[pad], seg[pad + w - 1]);
+    seg[..pad].fill(first);
+    seg[pad + w..pad + w + pad].fill(last);
+}
+
+kernel! {
+    /// Sliding horizontal box sums of the five padded segments `v` (segment c at `c · seg`,
+    /// pixel x at `pad + x`), scaled, into five planes. The row is cut in two halves with their
+    /// own running sums, so that ten independent additions are in flight.
+    fn box_rows(v: &[f64], w: usize, m: usize, pad: usize, scale: f64, planes: &mut [f64]) {
+        let seg = w + 2 * pad;
+        let half = w / 2;
+        let seg_of = |c: usize| &v[c * seg..(c + 1) * seg];
+        let mut acc = [[0f64; C]; 2];
+        for (k, x0) in [0, half].into_iter().enumerate() {
+            for c in 0..C {
+                acc[k][c] = seg_of(c)[pad + x0 - m..pad + x0 + m + 1].iter().sum();
+                planes[c * w + x0] = acc[k][c] * scale;
+            }
+        }
+        // Pixel x adds v[x + m] and drops v[x − m − 1]; both halves advance together.
+        let add = |c: usize, x0: usize, n: usize| &seg_of(c)[pad + x0 + m + 1..pad + x0 + m + 1 + n];
+        let sub = |c: usize, x0: usize, n: usize| &seg_of(c)[pad + x0 - m..pad + x0 - m + n];
+        let n = half.saturating_sub(1);
+        let (a0, s0) = ([add(0, 0, n), add(1, 0, n), add(2, 0, n), add(3, 0, n), add(4, 0, n)],
+            [sub(0, 0, n), sub(1, 0, n), sub(2, 0, n), sub(3, 0, n), sub(4, 0, n)]);
+        let (a1, s1) = (
+            [add(0, half, n), add(1, half, n), add(2, half, n), add(3, half, n), add(4, half, n)],
+            [sub(0, half, n), sub(1, half, n), sub(2, half, n), sub(3, half, n), sub(4, half, n)],
+        );
+        let mut out: [&mut [f64]; C] = {
+            let (p0, rest) = planes.split_at_mut(w);
+            let (p1, rest) = rest.split_at_mut(w);
+            let (p2, rest) = rest.split_at_mut(w);
+            let (p3, p4) = rest.split_at_mut(w);
+            [p0, p1, p2, p3, &mut p4[..w]]
+        };
+        for j in 0..n {
+            for c in 0..C {
+                acc[0][c] += a0[c][j] - s0[c][j];
+                acc[1][c] += a1[c][j] - s1[c][j];
+            }
+            for c in 0..C {
+                out[c][1 + j] = acc[0][c] * scale;
+                out[c][half + 1 + j] = acc[1][c] * scale;
+            }
+        }
+        // The second half may be one pixel longer.
+        for x in half + 1 + n..w {
+            for (c, o) in out.iter_mut().enumerate() {
+                acc[1][c] += seg_of(c)[pad + x + m] - seg_of(c)[pad + x - m - 1];
+                o[x] = acc[1][c] * scale;
+            }
+        }
+    }
+}
+
+/// The f64 scratch of a box window's running vertical sum (five padded segments).
+pub(crate) fn vsum_len(window: &WindowKernel, w: usize) -> usize {
+    C * (w + 2 * (window.half() + 1))
+}
+
+/// Box window: starts the running vertical sum `vsum` at row `y` (rows y−m ..= y+m, clamped;
+/// `row(r)` gives the row-planar matrix row r for r in 0..h).
+pub(crate) fn box_start<'a>(
+    vsum: &mut [f64],
+    w: usize,
+    h: usize,
+    m: usize,
+    y: usize,
+    row: &dyn Fn(usize) -> &'a [f32],
+) {
+    let pad = m + 1;
+    let seg = w + 2 * pad;
+    for c in 0..C {
+        vsum[c * seg + pad..c * seg + pad + w].fill(0.0);
+    }
+    for t in -(m as i64)..=(m as i64) {
+        let r = row((y as i64 + t).clamp(0, h as i64 - 1) as usize);
+        for c in 0..C {
+            add_row(
+                &mut vsum[c * seg + pad..c * seg + pad + w],
+                &r[c * w..(c + 1) * w],
+            );
+        }
+    }
+}
+
+/// Box window: moves the running vertical sum from row y − 1 to row `y`.
+pub(crate) fn box_advance<'a>(
+    vsum: &mut [f64],
+    w: usize,
+    h: usize,
+    m: usize,
+    y: usize,
+    row: &dyn Fn(usize) -> &'a [f32],
+) {
+    let pad = m + 1;
+    let seg = w + 2 * pad;
+    let clamp = |r: i64| r.clamp(0, h as i64 - 1) as usize;
+    let (new, old) = (
+        row(clamp(y as i64 + m as i64)),
+        row(clamp(y as i64 - m as i64 - 1)),
+    );
+    for c in 0..C {
+        slide_rows(
+            &mut vsum[c * seg + pad..c * seg + pad + w],
+            &new[c * w..(c + 1) * w],
+            &old[c * w..(c + 1) * w],
+        );
+    }
+}
+
+/// Box window: the flow row (`2 w` values) from the running vertical sum; `planes` is scratch
+/// of `5 w` f64.
+pub(crate) fn box_solve(
+    vsum: &mut [f64],
+    w: usize,
+    m: usize,
+    scale: f64,
+    planes: &mut [f64],
+    flow: &mut [f32],
+) {
+    let pad = m + 1;
+    let seg = w + 2 * pad;
+    for c in 0..C {
+        replicate(&mut vsum[c * seg..(c + 1) * seg], pad, w);
+    }
+    box_rows(vsum, w, m, pad, scale, planes);
+    solve_planes(planes, w, flow);
+}
+
+/// The f32 scratch of [`gauss_solve`].
+pub(crate) fn gauss_len(window: &WindowKernel, w: usize) -> usize {
+    C * (w + 2 * (window.half() + 1)) + C * w
+}
+
+/// Gaussian window: the flow row `y` (`2 w` values) from the matrix rows around it; `tmp` holds
+/// [`gauss_len`] values.
+pub(crate) fn gauss_solve<'a>(
+    k: &[f32],
+    w: usize,
+    h: usize,
+    y: usize,
+    row: &dyn Fn(usize) -> &'a [f32],
+    tmp: &mut [f32],
+    flow: &mut [f32],
+) {
+    let m = k.len() - 1;
+    let pad = m + 1;
+    let seg = w + 2 * pad;
+    let (vsum, hsum) = tmp.split_at_mut(C * seg);
+    let clamp = |r: i64| r.clamp(0, h as i64 - 1) as usize;
+    let centre = row(y);
+    for c in 0..C {
+        let sg = &mut vsum[c * seg..(c + 1) * seg];
+        let dst = &mut sg[pad..pad + w];
+        gauss_col_first(dst, k[0], &centre[c * w..(c + 1) * w]);
+        for (t, &kt) in k.iter().enumerate().skip(1) {
+            let hi = row(clamp(y as i64 + t as i64));
+            let lo = row(clamp(y as i64 - t as i64));
+            gauss_col_add(dst, kt, &hi[c * w..(c + 1) * w], &lo[c * w..(c + 1) * w]);
+        }
+        replicate(sg, pad, w);
+        gauss_row(sg, k, pad, &mut hsum[c * w..(c + 1) * w]);
+    }
+    solve_planes_f32(&hsum[..C * w], w, flow);
+}
+
+kernel! {
+    fn gauss_col_first(dst: &mut [f32], k0: f32, src: &[f32]) {
+        for (d, &s) in dst.iter_mut().zip(src) {
+            *d = s * k0;
+        }
+    }
+}
+
+kernel! {
+    fn gauss_col_add(dst: &mut [f32], kt: f32, a: &[f32], b: &[f32]) {
+        for ((d, &x), &y) in dst.iter_mut().zip(a).zip(b) {
+            *d += (x + y) * kt;
+        }
+    }
+}
+
+kernel! {
+    /// Horizontal Gaussian of the padded segment `v` (pixel x at `v[pad + x]`) into `dst`.
+    fn gauss_row(v: &[f32], k: &[f32], pad: usize, dst: &mut [f32]) {
+        let n = dst.len();
+        for (d, &s) in dst.iter_mut().zip(&v[pad..pad + n]) {
+            *d = s * k[0];
+        }
+        for (t, &kt) in k.iter().enumerate().skip(1) {
+            let lo = &v[pad - t..pad - t + n];
+            let hi = &v[pad + t..pad + t + n];
+            for ((d, &a), &b) in dst.iter_mut().zip(lo).zip(hi) {
+                *d += kt * (a + b);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaussian_window_matches_opencv_kernel() {
+        let WindowKernel::Gaussian { k } = WindowKernel::new(15, true) else {
+            panic!()
+        };
+        assert_eq!(k.len(), 8);
+        let sum: f32 = k[0] + 2.0 * k[1..].iter().sum::<f32>();
+        assert!((sum - 1.0).abs() < 1e-6);
+    }
+
+    /// Both windows, on a constant matrix field, solve the constant system.
+    #[test]
+    fn constant_system() {
+        let (w, h) = (40usize, 33usize);
+        let cell = [2.0f32, 0.5, 1.0, 1.0, -0.5];
+        let row: Vec<f32> = cell
+            .iter()
+            .flat_map(|&v| std::iter::repeat_n(v, w))
+            .collect();
+        let get = |_r: usize| -> &[f32] { &row };
+        let (g11, g12, g22, h1, h2) = (2.0f64, 0.5, 1.0, 1.0, -0.5);
+        let det = g11 * g22 - g12 * g12 + 1e-3;
+        let want = [(g11 * h2 - g12 * h1) / det, (g22 * h1 - g12 * h2) / det];
+        let check = |flow: &[f32]| {
+            for p in flow.chunks_exact(2) {
+                assert!((p[0] as f64 - want[0]).abs() < 1e-5, "{p:?} {want:?}");
+                assert!((p[1] as f64 - want[1]).abs() < 1e-5, "{p:?} {want:?}");
+            }
+        };
+        let mut flow = vec![0f32; 2 * w];
+        let win = WindowKernel::new(15, false);
+        let WindowKernel::Box { m, scale } = win else {
+            panic!()
+        };
+        let mut vsum = vec![0f64; vsum_len(&win, w)];
+        let mut planes = vec![0f64; C * w];
+        box_start(&mut vsum, w, h, m, 0, &get);
+        box_solve(&mut vsum, w, m, scale, &mut planes, &mut flow);
+        check(&flow);
+        box_advance(&mut vsum, w, h, m, 1, &get);
+        box_solve(&mut vsum, w, m, scale, &mut planes, &mut flow);
+        check(&flow);
+        let win = WindowKernel::new(15, true);
+        let WindowKernel::Gaussian { k } = &win else {
+            panic!()
+        };
+        let mut tmp = vec![0f32; gauss_len(&win, w)];
+        gauss_solve(k, w, h, 3, &get, &mut tmp, &mut flow);
+        check(&flow);
+    }
+}
