@@ -6,10 +6,10 @@
 pub mod control;
 pub mod experiment;
 pub mod flow;
-pub mod flow;
 pub mod kinematics;
 pub mod model;
 pub mod paper;
 pub mod report;
 pub mod rng;
 pub mod robot;
+pub mod sim;
