@@ -38,6 +38,22 @@ pub struct ControllerConfig {
     pub slip_timeout: f64,
     /// Slip with confidence below this is ignored.
     pub min_slip_confidence: f64,
+    /// A slip sample arriving later than this after its second frame is ignored (s).
+    /// Nominal: ≈ 30 ms (exposure end + processing).
+    pub slip_max_latency: f64,
+    /// A gyro repeating the same reading for longer than this is frozen (s). Real MEMS
+    /// readings always carry noise; iCub users saw frozen IMUs for > 100 ms.
+    pub gyro_frozen_time: f64,
+    /// A gyro reading beyond this (rad/s) is a spike: a head does not turn at 10 rad/s.
+    pub gyro_max_rate: f64,
+    /// A change between consecutive gyro samples beyond this (rad/s) is a spike (3 rad/s in
+    /// 10 ms is 300 rad/s², far beyond the head's acceleration limits).
+    pub gyro_max_jump: f64,
+    /// An encoder moving more than `encoder_jump_factor × velocity_limit × Δt + 0.01` rad in
+    /// one sample has jumped.
+    pub encoder_jump_factor: f64,
+    /// A pathway healthy again is trusted only after this long (s): hysteresis.
+    pub recovery_time: f64,
     /// Initial distance to the fixation point along the line of sight (m), until a target
     /// is set.
     pub fixation_distance: f64,
@@ -60,6 +76,12 @@ impl Default for ControllerConfig {
             gyro_timeout: 0.04,
             slip_timeout: 0.2,
             min_slip_confidence: 0.3,
+            slip_max_latency: 0.15,
+            gyro_frozen_time: 0.1,
+            gyro_max_rate: 10.0,
+            gyro_max_jump: 3.0,
+            encoder_jump_factor: 3.0,
+            recovery_time: 0.2,
             fixation_distance: 2.0,
         }
     }
@@ -76,6 +98,7 @@ impl ControllerConfig {
             ("damping", self.damping),
             ("k_joint_limits", self.k_joint_limits),
             ("min_slip_confidence", self.min_slip_confidence),
+            ("recovery_time", self.recovery_time),
         ];
         for (k, v) in nonneg {
             if !(v.is_finite() && v >= 0.0) {
@@ -91,6 +114,11 @@ impl ControllerConfig {
             ("gyro_timeout", self.gyro_timeout),
             ("slip_timeout", self.slip_timeout),
             ("fixation_distance", self.fixation_distance),
+            ("slip_max_latency", self.slip_max_latency),
+            ("gyro_frozen_time", self.gyro_frozen_time),
+            ("gyro_max_rate", self.gyro_max_rate),
+            ("gyro_max_jump", self.gyro_max_jump),
+            ("encoder_jump_factor", self.encoder_jump_factor),
         ];
         for (k, v) in positive {
             if !(v.is_finite() && v > 0.0) {

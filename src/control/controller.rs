@@ -15,6 +15,7 @@ use super::eyes::EyeMap;
 use super::faults::Faults;
 use super::forward_model::{ForwardModel, Reafference};
 use super::gaze_ik::{GazeIk, GazeIkOutput, GazeIkParams};
+use super::health::{FaultLog, Health, Pathway};
 use super::history::PredictionHistory;
 use super::okr::Okr;
 use super::samples::{EncoderSample, GyroSample, SlipSample};
@@ -78,11 +79,19 @@ pub struct Controller {
     enc_t: f64,
     enc_q: Vec<f64>,
     enc_qd: Vec<f64>,
-    enc_state: Faults,
+    enc_valid: bool,
+    enc_detect: Faults,
     gyro: Option<GyroSample>,
-    gyro_state: Faults,
+    gyro_detect: Faults,
+    gyro_last_raw: Option<GyroSample>,
+    gyro_frozen_since: Option<f64>,
     slip: Option<SlipSample>,
-    slip_state: Faults,
+    slip_detect: Faults,
+    slip_new: bool,
+    enc_health: Health,
+    gyro_health: Health,
+    slip_health: Health,
+    fault_log: FaultLog,
     target: Option<Vector3<f64>>,
     command: Vec<f64>,
     diag: Diagnostics,
@@ -126,11 +135,19 @@ impl Controller {
             enc_t: f64::NEG_INFINITY,
             enc_q: vec![0.0; nq],
             enc_qd: vec![0.0; nq],
-            enc_state: Faults::ENCODER_STALE,
+            enc_valid: false,
+            enc_detect: Faults::NONE,
             gyro: None,
-            gyro_state: Faults::NONE,
+            gyro_detect: Faults::NONE,
+            gyro_last_raw: None,
+            gyro_frozen_since: None,
             slip: None,
-            slip_state: Faults::NONE,
+            slip_detect: Faults::NONE,
+            slip_new: false,
+            enc_health: Health::new(Pathway::Encoders),
+            gyro_health: Health::new(Pathway::Gyro),
+            slip_health: Health::new(Pathway::Slip),
+            fault_log: FaultLog::default(),
             target: None,
             command: vec![0.0; nq],
             diag: Diagnostics {
@@ -196,31 +213,60 @@ impl Controller {
             || !finite(s.qd)
             || !s.t.is_finite()
         {
-            self.enc_state = Faults::ENCODER_INVALID;
+            self.enc_detect.insert(Faults::ENCODER_INVALID);
             return;
         }
         if s.t < self.enc_t {
-            self.enc_state.insert(Faults::TIME_BACKWARDS);
+            self.enc_detect.insert(Faults::TIME_BACKWARDS);
             return;
+        }
+        if self.enc_valid {
+            let dt = s.t - self.enc_t;
+            for (qi, info) in self.robot.joints.iter().enumerate() {
+                let lim = info.velocity_limit;
+                if info.role.is_known()
+                    && lim.is_finite()
+                    && (s.q[qi] - self.enc_q[qi]).abs()
+                        > self.config.encoder_jump_factor * lim * dt + 0.01
+                {
+                    // Accepted (it may be the new truth), but every block waits out the
+                    // recovery time.
+                    self.enc_detect.insert(Faults::ENCODER_JUMP);
+                }
+            }
         }
         self.enc_t = s.t;
         self.enc_q.copy_from_slice(s.q);
         self.enc_qd.copy_from_slice(s.qd);
-        self.enc_state = Faults::NONE;
+        self.enc_valid = true;
     }
 
     /// Latest gyro sample.
     pub fn push_gyro(&mut self, s: GyroSample) {
         if !(s.t.is_finite() && s.omega.iter().all(|x| x.is_finite())) {
-            self.gyro_state = Faults::GYRO_INVALID;
+            self.gyro_detect.insert(Faults::GYRO_INVALID);
             return;
         }
-        if self.gyro.is_some_and(|g| s.t < g.t) {
-            self.gyro_state.insert(Faults::TIME_BACKWARDS);
+        if self.gyro_last_raw.is_some_and(|g| s.t < g.t) {
+            self.gyro_detect.insert(Faults::TIME_BACKWARDS);
             return;
+        }
+        let previous = self.gyro_last_raw.replace(s);
+        let spike = s.omega.amax() > self.config.gyro_max_rate
+            || previous.is_some_and(|p| {
+                s.t - p.t < 0.05 && (s.omega - p.omega).amax() > self.config.gyro_max_jump
+            });
+        if spike {
+            self.gyro_detect.insert(Faults::GYRO_SPIKE);
+            return;
+        }
+        // Identical readings: real MEMS output always carries noise.
+        match (previous, self.gyro_frozen_since) {
+            (Some(p), None) if p.omega == s.omega => self.gyro_frozen_since = Some(p.t),
+            (Some(p), Some(_)) if p.omega == s.omega => {}
+            _ => self.gyro_frozen_since = None,
         }
         self.gyro = Some(s);
-        self.gyro_state = Faults::NONE;
     }
 
     /// Latest retinal-slip sample.
@@ -231,15 +277,20 @@ impl Controller {
             && s.rate.iter().all(|x| x.is_finite())
             && s.confidence.is_finite();
         if !ok {
-            self.slip_state = Faults::SLIP_INVALID;
+            self.slip_detect.insert(Faults::SLIP_INVALID);
             return;
         }
         if self.slip.is_some_and(|p| s.t_next < p.t_next) {
-            self.slip_state.insert(Faults::TIME_BACKWARDS);
+            self.slip_detect.insert(Faults::TIME_BACKWARDS);
             return;
         }
         self.slip = Some(s);
-        self.slip_state = Faults::NONE;
+        self.slip_new = true;
+    }
+
+    /// Every pathway change (fault raised or cleared) so far, oldest first.
+    pub fn fault_log(&self) -> &FaultLog {
+        &self.fault_log
     }
 
     /// The last command (model order, rad/s): zero for joints not controlled.
@@ -268,12 +319,20 @@ impl Controller {
         d.faults = Faults::NONE;
 
         // Encoders: without them nothing is safe to do.
-        let mut faults = self.enc_state;
+        let recovery = self.config.recovery_time;
+        let mut faults = std::mem::take(&mut self.enc_detect);
         let age = t - self.enc_t;
-        if !t.is_finite() || age.is_nan() || age > self.config.encoder_timeout {
+        if !self.enc_valid || !t.is_finite() || age.is_nan() || age > self.config.encoder_timeout {
             faults.insert(Faults::ENCODER_STALE);
         }
-        if faults.contains(Faults::ENCODER_STALE) || faults.contains(Faults::ENCODER_INVALID) {
+        let t_log = if t.is_finite() { t } else { self.enc_t };
+        if !self
+            .enc_health
+            .update(t_log, faults, &mut self.fault_log, recovery)
+        {
+            if faults.without(Faults::INFORMATION).is_empty() {
+                faults.insert(Faults::RECOVERING);
+            }
             self.diag.faults = faults;
             return &self.command;
         }
@@ -308,9 +367,27 @@ impl Controller {
 
         // Gyro pathway.
         let mut vor_input: Option<Vector3<f64>> = None;
-        faults.insert(self.gyro_state);
+        let mut gyro_faults = std::mem::take(&mut self.gyro_detect);
         match self.gyro {
-            Some(g) if self.gyro_state.is_empty() && t - g.t <= self.config.gyro_timeout => {
+            Some(g) if t - g.t <= self.config.gyro_timeout => {
+                if self
+                    .gyro_frozen_since
+                    .is_some_and(|f| g.t - f > self.config.gyro_frozen_time)
+                {
+                    gyro_faults.insert(Faults::GYRO_FROZEN);
+                }
+            }
+            _ => gyro_faults.insert(Faults::GYRO_STALE),
+        }
+        let gyro_ok = self
+            .gyro_health
+            .update(t, gyro_faults, &mut self.fault_log, recovery);
+        if !gyro_ok && gyro_faults.is_empty() {
+            gyro_faults.insert(Faults::RECOVERING);
+        }
+        faults.insert(gyro_faults);
+        match self.gyro {
+            Some(g) if gyro_ok => {
                 let pred_g = self.history.gyro_at(g.t).unwrap_or(pred.gyro);
                 let a = Afferences {
                     afference: g.omega,
@@ -324,18 +401,38 @@ impl Controller {
                     ReflexInput::Exafference => Some(a.exafference),
                 };
             }
-            _ => {
-                if self.gyro_state.is_empty() {
-                    faults.insert(Faults::GYRO_STALE);
-                }
-            }
+            _ => {}
         }
 
         // Slip pathway.
         let mut okr_input: Option<[f64; 2]> = None;
-        faults.insert(self.slip_state);
+        let mut slip_faults = std::mem::take(&mut self.slip_detect);
+        if let Some(s) = self.slip {
+            if std::mem::take(&mut self.slip_new) && t - s.t_next > self.config.slip_max_latency {
+                slip_faults.insert(Faults::SLIP_LATE);
+                self.slip = None;
+            }
+        }
         match self.slip {
-            Some(s) if self.slip_state.is_empty() && t - s.t_next <= self.config.slip_timeout => {
+            Some(s) if t - s.t_next <= self.config.slip_timeout => {
+                if s.confidence < self.config.min_slip_confidence {
+                    slip_faults.insert(Faults::SLIP_LOW_CONFIDENCE);
+                }
+                if s.t_next - s.t_prev > 1.5 / self.robot.camera_rate_hz {
+                    slip_faults.insert(Faults::FRAMES_DROPPED);
+                }
+            }
+            _ => slip_faults.insert(Faults::SLIP_STALE),
+        }
+        let slip_ok = self
+            .slip_health
+            .update(t, slip_faults, &mut self.fault_log, recovery);
+        if !slip_ok && slip_faults.without(Faults::INFORMATION).is_empty() {
+            slip_faults.insert(Faults::RECOVERING);
+        }
+        faults.insert(slip_faults);
+        match self.slip {
+            Some(s) if t - s.t_next <= self.config.slip_timeout => {
                 let mut pred_s = self
                     .history
                     .slip_mean(s.t_prev, s.t_next)
@@ -353,9 +450,7 @@ impl Controller {
                     reafference: pred_s,
                     exafference: ex,
                 };
-                if s.confidence < self.config.min_slip_confidence {
-                    faults.insert(Faults::SLIP_LOW_CONFIDENCE);
-                } else {
+                if slip_ok {
                     okr_input = match c.okr {
                         ReflexInput::Off => None,
                         ReflexInput::Afference => Some(s.rate),
@@ -363,11 +458,7 @@ impl Controller {
                     };
                 }
             }
-            _ => {
-                if self.slip_state.is_empty() {
-                    faults.insert(Faults::SLIP_STALE);
-                }
-            }
+            _ => {}
         }
 
         // IK (eqs. 3–4).

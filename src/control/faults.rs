@@ -31,8 +31,21 @@ impl Faults {
     pub const POSITION_LIMITED: Faults = Faults(1 << 10);
     /// A sample's time went backwards and was ignored.
     pub const TIME_BACKWARDS: Faults = Faults(1 << 11);
+    /// The gyro repeated the same reading for longer than `gyro_frozen_time`: VOR off.
+    pub const GYRO_FROZEN: Faults = Faults(1 << 12);
+    /// A gyro reading beyond `gyro_max_rate` or jumping by more than `gyro_max_jump`: VOR off.
+    pub const GYRO_SPIKE: Faults = Faults(1 << 13);
+    /// A slip sample arrived later than `slip_max_latency` after its second frame: OKR off.
+    pub const SLIP_LATE: Faults = Faults(1 << 14);
+    /// A slip sample spans more than 1.5 frame intervals (frames were dropped). It is still a
+    /// valid mean over its interval, so the OKR keeps it (information).
+    pub const FRAMES_DROPPED: Faults = Faults(1 << 15);
+    /// An encoder moved farther in one sample than its velocity limit allows: command zero.
+    pub const ENCODER_JUMP: Faults = Faults(1 << 16);
+    /// A pathway is healthy again but waits `recovery_time` before it is trusted.
+    pub const RECOVERING: Faults = Faults(1 << 17);
 
-    const NAMES: [(Faults, &'static str); 12] = [
+    const NAMES: [(Faults, &'static str); 18] = [
         (Faults::ENCODER_STALE, "encoder_stale"),
         (Faults::ENCODER_INVALID, "encoder_invalid"),
         (Faults::GYRO_STALE, "gyro_stale"),
@@ -45,6 +58,12 @@ impl Faults {
         (Faults::SATURATED, "saturated"),
         (Faults::POSITION_LIMITED, "position_limited"),
         (Faults::TIME_BACKWARDS, "time_backwards"),
+        (Faults::GYRO_FROZEN, "gyro_frozen"),
+        (Faults::GYRO_SPIKE, "gyro_spike"),
+        (Faults::SLIP_LATE, "slip_late"),
+        (Faults::FRAMES_DROPPED, "frames_dropped"),
+        (Faults::ENCODER_JUMP, "encoder_jump"),
+        (Faults::RECOVERING, "recovering"),
     ];
 
     /// The empty set.
@@ -59,6 +78,19 @@ impl Faults {
     pub fn insert(&mut self, other: Faults) {
         self.0 |= other.0;
     }
+
+    /// The flags of `self` that are not in `other`.
+    pub fn without(self, other: Faults) -> Faults {
+        Faults(self.0 & !other.0)
+    }
+
+    /// True if any flag of `other` is set.
+    pub fn intersects(self, other: Faults) -> bool {
+        self.0 & other.0 != 0
+    }
+
+    /// Flags that are information, not failures.
+    pub const INFORMATION: Faults = Faults((1 << 9) | (1 << 10) | (1 << 15));
 
     /// True when no flag is set.
     pub fn is_empty(self) -> bool {

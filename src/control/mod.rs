@@ -8,6 +8,7 @@ pub mod eyes;
 pub mod faults;
 pub mod forward_model;
 pub mod gaze_ik;
+pub mod health;
 pub mod history;
 pub mod okr;
 pub mod samples;
@@ -19,6 +20,7 @@ pub use controller::{Afferences, Controller, Diagnostics};
 pub use faults::Faults;
 pub use forward_model::{ForwardModel, Reafference};
 pub use gaze_ik::GazeIk;
+pub use health::{FaultEvent, FaultLog, Pathway};
 pub use samples::{EncoderSample, GyroSample, SlipSample};
 
 #[cfg(test)]

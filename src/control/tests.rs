@@ -497,7 +497,7 @@ fn command_respects_velocity_and_position_limits() {
     // A huge head rate: the eyes saturate, keeping the direction of the command.
     ctl.push_gyro(GyroSample {
         t: 0.1,
-        omega: Vector3::new(0.0, 20.0, 10.0),
+        omega: Vector3::new(0.0, 8.0, 4.0),
     });
     let cmd = ctl.step(0.1).to_vec();
     let (tilt, pan) = (cmd[robot.eye_tilt], cmd[robot.eye_pan]);
@@ -511,6 +511,7 @@ fn command_respects_velocity_and_position_limits() {
         "direction kept: {tilt}/{pan}"
     );
     // At the pan's upper limit, no further push.
+    let mut ctl = Controller::new(&robot, ControllerConfig::default(), Method::Vor).unwrap();
     q[robot.eye_pan] = robot.model.q_limits(robot.eye_pan).1;
     ctl.set_encoders(EncoderSample {
         t: 0.11,
@@ -524,4 +525,144 @@ fn command_respects_velocity_and_position_limits() {
     let cmd = ctl.step(0.11);
     assert!(cmd[robot.eye_pan] <= 0.0);
     assert!(ctl.diagnostics().faults.contains(Faults::POSITION_LIMITED));
+}
+
+/// Feeds a VOR controller a steady head rate, with `fault` applied to the gyro stream between
+/// 1.0 s and 1.5 s; returns, per control step, (t, VOR active, faults).
+fn gyro_fault_run(
+    fault: impl Fn(f64, GyroSample) -> Option<GyroSample>,
+) -> Vec<(f64, bool, Faults)> {
+    let robot = armar3();
+    let mut ctl = Controller::new(&robot, ControllerConfig::default(), Method::Vor).unwrap();
+    let q = vec![0.0; robot.nq()];
+    let mut rng = Rng::new(5);
+    let mut out = Vec::new();
+    for k in 0..300 {
+        let t = k as f64 * 0.01;
+        ctl.set_encoders(EncoderSample { t, q: &q, qd: &q });
+        let g = GyroSample {
+            t: t - 0.01,
+            omega: Vector3::new(0.0, 0.0, 0.2 + 0.001 * rng.normal()),
+        };
+        let g = if (1.0..1.5).contains(&t) {
+            fault(t, g)
+        } else {
+            Some(g)
+        };
+        if let Some(g) = g {
+            ctl.push_gyro(g);
+        }
+        let cmd = ctl.step(t);
+        out.push((t, cmd[robot.eye_pan].abs() > 0.1, ctl.diagnostics().faults));
+    }
+    out
+}
+
+fn check_gyro_fault(
+    name: &str,
+    flag: Faults,
+    fault: impl Fn(f64, GyroSample) -> Option<GyroSample>,
+) {
+    let run = gyro_fault_run(fault);
+    let active = |a: f64, b: f64| run.iter().filter(|r| r.0 >= a && r.0 < b).all(|r| r.1);
+    let inactive = |a: f64, b: f64| run.iter().filter(|r| r.0 >= a && r.0 < b).all(|r| !r.1);
+    assert!(active(0.1, 1.0), "{name}: VOR active before the fault");
+    assert!(
+        run.iter().any(|r| r.2.contains(flag)),
+        "{name}: {flag} never reported"
+    );
+    assert!(inactive(1.16, 1.5), "{name}: VOR off during the fault");
+    // Hysteresis: still off just after the fault, back after the recovery time.
+    assert!(
+        inactive(1.5, 1.65),
+        "{name}: VOR waits out the recovery time"
+    );
+    assert!(active(1.8, 3.0), "{name}: VOR back after recovery");
+}
+
+#[test]
+fn gyro_faults_disable_the_vor_with_hysteresis() {
+    check_gyro_fault("frozen", Faults::GYRO_FROZEN, |_, g| {
+        Some(GyroSample {
+            omega: Vector3::new(0.0, 0.0, 0.2),
+            ..g
+        })
+    });
+    check_gyro_fault("stale", Faults::GYRO_STALE, |_, _| None);
+    check_gyro_fault("nan", Faults::GYRO_INVALID, |_, g| {
+        Some(GyroSample {
+            omega: Vector3::new(f64::NAN, 0.0, 0.0),
+            ..g
+        })
+    });
+    check_gyro_fault("spike", Faults::GYRO_SPIKE, |t, g| {
+        let k = (t * 100.0).round() as i64;
+        Some(if k % 2 == 0 {
+            GyroSample {
+                omega: Vector3::new(0.0, 0.0, 50.0),
+                ..g
+            }
+        } else {
+            g
+        })
+    });
+}
+
+#[test]
+fn late_slip_encoder_jumps_and_backwards_time_are_reported() {
+    let robot = armar3();
+    let mut ctl = Controller::new(&robot, ControllerConfig::default(), Method::Okr).unwrap();
+    let mut q = vec![0.0; robot.nq()];
+    ctl.set_encoders(EncoderSample {
+        t: 1.0,
+        q: &q,
+        qd: &q,
+    });
+    ctl.push_slip(SlipSample {
+        t_prev: 0.7,
+        t_next: 0.733,
+        rate: [0.1, 0.0],
+        confidence: 1.0,
+    });
+    ctl.step(1.0);
+    assert!(ctl.diagnostics().faults.contains(Faults::SLIP_LATE));
+    assert_eq!(ctl.command()[robot.eye_pan], 0.0);
+    // Frames dropped: accepted, reported.
+    let mut ctl = Controller::new(&robot, ControllerConfig::default(), Method::Okr).unwrap();
+    ctl.set_encoders(EncoderSample {
+        t: 1.0,
+        q: &q,
+        qd: &q,
+    });
+    ctl.push_slip(SlipSample {
+        t_prev: 0.87,
+        t_next: 0.97,
+        rate: [0.1, 0.0],
+        confidence: 1.0,
+    });
+    ctl.step(1.0);
+    assert!(ctl.diagnostics().faults.contains(Faults::FRAMES_DROPPED));
+    assert!(ctl.command()[robot.eye_pan] > 0.0);
+    // An encoder jump zeroes the command for the recovery time.
+    q[robot.eye_pan] = 0.3;
+    ctl.set_encoders(EncoderSample {
+        t: 1.01,
+        q: &q,
+        qd: &vec![0.0; robot.nq()],
+    });
+    ctl.step(1.01);
+    assert!(ctl.diagnostics().faults.contains(Faults::ENCODER_JUMP));
+    assert!(ctl.command().iter().all(|&v| v == 0.0));
+    // Time going backwards is ignored and reported.
+    ctl.set_encoders(EncoderSample {
+        t: 0.5,
+        q: &q,
+        qd: &q,
+    });
+    ctl.step(1.02);
+    assert!(ctl.diagnostics().faults.contains(Faults::TIME_BACKWARDS));
+    let log: Vec<_> = ctl.fault_log().iter().collect();
+    assert!(log
+        .iter()
+        .any(|e| e.raised && e.cause.contains(Faults::ENCODER_JUMP) && e.t == 1.01));
 }
