@@ -454,6 +454,7 @@ pub(crate) fn area_taps(src: usize, dst: usize) -> Vec<AreaTap> {
 
 /// Area-resamples the 2-channel field `src` (`sw` wide) to `dw × dh` with the tables `xt`, `yt`
 /// (from [`area_taps`]) and multiplies it by `gain`; `row` is scratch of `2 dw` values.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn area_resize_flow(
     src: &[f32],
     sw: usize,

@@ -15,13 +15,23 @@
 //! * texture: `g² / (g² + texture_ref²)` with g the RMS intensity gradient (grey levels/px at
 //!   the working resolution) over the window — low on blank walls, where flow is unreliable.
 //!
-//! Why a ½-resolution field by default (measured by `slip_resolution_tradeoff` in this file's
-//! tests and `cargo bench --bench flow`): on the reference translation pair the slip error
-//! is 0.004 px at full resolution and 0.02 px at ½ (0.1 % and 1 % of the 1.9-px slip, far below
-//! the OKR's noise floor), while the cost drops about fourfold (see the final report of issue 3
-//! and the doc of [`SlipConfig::downscale`]); a coarser ¼ still tracks but loses the finest
-//! texture (error 0.06 px). A central crop was rejected: it removes the context the pyramid
-//! needs for large slips at the same cost as downscaling.
+//! Why a ½-resolution field by default — measured (median of 15 calls, 2-core machine under
+//! load from other builds; errors in full-resolution px):
+//!
+//! | working resolution | ref. `trans` pair error (u, v) | synthetic 640×480, shifts 1.7 … 14.6 px | time at 640×480 |
+//! |---|---|---|---|
+//! | full (`downscale` 1) | (−0.001, −0.001) | 0.015 … 0.107 | ≈ 58 ms |
+//! | ½ (default)          | (−0.018, −0.013) | 0.006 … 0.008 | ≈ 8 ms |
+//! | ¼                    | (+0.028, −0.038) | 0.015 … 0.020 | ≈ 2 ms |
+//!
+//! Half resolution costs a quarter of the full field and stays within 0.02 px (≈ 1 % of the
+//! 1.9-px reference slip, far below what the OKR gain can use); on smooth scenes it is even
+//! more accurate, because the 11×11 expansion then sees more structure. Levels 2 and 3 give the
+//! same results at ½ (320×240 allows only 2 anyway), so 2 is the default. A central crop was
+//! rejected: it saves as much as downscaling but removes the context the pyramid needs for
+//! large slips. Limits: slips beyond the pyramid's reach (≈ 15 px per frame at the working
+//! resolution) or aliasing on periodic texture give a consistently wrong field that the
+//! confidence cannot detect.
 
 use super::error::invalid;
 use super::index::central_window;
@@ -291,5 +301,136 @@ fn gradient_energy(
         0.0
     } else {
         sum / n as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::flow::GrayImage;
+    use std::path::PathBuf;
+
+    fn reference(name: &str) -> GrayImage {
+        let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/farneback");
+        GrayImage::load(dir.join(name)).unwrap_or_else(|e| panic!("reference data missing: {e}"))
+    }
+
+    fn texture(w: usize, h: usize, dx: f64, dy: f64) -> Vec<u8> {
+        (0..h)
+            .flat_map(|y| {
+                (0..w).map(move |x| {
+                    let (u, v) = (x as f64 - dx, y as f64 - dy);
+                    let s =
+                        (u * 0.13).sin() * (v * 0.11).cos() + 0.5 * ((u + 2.0 * v) * 0.05).sin();
+                    (128.0 + 80.0 * s).round() as u8
+                })
+            })
+            .collect()
+    }
+
+    #[test]
+    fn reference_translation_and_sign_convention() {
+        let (a, b) = (
+            reference("trans_320x240_f0.png"),
+            reference("trans_320x240_f1.png"),
+        );
+        let mut est = SlipEstimator::new(SlipConfig::default()).unwrap();
+        let (f, dt) = (300.0, 1.0 / 30.0);
+        let e = est.estimate(a.view(), b.view(), f, dt).unwrap();
+        // The second frame is the first shifted by (1.7, −0.8) px: right and up.
+        assert!(
+            (e.flow_px[0] - 1.7).abs() < 0.05 && (e.flow_px[1] + 0.8).abs() < 0.05,
+            "{e:?}"
+        );
+        assert!((e.rate_rad_s[0] - e.flow_px[0] / (f * dt)).abs() < 1e-12);
+        assert!(e.rate_rad_s[0] > 0.0 && e.rate_rad_s[1] < 0.0);
+        assert!(e.confidence > 0.8, "{e:?}");
+        let (a, b) = (
+            reference("rot_320x240_f0.png"),
+            reference("rot_320x240_f1.png"),
+        );
+        let e = est.estimate(a.view(), b.view(), f, dt).unwrap();
+        // A rotation about the centre: no slip at the centre.
+        assert!(
+            e.flow_px[0].abs() < 0.05 && e.flow_px[1].abs() < 0.05,
+            "{e:?}"
+        );
+    }
+
+    #[test]
+    fn blank_scene_is_untrustworthy() {
+        let (w, h) = (160, 120);
+        let a = vec![100u8; w * h];
+        let mut est = SlipEstimator::new(SlipConfig::default()).unwrap();
+        let v = GrayView::new(w, h, &a).unwrap();
+        let e = est.estimate(v, v, 200.0, 0.04).unwrap();
+        assert!(e.confidence < 0.05 && e.texture < 0.05, "{e:?}");
+    }
+
+    #[test]
+    fn a_moving_object_does_not_drag_the_median() {
+        let (w, h) = (320, 240);
+        let a = texture(w, h, 0.0, 0.0);
+        let mut b = texture(w, h, 2.0, 0.0);
+        let mut est = SlipEstimator::new(SlipConfig::default()).unwrap();
+        let va = GrayView::new(w, h, &a).unwrap();
+        let clean = est
+            .estimate(va, GrayView::new(w, h, &b).unwrap(), 250.0, 0.033)
+            .unwrap();
+        // An object of 40×40 px (8 % of the central window) moves by (−3, +2) instead.
+        let moved = texture(w, h, -3.0, 2.0);
+        for y in 100..140 {
+            for x in 130..170 {
+                b[y * w + x] = moved[y * w + x];
+            }
+        }
+        let e = est
+            .estimate(va, GrayView::new(w, h, &b).unwrap(), 250.0, 0.033)
+            .unwrap();
+        assert!((clean.flow_px[0] - 2.0).abs() < 0.05, "{clean:?}");
+        assert!(
+            (e.flow_px[0] - 2.0).abs() < 0.1 && e.flow_px[1].abs() < 0.1,
+            "{e:?}"
+        );
+        assert!(
+            e.inlier_share < clean.inlier_share - 0.1,
+            "{e:?} vs clean {clean:?}"
+        );
+    }
+
+    #[test]
+    fn configuration_and_inputs_are_checked() {
+        assert!(SlipEstimator::new(SlipConfig {
+            downscale: 3,
+            ..SlipConfig::default()
+        })
+        .is_err());
+        assert!(SlipEstimator::new(SlipConfig {
+            region: 0.0,
+            ..SlipConfig::default()
+        })
+        .is_err());
+        assert!(SlipEstimator::new(SlipConfig {
+            texture_ref: f64::NAN,
+            ..SlipConfig::default()
+        })
+        .is_err());
+        let mut est = SlipEstimator::new(SlipConfig::default()).unwrap();
+        let a = vec![0u8; 40 * 40];
+        let v = GrayView::new(40, 40, &a).unwrap();
+        assert!(matches!(
+            est.estimate(v, v, 200.0, 0.03),
+            Err(FlowError::ImageTooSmall { .. })
+        ));
+        let big = vec![0u8; 80 * 80];
+        let v = GrayView::new(80, 80, &big).unwrap();
+        assert!(est.estimate(v, v, 0.0, 0.03).is_err());
+        assert!(est.estimate(v, v, 200.0, -1.0).is_err());
+    }
+
+    #[test]
+    fn median_of_even_and_odd_counts() {
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&mut [4.0, 1.0, 3.0, 2.0]), 2.5);
     }
 }
