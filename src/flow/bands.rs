@@ -36,8 +36,16 @@ fn rows_per_band(rows: usize, pool: usize, min_rows: usize) -> usize {
     rows.div_ceil(bands).max(1)
 }
 
+/// A band count for `rows` rows that is a multiple of the thread count (so no thread waits for
+/// a last odd band) with bands of at least `min_rows` rows where possible, at most `pool`.
+pub(crate) fn balanced_bands(rows: usize, pool: usize, min_rows: usize) -> usize {
+    let threads = rayon::current_num_threads().max(1);
+    let per_thread = (rows / (threads * min_rows.max(1))).max(1);
+    (threads * per_thread).min(pool).min(rows).max(1)
+}
+
 /// Calls `f(rows, out_rows, scratch)` for bands of the first `rows` rows of `out` (rows of
-/// `row_len` values), in parallel.
+/// `row_len` values), in parallel: at most `scratch.len()` bands of at least `min_rows` rows.
 pub(crate) fn par_rows<T, F>(
     out: &mut [T],
     row_len: usize,

@@ -156,29 +156,62 @@ kernel! {
             v[..n].fill(left);
             v[n + w..].fill(right);
         }
-        // Row pass: the six moments.
+        // Row pass: the six moments, 8 pixels at a time with the sums kept in registers
+        // (same operations in the same order per pixel as the plain loop of the tail).
         let g0 = basis.g[0];
-        for x in 0..w {
+        let w8 = w / 8 * 8;
+        let lane = |v: &[f32], at: usize| -> [f32; 8] { v[at..at + 8].try_into().expect("8") };
+        for xb in (0..w8).step_by(8) {
+            let (c0, c1, c2) = (lane(v0, n + xb), lane(v1, n + xb), lane(v2, n + xb));
+            let mut s1 = [0f32; 8];
+            let mut s3 = [0f32; 8];
+            let mut s5 = [0f32; 8];
+            let mut s2 = [0f32; 8];
+            let mut s4 = [0f32; 8];
+            let mut s6 = [0f32; 8];
+            for j in 0..8 {
+                s1[j] = c0[j] * g0;
+                s3[j] = c1[j] * g0;
+                s5[j] = c2[j] * g0;
+            }
+            for k in 1..=n {
+                let (gk, xgk, xxgk) = (basis.g[k], basis.xg[k], basis.xxg[k]);
+                let (l0, u0) = (lane(v0, n + xb - k), lane(v0, n + xb + k));
+                let (l1, u1) = (lane(v1, n + xb - k), lane(v1, n + xb + k));
+                let (l2, u2) = (lane(v2, n + xb - k), lane(v2, n + xb + k));
+                for j in 0..8 {
+                    let t = u0[j] + l0[j];
+                    s1[j] += t * gk;
+                    s4[j] += t * xxgk;
+                    s2[j] += (u0[j] - l0[j]) * xgk;
+                    s3[j] += (u1[j] + l1[j]) * gk;
+                    s6[j] += (u1[j] - l1[j]) * xgk;
+                    s5[j] += (u2[j] + l2[j]) * gk;
+                }
+            }
+            b1[xb..xb + 8].copy_from_slice(&s1);
+            b2[xb..xb + 8].copy_from_slice(&s2);
+            b3[xb..xb + 8].copy_from_slice(&s3);
+            b4[xb..xb + 8].copy_from_slice(&s4);
+            b5[xb..xb + 8].copy_from_slice(&s5);
+            b6[xb..xb + 8].copy_from_slice(&s6);
+        }
+        for x in w8..w {
             b1[x] = v0[n + x] * g0;
             b3[x] = v1[n + x] * g0;
             b5[x] = v2[n + x] * g0;
-        }
-        b2.fill(0.0);
-        b4.fill(0.0);
-        b6.fill(0.0);
-        for k in 1..=n {
-            let (gk, xgk, xxgk) = (basis.g[k], basis.xg[k], basis.xxg[k]);
-            let (l0, u0) = (&v0[n - k..n - k + w], &v0[n + k..n + k + w]);
-            let (l1, u1) = (&v1[n - k..n - k + w], &v1[n + k..n + k + w]);
-            let (l2, u2) = (&v2[n - k..n - k + w], &v2[n + k..n + k + w]);
-            for x in 0..w {
-                let s0 = u0[x] + l0[x];
-                b1[x] += s0 * gk;
-                b4[x] += s0 * xxgk;
-                b2[x] += (u0[x] - l0[x]) * xgk;
-                b3[x] += (u1[x] + l1[x]) * gk;
-                b6[x] += (u1[x] - l1[x]) * xgk;
-                b5[x] += (u2[x] + l2[x]) * gk;
+            b2[x] = 0.0;
+            b4[x] = 0.0;
+            b6[x] = 0.0;
+            for k in 1..=n {
+                let (gk, xgk, xxgk) = (basis.g[k], basis.xg[k], basis.xxg[k]);
+                let t = v0[n + x + k] + v0[n + x - k];
+                b1[x] += t * gk;
+                b4[x] += t * xxgk;
+                b2[x] += (v0[n + x + k] - v0[n + x - k]) * xgk;
+                b3[x] += (v1[n + x + k] + v1[n + x - k]) * gk;
+                b6[x] += (v1[n + x + k] - v1[n + x - k]) * xgk;
+                b5[x] += (v2[n + x + k] + v2[n + x - k]) * gk;
             }
         }
         let [ig11, ig03, ig33, ig55] = basis.ig;

@@ -72,9 +72,9 @@ pub(crate) fn solve_level(
         let stages = (iterations - done).min(MAX_STAGES);
         let src = &*init;
         let m = window.half();
-        // Bands of at least ~4 halos, and at least one per thread.
-        let min_rows = (4 * stages * m).clamp(16, 160);
-        super::bands::par_rows(out, 2 * w, h, pool, min_rows, |rows, dst, s| {
+        // Bands of at least ~4 halos where possible, as many per thread.
+        let bands = super::bands::balanced_bands(h, pool.len(), (4 * stages * m).clamp(16, 160));
+        super::bands::par_rows(out, 2 * w, h, pool, h.div_ceil(bands), |rows, dst, s| {
             band(window, stages, inp, src, rows, dst, s)
         });
         done += stages;
