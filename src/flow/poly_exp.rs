@@ -39,11 +39,11 @@ impl Layout {
 pub(crate) struct PolyBasis {
     /// Half-width n (taps −n ..= n).
     pub n: usize,
-    /// g[k], k = 0..=n (normalised over −n..=n).
+    /// `g[k]`, k = 0..=n (normalised over −n..=n).
     pub g: Vec<f32>,
-    /// k·g[k].
+    /// `k·g[k]`.
     pub xg: Vec<f32>,
-    /// k²·g[k].
+    /// `k²·g[k]`.
     pub xxg: Vec<f32>,
     /// Inverse Gram matrix entries (1,1), (0,3), (3,3), (5,5) (OpenCV's indices).
     pub ig: [f32; 4],
