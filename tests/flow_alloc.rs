@@ -68,9 +68,16 @@ fn allocations_per_run(n: usize, mut f: impl FnMut()) -> usize {
     ALLOCS.load(Ordering::SeqCst)
 }
 
+/// One test function only: libtest's own threads for a second test would allocate while this
+/// one counts (the counter sees every thread, rayon's workers included).
 #[test]
 fn steady_state_allocates_nothing() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    // The counter works, so that the checks below cannot pass vacuously.
+    let n = allocations_per_run(3, || {
+        std::hint::black_box(vec![1u8; 100]);
+    });
+    assert!(n >= 3);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
         .build()
@@ -113,14 +120,4 @@ fn steady_state_allocates_nothing() {
         });
         assert_eq!(n, 0, "slip: {n} allocations in 10 calls");
     });
-}
-
-/// The counter works (so that the test above cannot pass vacuously).
-#[test]
-fn counter_sees_allocations() {
-    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let n = allocations_per_run(3, || {
-        std::hint::black_box(vec![1u8; 100]);
-    });
-    assert!(n >= 3);
 }
