@@ -1,0 +1,795 @@
+//! The CPU ray caster: one primary ray per pixel, plus supersampling of the
+//! pixels on geometric edges.
+//!
+//! # Anti-aliasing
+//!
+//! * **Texture detail** is filtered analytically by the pixel footprint:
+//!   trilinear mip-mapping of the band-limited baked textures (level of detail
+//!   from the exact derivative of the surface point with respect to the pixel
+//!   coordinates), and an exact box filter of the TV chessboard over the
+//!   footprint. Interiors of surfaces therefore need a single sample and do not
+//!   shimmer when the camera moves.
+//! * **Geometric edges** (silhouettes, creases between faces) are found from a
+//!   per-pixel surface-id buffer: every pixel whose id differs from one of its
+//!   4 neighbours is re-rendered with 8 samples (the standard 8× MSAA
+//!   pattern: 8 rooks on a 1/16-pixel grid), i.e. with 9 coverage levels.
+//!
+//! Both passes are data-parallel over rows with rayon; each pixel depends only
+//! on the inputs, so results are bit-identical whatever the thread count.
+//!
+//! # Performance
+//!
+//! The scene's boxes are culled per 16×16-pixel tile from their projected
+//! bounding rectangles; the inner loop is f32 arithmetic on a handful of boxes,
+//! one trilinear texture lookup, and no allocation: all buffers live in the
+//! [`Renderer`] and are reused from frame to frame.
+
+use nalgebra::Isometry3;
+use rayon::prelude::*;
+
+use super::camera::{pose_is_finite, PinholeCamera};
+use super::scene::{Material, Scene, SceneState};
+use super::texture::{floor_i32, FlatTextures};
+use super::RenderError;
+
+/// Side of the culling tiles (pixels).
+const TILE: usize = 16;
+
+/// Level-of-detail bias (octaves) added to `log2(footprint)`: +0.5 keeps the
+/// finest rendered detail at ≈ 3 pixels per wavelength, smooth enough for
+/// Farnebäck's polynomial expansion and free of aliasing.
+const LOD_BIAS: f32 = 0.5;
+
+/// Width of the chessboard's box filter, in pixel footprints: 1.0 = exact
+/// pixel-area coverage of the square edges.
+const CHESS_FILTER: f32 = 1.0;
+
+/// Minimum ray parameter (m of depth) of a valid hit: 1 mm.
+const T_MIN: f32 = 1e-3;
+
+/// Supersampling offsets (pixels) for edge pixels: the Direct3D 8× MSAA
+/// standard pattern (8 rooks on a 1/16-pixel grid, within ±0.5 px).
+const EDGE_OFFSETS: [(f32, f32); 8] = [
+    (1.0 / 16.0, -3.0 / 16.0),
+    (-1.0 / 16.0, 3.0 / 16.0),
+    (5.0 / 16.0, 1.0 / 16.0),
+    (-3.0 / 16.0, -5.0 / 16.0),
+    (-5.0 / 16.0, 5.0 / 16.0),
+    (-7.0 / 16.0, -1.0 / 16.0),
+    (3.0 / 16.0, 7.0 / 16.0),
+    (7.0 / 16.0, -7.0 / 16.0),
+];
+
+/// Instruction set used by the inner loops (chosen at run time; all give
+/// bit-identical images).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Simd {
+    /// Baseline of the target (SSE2 on x86_64).
+    Portable,
+    /// AVX2 (x86_64, detected at run time).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    Avx2,
+}
+
+impl Simd {
+    fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        if std::env::var_os("GAZESTAB_RENDER_PORTABLE").is_none() && std::arch::is_x86_feature_detected!("avx2") {
+            return Simd::Avx2;
+        }
+        Simd::Portable
+    }
+}
+
+/// Statistics of one rendered frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RenderStats {
+    /// Number of pixels re-rendered with 8 samples because they lie on a
+    /// geometric edge.
+    pub edge_pixels: usize,
+}
+
+/// Number of samples traced together (SIMD-friendly packets; the inner loops
+/// run over the lanes and auto-vectorize).
+const LANES: usize = 8;
+type Fx = [f32; LANES];
+
+/// A box relative to the camera centre (m, world axes, f32).
+#[derive(Debug, Clone, Copy, Default)]
+struct BoxRel {
+    min: [f32; 3],
+    max: [f32; 3],
+}
+
+/// Appearance of one face of one primitive, with the face's shading folded
+/// in: brightness = `a + b · tex`.
+#[derive(Debug, Clone, Copy, Default)]
+struct FaceMat {
+    a: f32,
+    b: f32,
+    texels_per_m: f32,
+    offset: [f32; 2],
+    swap: bool,
+    screen: bool,
+    tex_base: u32,
+}
+
+/// Per-frame constants of the ray caster (f32).
+#[derive(Debug, Clone, Default)]
+struct Frame {
+    origin: [f32; 3],
+    ex: [f32; 3],
+    ey: [f32; 3],
+    ez: [f32; 3],
+    inv_fx: f32,
+    inv_fy: f32,
+    cx: f32,
+    cy: f32,
+    room_min: [f32; 3],
+    room_max: [f32; 3],
+    boxes: Vec<BoxRel>,
+    /// Face materials, index `prim × 6 + face` (prim 0 = room, i + 1 = box i).
+    mats: Vec<FaceMat>,
+    screen: ScreenF32,
+}
+
+/// The TV picture in f32 for the inner loop.
+#[derive(Debug, Clone, Copy, Default)]
+struct ScreenF32 {
+    /// Screen centre, world y and z (m).
+    cy: f32,
+    cz: f32,
+    /// Picture placement: rotation (cos, sin) and shift (m).
+    cos: f32,
+    sin: f32,
+    shift: [f32; 2],
+    square: f32,
+    half_board: [f32; 2],
+    white: f32,
+    black: f32,
+    background: f32,
+}
+
+/// Reusable CPU renderer. Create once; [`Renderer::render`] reuses its buffers
+/// and allocates only when the image size or the scene's box count grows.
+#[derive(Debug, Default)]
+pub struct Renderer {
+    frame: Frame,
+    /// Surface id per pixel (box index + 1, or 0 for the room, × 8 + face).
+    ids: Vec<u16>,
+    tiles_x: usize,
+    tile_counts: Vec<u16>,
+    tile_items: Vec<u16>,
+}
+
+impl Renderer {
+    /// A renderer with empty buffers (they are sized by the first frame).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Renders the view of `camera` at pose `world_from_camera` (optical frame
+    /// in the world) of `scene` in `state` into `out`, an 8-bit gray image,
+    /// row-major, `camera.width × camera.height` bytes.
+    ///
+    /// # Errors
+    /// * [`RenderError::BufferSize`] if `out` has the wrong length (nothing is written);
+    /// * [`RenderError::InvalidCamera`] for unusable intrinsics (nothing is written);
+    /// * [`RenderError::InvalidPose`] / [`RenderError::InvalidState`] for
+    ///   non-finite inputs: `out` is filled with black (0) before returning.
+    pub fn render(
+        &mut self,
+        scene: &Scene,
+        state: &SceneState,
+        camera: &PinholeCamera,
+        world_from_camera: &Isometry3<f64>,
+        out: &mut [u8],
+    ) -> Result<RenderStats, RenderError> {
+        camera.validate()?;
+        let (w, h) = (camera.width, camera.height);
+        if out.len() != w * h {
+            return Err(RenderError::BufferSize { expected: w * h, got: out.len() });
+        }
+        if !pose_is_finite(world_from_camera) {
+            out.fill(0);
+            return Err(RenderError::InvalidPose);
+        }
+        if ![state.tv_azimuth_rad, state.tv_elevation_rad, state.tv_roll_rad]
+            .iter()
+            .all(|a| a.is_finite())
+        {
+            out.fill(0);
+            return Err(RenderError::InvalidState);
+        }
+        if scene.boxes.len() >= (u16::MAX as usize) / 8 - 1 {
+            return Err(RenderError::SceneTooLarge);
+        }
+        self.setup(scene, state, camera, world_from_camera);
+        // Moved out of `self` during the passes (no allocation), put back below.
+        let mut ids = std::mem::take(&mut self.ids);
+        ids.resize(w * h, 0);
+        let tex = scene.textures.flat();
+        let this = &*self;
+
+        // Pass 1: one sample per pixel, in packets of LANES along the row.
+        let simd = Simd::detect();
+        out.par_chunks_mut(w)
+            .zip(ids.par_chunks_mut(w))
+            .enumerate()
+            .for_each(|(j, (row, id_row))| this.pass1_row(simd, &tex, j, row, id_row));
+        // Pass 2: supersample the pixels on geometric edges.
+        let ids_ref = &ids;
+        let edge_pixels: usize = out
+            .par_chunks_mut(w)
+            .enumerate()
+            .map(|(j, row)| this.pass2_row(simd, &tex, ids_ref, j, h, row))
+            .sum();
+        self.ids = ids;
+        Ok(RenderStats { edge_pixels })
+    }
+
+    /// Pass 1 on row `j`, with the best available instruction set.
+    fn pass1_row(&self, simd: Simd, tex: &FlatTextures<'_>, j: usize, row: &mut [u8], id_row: &mut [u16]) {
+        #[cfg(target_arch = "x86_64")]
+        if simd == Simd::Avx2 {
+            // SAFETY: `Simd::Avx2` is only produced by `Simd::detect` after
+            // `is_x86_feature_detected!("avx2")` returned true, so the CPU
+            // supports every instruction the AVX2-compiled copy may use. The
+            // function body is ordinary safe Rust (identical results: no FMA
+            // contraction, IEEE operations lane by lane; see the test
+            // `simd_paths_are_bit_identical`).
+            unsafe { self.pass1_row_avx2(tex, j, row, id_row) };
+            return;
+        }
+        let _ = simd;
+        self.pass1_row_impl(tex, j, row, id_row);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn pass1_row_avx2(&self, tex: &FlatTextures<'_>, j: usize, row: &mut [u8], id_row: &mut [u16]) {
+        self.pass1_row_impl(tex, j, row, id_row);
+    }
+
+    /// One sample per pixel of row `j`, in packets of `LANES` (`TILE` is a
+    /// multiple of `LANES`, so a packet never straddles two tiles).
+    #[inline(always)]
+    fn pass1_row_impl(&self, tex: &FlatTextures<'_>, j: usize, row: &mut [u8], id_row: &mut [u16]) {
+        let w = row.len().min(id_row.len());
+        let ty = j / TILE;
+        let v = [j as f32; LANES];
+        let mut vals = [0.0f32; LANES];
+        let mut sids = [0u16; LANES];
+        for i0 in (0..w).step_by(LANES) {
+            let mut u = [0.0f32; LANES];
+            for (l, ul) in u.iter_mut().enumerate() {
+                *ul = (i0 + l) as f32;
+            }
+            let cands = self.candidates(ty, i0 / TILE);
+            self.frame.trace_packet(tex, &u, &v, cands, &mut vals, &mut sids);
+            let n = LANES.min(w - i0);
+            for l in 0..n {
+                row[i0 + l] = to_u8(vals[l]);
+                id_row[i0 + l] = sids[l];
+            }
+        }
+    }
+
+    /// Pass 2 on row `j`, with the best available instruction set; returns
+    /// the number of supersampled pixels.
+    fn pass2_row(&self, simd: Simd, tex: &FlatTextures<'_>, ids: &[u16], j: usize, h: usize, row: &mut [u8]) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        if simd == Simd::Avx2 {
+            // SAFETY: as in `pass1_row`: AVX2 support was detected at run time.
+            return unsafe { self.pass2_row_avx2(tex, ids, j, h, row) };
+        }
+        let _ = simd;
+        self.pass2_row_impl(tex, ids, j, h, row)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn pass2_row_avx2(&self, tex: &FlatTextures<'_>, ids: &[u16], j: usize, h: usize, row: &mut [u8]) -> usize {
+        self.pass2_row_impl(tex, ids, j, h, row)
+    }
+
+    /// Re-renders with `EDGE_OFFSETS.len()` samples the pixels of row `j`
+    /// whose surface id differs from one of their 4 neighbours.
+    #[inline(always)]
+    fn pass2_row_impl(&self, tex: &FlatTextures<'_>, ids: &[u16], j: usize, h: usize, row: &mut [u8]) -> usize {
+        let w = row.len();
+        if ids.len() < w * h {
+            return 0;
+        }
+        let mut n = 0;
+        let ty = j / TILE;
+        let mut vals = [0.0f32; LANES];
+        let mut sids = [0u16; LANES];
+        for (i, px) in row.iter_mut().enumerate() {
+            let c = ids[j * w + i];
+            let edge = (i > 0 && ids[j * w + i - 1] != c)
+                || (i + 1 < w && ids[j * w + i + 1] != c)
+                || (j > 0 && ids[(j - 1) * w + i] != c)
+                || (j + 1 < h && ids[(j + 1) * w + i] != c);
+            if !edge {
+                continue;
+            }
+            let cands = self.candidates(ty, i / TILE);
+            let mut acc = 0.0f32;
+            for chunk in EDGE_OFFSETS.chunks_exact(LANES) {
+                let mut u = [0.0f32; LANES];
+                let mut v = [0.0f32; LANES];
+                for (l, &(du, dv)) in chunk.iter().enumerate() {
+                    u[l] = i as f32 + du;
+                    v[l] = j as f32 + dv;
+                }
+                self.frame.trace_packet(tex, &u, &v, cands, &mut vals, &mut sids);
+                acc += vals.iter().sum::<f32>();
+            }
+            *px = to_u8(acc * (1.0 / EDGE_OFFSETS.len() as f32));
+            n += 1;
+        }
+        n
+    }
+
+    /// Candidate boxes of tile `(ty, tx)`.
+    #[inline]
+    fn candidates(&self, ty: usize, tx: usize) -> &[u16] {
+        let stride = self.frame.boxes.len();
+        let t = ty * self.tiles_x + tx;
+        let n = self.tile_counts.get(t).copied().unwrap_or(0) as usize;
+        self.tile_items.get(t * stride..t * stride + n).unwrap_or(&[])
+    }
+
+    /// Fills the per-frame constants and the tile culling lists.
+    fn setup(&mut self, scene: &Scene, state: &SceneState, camera: &PinholeCamera, pose: &Isometry3<f64>) {
+        let f = &mut self.frame;
+        let o = pose.translation.vector;
+        let r = pose.rotation.to_rotation_matrix();
+        let m = r.matrix();
+        f.origin = [o.x as f32, o.y as f32, o.z as f32];
+        for k in 0..3 {
+            f.ex[k] = m[(k, 0)] as f32;
+            f.ey[k] = m[(k, 1)] as f32;
+            f.ez[k] = m[(k, 2)] as f32;
+        }
+        f.inv_fx = (1.0 / camera.fx) as f32;
+        f.inv_fy = (1.0 / camera.fy) as f32;
+        f.cx = camera.cx as f32;
+        f.cy = camera.cy as f32;
+        let rel = |p: &nalgebra::Point3<f64>| [(p.x - o.x) as f32, (p.y - o.y) as f32, (p.z - o.z) as f32];
+        f.room_min = rel(&scene.room.min);
+        f.room_max = rel(&scene.room.max);
+        f.boxes.clear();
+        f.boxes.extend(scene.boxes.iter().map(|b| BoxRel { min: rel(&b.aabb.min), max: rel(&b.aabb.max) }));
+        let tex = scene.textures.flat();
+        let face_mat = |mat: &Material, face: usize| {
+            let shade = scene.shading[face];
+            FaceMat {
+                a: shade * (mat.mean - 0.5 * mat.contrast),
+                b: shade * mat.contrast,
+                texels_per_m: mat.texels_per_m,
+                offset: mat.offset_m,
+                swap: mat.swap_axes,
+                screen: false,
+                tex_base: tex.stride * mat.texture.index() as u32,
+            }
+        };
+        f.mats.clear();
+        for face in 0..6 {
+            let fm = face_mat(&scene.room_materials[face], face);
+            f.mats.push(fm);
+        }
+        for (bi, b) in scene.boxes.iter().enumerate() {
+            for face in 0..6 {
+                let mut fm = face_mat(&b.material, face);
+                fm.screen = bi == scene.screen_box && face == 0;
+                f.mats.push(fm);
+            }
+        }
+        let tv = &scene.tv;
+        let (cos, sin, shift) = tv.content_placement(state);
+        f.screen = ScreenF32 {
+            cy: tv.centre.y as f32,
+            cz: tv.centre.z as f32,
+            cos: cos as f32,
+            sin: sin as f32,
+            shift: [shift.x as f32, shift.y as f32],
+            square: tv.square_m as f32,
+            half_board: [
+                (0.5 * tv.squares[0] as f64 * tv.square_m) as f32,
+                (0.5 * tv.squares[1] as f64 * tv.square_m) as f32,
+            ],
+            white: tv.levels[0],
+            black: tv.levels[1],
+            background: tv.levels[2],
+        };
+
+        // Tile culling: projected bounding rectangle of each box, 1.5 px margin
+        // (covers the ±0.5 px supersampling offsets); boxes crossing the
+        // camera plane are kept everywhere.
+        let (w, h) = (camera.width, camera.height);
+        self.tiles_x = w.div_ceil(TILE);
+        let tiles_y = h.div_ceil(TILE);
+        let nb = scene.boxes.len();
+        self.tile_counts.clear();
+        self.tile_counts.resize(self.tiles_x * tiles_y, 0);
+        self.tile_items.resize(self.tiles_x * tiles_y * nb, 0);
+        let world_to_cam = pose.inverse();
+        for (bi, b) in scene.boxes.iter().enumerate() {
+            let mut lo = [f64::INFINITY; 2];
+            let mut hi = [f64::NEG_INFINITY; 2];
+            let mut all_behind = true;
+            let mut straddles = false;
+            for c in b.aabb.corners() {
+                let pc = world_to_cam * c;
+                if pc.z > 1e-3 {
+                    all_behind = false;
+                    let u = camera.fx * pc.x / pc.z + camera.cx;
+                    let v = camera.fy * pc.y / pc.z + camera.cy;
+                    lo = [lo[0].min(u), lo[1].min(v)];
+                    hi = [hi[0].max(u), hi[1].max(v)];
+                } else {
+                    straddles = true;
+                }
+            }
+            if all_behind {
+                continue;
+            }
+            let (tx0, tx1, ty0, ty1) = if straddles {
+                (0, self.tiles_x - 1, 0, tiles_y - 1)
+            } else {
+                let margin = 1.5;
+                let (u0, u1) = (lo[0] - margin, hi[0] + margin);
+                let (v0, v1) = (lo[1] - margin, hi[1] + margin);
+                if u1 < -0.5 || v1 < -0.5 || u0 > w as f64 || v0 > h as f64 {
+                    continue;
+                }
+                let clamp_tile = |x: f64, n: usize| ((x.max(0.0) as usize) / TILE).min(n - 1);
+                (
+                    clamp_tile(u0, self.tiles_x),
+                    clamp_tile(u1, self.tiles_x),
+                    clamp_tile(v0, tiles_y),
+                    clamp_tile(v1, tiles_y),
+                )
+            };
+            for ty in ty0..=ty1 {
+                for tx in tx0..=tx1 {
+                    let t = ty * self.tiles_x + tx;
+                    let n = self.tile_counts[t] as usize;
+                    self.tile_items[t * nb + n] = bi as u16;
+                    self.tile_counts[t] += 1;
+                }
+            }
+        }
+    }
+}
+
+#[inline]
+fn to_u8(v: f32) -> u8 {
+    // `as u8` saturates and maps NaN to 0.
+    (v * 255.0 + 0.5) as u8
+}
+
+/// Fast, continuous approximation of log2 (error < 0.01): exponent plus a
+/// quadratic in the mantissa. Used only for the texture level of detail.
+#[inline(always)]
+fn fast_log2(x: f32) -> f32 {
+    let bits = x.to_bits();
+    let e = ((bits >> 23) & 0xFF) as i32 - 127;
+    let m = f32::from_bits((bits & 0x007F_FFFF) | 0x3F80_0000) - 1.0;
+    e as f32 + m * (1.346_607 - 0.346_607 * m)
+}
+
+/// `min` that compiles to a single SIMD instruction (returns `b` if either is NaN).
+#[inline(always)]
+fn fmin(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// `max` that compiles to a single SIMD instruction (returns `b` if either is NaN).
+#[inline(always)]
+fn fmax(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// Integral of the ±1 square wave of half-period `q` (+1 on `[0, q)`): a
+/// triangle wave between 0 and `q`.
+#[inline(always)]
+fn square_integral(x: f32, q: f32) -> f32 {
+    let y = x / q;
+    let m = y - 2.0 * floor_i32(0.5 * y).1;
+    q * if m < 1.0 { m } else { 2.0 - m }
+}
+
+/// The ±1 square wave of half-period `q`, box-filtered over width `w > 0`.
+#[inline(always)]
+fn square_filtered(x: f32, w: f32, q: f32) -> f32 {
+    (square_integral(x + 0.5 * w, q) - square_integral(x - 0.5 * w, q)) / w
+}
+
+impl ScreenF32 {
+    /// Brightness of the picture at world `(y, z)` on the screen, box-filtered
+    /// over a footprint of `w` metres.
+    #[inline(always)]
+    fn shade(&self, y: f32, z: f32, w: f32) -> f32 {
+        let a = -(y - self.cy) - self.shift[0];
+        let b = (z - self.cz) - self.shift[1];
+        let pa = self.cos * a + self.sin * b;
+        let pb = -self.sin * a + self.cos * b;
+        let w = fmax(w * CHESS_FILTER, 1e-5);
+        let sq = square_filtered(pa, w, self.square) * square_filtered(pb, w, self.square);
+        let board = 0.5 * (self.white + self.black) + 0.5 * (self.white - self.black) * sq;
+        let ma = ((self.half_board[0] - pa.abs()) / w + 0.5).clamp(0.0, 1.0);
+        let mb = ((self.half_board[1] - pb.abs()) / w + 0.5).clamp(0.0, 1.0);
+        self.background + (board - self.background) * (ma * mb)
+    }
+}
+
+/// Index in [`FlatTextures::data`] of the packed quad for a bilinear lookup at
+/// level-0 texel coordinates `(s, q)` in mip level `lev` of the texture whose
+/// pyramid starts at `base`, and the bilinear weights `(ax, ay)`.
+#[inline(always)]
+fn quad_index(s: f32, q: f32, lev: i32, n_log2: i32, base: u32) -> (u32, f32, f32) {
+    let scale = f32::from_bits(((127 - lev) as u32) << 23); // 2^-lev
+    let x = s * scale - 0.5;
+    let y = q * scale - 0.5;
+    let (ix, fx) = floor_i32(x);
+    let (iy, fy) = floor_i32(y);
+    let sl = (n_log2 - lev) as u32;
+    let mask = (1u32 << sl) - 1;
+    // Level offset (4^(n+1) − 4^(n+1−lev)) / 3, see `FlatTextures`: the
+    // difference is a multiple of 3, so the division is a multiplication by
+    // the inverse of 3 modulo 2^32.
+    let n1 = (n_log2 + 1) as u32;
+    let off = ((1u32 << (2 * n1)).wrapping_sub(1u32 << (2 * (n1 - lev as u32)))).wrapping_mul(0xAAAA_AAAB);
+    let idx = base.wrapping_add(off).wrapping_add(((iy as u32) & mask) << sl).wrapping_add((ix as u32) & mask);
+    (idx, x - fx, y - fy)
+}
+
+/// Bilinear interpolation of a packed quad (see [`FlatTextures`]), in `[0, 1]`.
+#[inline(always)]
+fn bilinear_quad(w: u32, ax: f32, ay: f32) -> f32 {
+    let t00 = (w & 0xFF) as i32 as f32;
+    let t10 = ((w >> 8) & 0xFF) as i32 as f32;
+    let t01 = ((w >> 16) & 0xFF) as i32 as f32;
+    let t11 = (w >> 24) as i32 as f32;
+    let top = t00 + ax * (t10 - t00);
+    let bot = t01 + ax * (t11 - t01);
+    (top + ay * (bot - top)) * (1.0 / 255.0)
+}
+
+impl Frame {
+    /// Traces and shades `LANES` samples at continuous pixel coordinates
+    /// `(u[l], v[l])` against the room and the candidate boxes `cands`; writes
+    /// the brightness (0–1) and the surface id of each sample.
+    #[inline(always)]
+    fn trace_packet(
+        &self,
+        tex: &FlatTextures<'_>,
+        u: &Fx,
+        v: &Fx,
+        cands: &[u16],
+        vals: &mut Fx,
+        ids: &mut [u16; LANES],
+    ) {
+        const L: usize = LANES;
+        // Ray directions (world, optical z component 1) and their inverses.
+        let mut d = [[0.0f32; L]; 3];
+        let mut inv = [[0.0f32; L]; 3];
+        for k in 0..3 {
+            for l in 0..L {
+                let xn = (u[l] - self.cx) * self.inv_fx;
+                let yn = (v[l] - self.cy) * self.inv_fy;
+                d[k][l] = self.ez[k] + xn * self.ex[k] + yn * self.ey[k];
+                inv[k][l] = 1.0 / d[k][l];
+            }
+        }
+        // Room, seen from inside: exit distance.
+        let mut best = [f32::INFINITY; L];
+        let mut axis = [0i32; L];
+        for k in 0..3 {
+            for l in 0..L {
+                let b = if d[k][l] > 0.0 { self.room_max[k] } else { self.room_min[k] };
+                let t = b * inv[k][l];
+                let c = t < best[l];
+                best[l] = if c { t } else { best[l] };
+                axis[l] = if c { k as i32 } else { axis[l] };
+            }
+        }
+        // Candidate boxes: slab test, keep the nearest entry.
+        let mut prim = [0i32; L];
+        for &c in cands {
+            let Some(b) = self.boxes.get(c as usize) else { continue };
+            for l in 0..L {
+                let (x0, x1) = (b.min[0] * inv[0][l], b.max[0] * inv[0][l]);
+                let (y0, y1) = (b.min[1] * inv[1][l], b.max[1] * inv[1][l]);
+                let (z0, z1) = (b.min[2] * inv[2][l], b.max[2] * inv[2][l]);
+                let (nx, ny, nz) = (fmin(x0, x1), fmin(y0, y1), fmin(z0, z1));
+                let far = fmin(fmin(fmax(x0, x1), fmax(y0, y1)), fmax(z0, z1));
+                let near = fmax(fmax(nx, ny), nz);
+                let na = if nx >= ny && nx >= nz {
+                    0
+                } else if ny >= nz {
+                    1
+                } else {
+                    2
+                };
+                let hit = near <= far && near > T_MIN && near < best[l];
+                best[l] = if hit { near } else { best[l] };
+                prim[l] = if hit { c as i32 + 1 } else { prim[l] };
+                axis[l] = if hit { na } else { axis[l] };
+            }
+        }
+        // Hit points, face coordinates, footprints (exact derivative of the
+        // hit point on the face plane w.r.t. u and v:
+        // dp/du = (t/fx)(ex − d ex_a / d_a), likewise for v).
+        let mut pb = [0.0f32; L];
+        let mut pc = [0.0f32; L];
+        let mut py = [0.0f32; L];
+        let mut pz = [0.0f32; L];
+        let mut fp2 = [0.0f32; L];
+        let mut mat_idx = [0usize; L];
+        let mut ok = [false; L];
+        for l in 0..L {
+            let t = best[l];
+            let a = axis[l];
+            let p = [
+                self.origin[0] + t * d[0][l],
+                self.origin[1] + t * d[1][l],
+                self.origin[2] + t * d[2][l],
+            ];
+            let pick = |x: [f32; 3]| {
+                // (component along the normal, first and second face axes)
+                if a == 0 {
+                    (x[0], x[1], x[2])
+                } else if a == 1 {
+                    (x[1], x[0], x[2])
+                } else {
+                    (x[2], x[0], x[1])
+                }
+            };
+            let (_, p1, p2) = pick(p);
+            let (da, d1, d2) = pick([d[0][l], d[1][l], d[2][l]]);
+            let (exa, ex1, ex2) = pick(self.ex);
+            let (eya, ey1, ey2) = pick(self.ey);
+            let inva = 1.0 / da;
+            let (ku, kv) = (t * self.inv_fx, t * self.inv_fy);
+            let (ru, rv) = (exa * inva, eya * inva);
+            let (du1, du2) = (ku * (ex1 - d1 * ru), ku * (ex2 - d2 * ru));
+            let (dv1, dv2) = (kv * (ey1 - d1 * rv), kv * (ey2 - d2 * rv));
+            fp2[l] = fmax(du1 * du1 + du2 * du2, dv1 * dv1 + dv2 * dv2);
+            pb[l] = p1;
+            pc[l] = p2;
+            py[l] = p[1];
+            pz[l] = p[2];
+            let face = 2 * a + i32::from(da < 0.0);
+            ids[l] = (prim[l] * 8 + face) as u16;
+            mat_idx[l] = (prim[l] * 6 + face) as usize;
+            ok[l] = t > 0.0 && t < f32::INFINITY;
+        }
+        // Materials (a gather from a small table; one lookup when the whole
+        // packet is on one face, the common case).
+        let mut ma = [0.0f32; L];
+        let mut mb = [0.0f32; L];
+        let mut s = [0.0f32; L];
+        let mut q = [0.0f32; L];
+        let mut tpm = [0.0f32; L];
+        let mut base = [0u32; L];
+        let mut screen = [false; L];
+        if mat_idx.iter().all(|&m| m == mat_idx[0]) {
+            let m = self.mats.get(mat_idx[0]).copied().unwrap_or_default();
+            let (o1, o2) = if m.swap { (m.offset[1], m.offset[0]) } else { (m.offset[0], m.offset[1]) };
+            for l in 0..L {
+                let (s0, q0) = if m.swap { (pc[l], pb[l]) } else { (pb[l], pc[l]) };
+                s[l] = (s0 + o1) * m.texels_per_m;
+                q[l] = (q0 + o2) * m.texels_per_m;
+            }
+            ma = [m.a; L];
+            mb = [m.b; L];
+            tpm = [m.texels_per_m; L];
+            base = [m.tex_base; L];
+            screen = [m.screen; L];
+        } else {
+            for l in 0..L {
+                let m = self.mats.get(mat_idx[l]).copied().unwrap_or_default();
+                ma[l] = m.a;
+                mb[l] = m.b;
+                let (s0, q0) = (pb[l] + m.offset[0], pc[l] + m.offset[1]);
+                let (s0, q0) = if m.swap { (q0, s0) } else { (s0, q0) };
+                s[l] = s0 * m.texels_per_m;
+                q[l] = q0 * m.texels_per_m;
+                tpm[l] = m.texels_per_m;
+                base[l] = m.tex_base;
+                screen[l] = m.screen;
+            }
+        }
+        let any_screen = screen.iter().any(|&x| x);
+        // Trilinear texture lookup: level of detail, indices, then loads.
+        let max_level = tex.levels.saturating_sub(1) as i32;
+        let n_log2 = tex.size_log2 as i32;
+        let mut idx0 = [0u32; L];
+        let mut idx1 = [0u32; L];
+        let mut fr = [[0.0f32; L]; 4];
+        let mut wl = [0.0f32; L];
+        for l in 0..L {
+            let lod = 0.5 * fast_log2(fp2[l] * tpm[l] * tpm[l]) + LOD_BIAS;
+            let lod = fmin(fmax(lod, 0.0), max_level as f32);
+            let l0 = lod as i32;
+            let l1 = if l0 + 1 < max_level { l0 + 1 } else { max_level };
+            wl[l] = lod - l0 as f32;
+            let (i0, ax0, ay0) = quad_index(s[l], q[l], l0, n_log2, base[l]);
+            let (i1, ax1, ay1) = quad_index(s[l], q[l], l1, n_log2, base[l]);
+            idx0[l] = i0;
+            idx1[l] = i1;
+            fr[0][l] = ax0;
+            fr[1][l] = ay0;
+            fr[2][l] = ax1;
+            fr[3][l] = ay1;
+        }
+        let mut quad0 = [0u32; L];
+        let mut quad1 = [0u32; L];
+        for l in 0..L {
+            quad0[l] = tex.data.get(idx0[l] as usize).copied().unwrap_or(0);
+            quad1[l] = tex.data.get(idx1[l] as usize).copied().unwrap_or(0);
+        }
+        for l in 0..L {
+            let a0 = bilinear_quad(quad0[l], fr[0][l], fr[1][l]);
+            let a1 = bilinear_quad(quad1[l], fr[2][l], fr[3][l]);
+            let tv = a0 + wl[l] * (a1 - a0);
+            vals[l] = if ok[l] { ma[l] + mb[l] * tv } else { 0.0 };
+        }
+        if any_screen {
+            for l in 0..L {
+                if screen[l] && ok[l] {
+                    vals[l] = self.screen.shade(py[l], pz[l], fp2[l].sqrt());
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fast_log2_is_close_and_continuous() {
+        for &x in &[1.0f32, 1.5, 2.0, 3.0, 0.1, 1000.0, 1.0e-6] {
+            assert!((fast_log2(x) - x.log2()).abs() < 0.01, "{x}");
+        }
+        assert!((fast_log2(2.0 - 1e-6) - fast_log2(2.0)).abs() < 1e-4);
+    }
+
+    #[test]
+    fn filtered_square_wave() {
+        assert_eq!(fmin(1.0, 2.0), 1.0);
+        assert_eq!(fmax(1.0, 2.0), 2.0);
+        let q = 0.07;
+        assert!((square_filtered(0.035, 1e-4, q) - 1.0).abs() < 1e-3);
+        assert!((square_filtered(0.105, 1e-4, q) + 1.0).abs() < 1e-3);
+        assert!(square_filtered(0.07, 0.01, q).abs() < 1e-3, "edge centre is mid-grey");
+        assert!((square_filtered(-0.035, 1e-4, q) + 1.0).abs() < 1e-3);
+    }
+}
+#[cfg(test)]
+mod debug_counts {
+    #[test]
+    fn print_tile_counts() {
+        let scene = super::super::Scene::kitchen();
+        let cam = super::super::PinholeCamera::wide_default();
+        let mut r = super::Renderer::new();
+        let mut img = vec![0u8; cam.pixel_count()];
+        r.render(&scene, &Default::default(), &cam, &super::super::left_camera_zero_pose(), &mut img).unwrap();
+        let total: usize = r.tile_counts.iter().map(|&c| c as usize).sum();
+        println!("avg cands per tile {}", total as f64 / r.tile_counts.len() as f64);
+    }
+}
