@@ -73,3 +73,16 @@ fn time_frames() {
         );
     }
 }
+
+#[test]
+#[ignore = "for instruction-count profiling (valgrind)"]
+fn render_few() {
+    let scene = Scene::kitchen();
+    let cam = PinholeCamera::wide_default();
+    let mut r = Renderer::new();
+    let mut img = vec![0u8; cam.pixel_count()];
+    let pose = optical_pose(left_camera_position_zero_pose(), UnitQuaternion::identity());
+    for _ in 0..2 {
+        r.render(&scene, &SceneState::default(), &cam, &pose, &mut img).unwrap();
+    }
+}

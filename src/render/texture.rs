@@ -167,13 +167,28 @@ impl Texture {
     }
 }
 
-/// `(floor(x) as i32, floor(x) as f32)` for `|x| < 2^31`, without a libm call;
-/// saturating (never panicking) outside, 0 for NaN.
+/// Largest magnitude handled exactly by [`floor_i32`]: 2^21.
+pub const FLOOR_RANGE: f32 = 2_097_152.0;
+
+/// `(floor(x) as i32, floor(x) as f32)` for `|x| ≤ 2^21`; inputs beyond are
+/// clamped to ±2^21 and NaN gives 2^21 (never a panic).
+///
+/// Implemented with the "magic number" rounding trick (adding 1.5 · 2^23
+/// leaves round(x) in the low mantissa bits), not with `as i32`, whose
+/// saturating semantics keep the compiler from vectorizing it.
 #[inline(always)]
 pub fn floor_i32(x: f32) -> (i32, f32) {
-    let i = x as i32;
-    let i = if (i as f32) > x { i.wrapping_sub(1) } else { i };
-    (i, i as f32)
+    const MAGIC: f32 = 12_582_912.0; // 1.5 · 2^23
+    let x = if x > -FLOOR_RANGE { x } else { -FLOOR_RANGE };
+    let x = if x < FLOOR_RANGE { x } else { FLOOR_RANGE };
+    let y = x + MAGIC;
+    let ri = (y.to_bits() as i32).wrapping_sub(MAGIC.to_bits() as i32);
+    let rf = y - MAGIC;
+    if rf > x {
+        (ri.wrapping_sub(1), rf - 1.0)
+    } else {
+        (ri, rf)
+    }
 }
 
 /// The set of baked textures used by the scene, indexed by [`TextureKind`].
@@ -377,11 +392,18 @@ mod tests {
 
     #[test]
     fn floor_matches_std() {
-        for &x in &[0.0f32, -0.0, 0.5, -0.5, 1.0, -1.0, 3.999, -3.001, 1e6 + 0.5, -7.0] {
+        for &x in &[0.0f32, -0.0, 0.5, -0.5, 1.0, -1.0, 3.999, -3.001, 1e6 + 0.5, -7.0, 0.49999997, 2.5, -2.5] {
             assert_eq!(floor_i32(x).1, x.floor(), "{x}");
+            assert_eq!(floor_i32(x).0, x.floor() as i32, "{x}");
         }
-        assert_eq!(floor_i32(f32::NAN).0, 0);
-        assert_eq!(floor_i32(1e20).0, i32::MAX);
+        let mut x = -3000.0f32;
+        while x < 3000.0 {
+            assert_eq!(floor_i32(x).0, x.floor() as i32, "{x}");
+            x += 0.0137;
+        }
+        assert_eq!(floor_i32(f32::NAN).0, FLOOR_RANGE as i32);
+        assert_eq!(floor_i32(1e20).0, FLOOR_RANGE as i32);
+        assert_eq!(floor_i32(-1e20).0, -FLOOR_RANGE as i32);
     }
 
     #[test]

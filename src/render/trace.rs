@@ -11,8 +11,8 @@
 //!   shimmer when the camera moves.
 //! * **Geometric edges** (silhouettes, creases between faces) are found from a
 //!   per-pixel surface-id buffer: every pixel whose id differs from one of its
-//!   4 neighbours is re-rendered with 8 samples (the standard 8× MSAA
-//!   pattern: 8 rooks on a 1/16-pixel grid), i.e. with 9 coverage levels.
+//!   4 neighbours is re-rendered with 2×2 rotated-grid supersampling (4
+//!   samples, 4 rooks), i.e. with 5 coverage levels per edge direction.
 //!
 //! Both passes are data-parallel over rows with rayon; each pixel depends only
 //! on the inputs, so results are bit-identical whatever the thread count.
@@ -47,18 +47,11 @@ const CHESS_FILTER: f32 = 1.0;
 /// Minimum ray parameter (m of depth) of a valid hit: 1 mm.
 const T_MIN: f32 = 1e-3;
 
-/// Supersampling offsets (pixels) for edge pixels: the Direct3D 8× MSAA
-/// standard pattern (8 rooks on a 1/16-pixel grid, within ±0.5 px).
-const EDGE_OFFSETS: [(f32, f32); 8] = [
-    (1.0 / 16.0, -3.0 / 16.0),
-    (-1.0 / 16.0, 3.0 / 16.0),
-    (5.0 / 16.0, 1.0 / 16.0),
-    (-3.0 / 16.0, -5.0 / 16.0),
-    (-5.0 / 16.0, 5.0 / 16.0),
-    (-7.0 / 16.0, -1.0 / 16.0),
-    (3.0 / 16.0, 7.0 / 16.0),
-    (7.0 / 16.0, -7.0 / 16.0),
-];
+/// Supersampling offsets (pixels) for edge pixels: 2×2 rotated-grid
+/// supersampling (RGSS, 4 rooks on a 1/8-pixel grid within ±0.5 px); two edge
+/// pixels fill one packet of `LANES` = 8 samples.
+const EDGE_OFFSETS: [(f32, f32); 4] = [(-0.125, -0.375), (0.375, -0.125), (0.125, 0.375), (-0.375, 0.125)];
+const _: () = assert!(LANES == 2 * EDGE_OFFSETS.len());
 
 /// Instruction set used by the inner loops (chosen at run time; all give
 /// bit-identical images).
@@ -66,25 +59,43 @@ const EDGE_OFFSETS: [(f32, f32); 8] = [
 enum Simd {
     /// Baseline of the target (SSE2 on x86_64).
     Portable,
-    /// AVX2 (x86_64, detected at run time).
+    /// AVX2 (x86_64, detected at run time), 8 lanes.
     #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     Avx2,
+    /// AVX-512 F/VL/BW/DQ (x86_64, detected at run time), 16 lanes in pass 1.
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    Avx512,
 }
 
 impl Simd {
+    /// The best instruction set of this CPU, detected once per process.
+    /// The environment variable `GAZESTAB_RENDER_SIMD` = `portable` / `avx2`
+    /// caps it (for tests and comparisons).
     fn detect() -> Self {
-        #[cfg(target_arch = "x86_64")]
-        if std::env::var_os("GAZESTAB_RENDER_PORTABLE").is_none() && std::arch::is_x86_feature_detected!("avx2") {
-            return Simd::Avx2;
-        }
-        Simd::Portable
+        static LEVEL: std::sync::OnceLock<Simd> = std::sync::OnceLock::new();
+        *LEVEL.get_or_init(|| {
+            let cap = std::env::var("GAZESTAB_RENDER_SIMD").unwrap_or_default();
+            #[cfg(target_arch = "x86_64")]
+            {
+                use std::arch::is_x86_feature_detected as has;
+                let avx512 = has!("avx512f") && has!("avx512vl") && has!("avx512bw") && has!("avx512dq");
+                if avx512 && cap.is_empty() {
+                    return Simd::Avx512;
+                }
+                if has!("avx2") && cap != "portable" {
+                    return Simd::Avx2;
+                }
+            }
+            let _ = cap;
+            Simd::Portable
+        })
     }
 }
 
 /// Statistics of one rendered frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct RenderStats {
-    /// Number of pixels re-rendered with 8 samples because they lie on a
+    /// Number of pixels re-rendered with 4 samples (RGSS) because they lie on a
     /// geometric edge.
     pub edge_pixels: usize,
 }
@@ -92,7 +103,10 @@ pub struct RenderStats {
 /// Number of samples traced together (SIMD-friendly packets; the inner loops
 /// run over the lanes and auto-vectorize).
 const LANES: usize = 8;
-type Fx = [f32; LANES];
+
+/// Packet width of the AVX-512 path (one 512-bit register of f32).
+#[cfg(target_arch = "x86_64")]
+const LANES_AVX512: usize = 16;
 
 /// A box relative to the camera centre (m, world axes, f32).
 #[derive(Debug, Clone, Copy, Default)]
@@ -231,6 +245,13 @@ impl Renderer {
     /// Pass 1 on row `j`, with the best available instruction set.
     fn pass1_row(&self, simd: Simd, tex: &FlatTextures<'_>, j: usize, row: &mut [u8], id_row: &mut [u16]) {
         #[cfg(target_arch = "x86_64")]
+        if simd == Simd::Avx512 {
+            // SAFETY: `Simd::Avx512` is only produced by `Simd::detect` after
+            // `is_x86_feature_detected!` confirmed avx512f/vl/bw/dq (see below).
+            unsafe { self.pass1_row_avx512(tex, j, row, id_row) };
+            return;
+        }
+        #[cfg(target_arch = "x86_64")]
         if simd == Simd::Avx2 {
             // SAFETY: `Simd::Avx2` is only produced by `Simd::detect` after
             // `is_x86_feature_detected!("avx2")` returned true, so the CPU
@@ -242,42 +263,59 @@ impl Renderer {
             return;
         }
         let _ = simd;
-        self.pass1_row_impl(tex, j, row, id_row);
+        self.pass1_row_impl::<LANES>(tex, j, row, id_row);
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn pass1_row_avx2(&self, tex: &FlatTextures<'_>, j: usize, row: &mut [u8], id_row: &mut [u16]) {
-        self.pass1_row_impl(tex, j, row, id_row);
+        self.pass1_row_impl::<LANES>(tex, j, row, id_row);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
+    fn pass1_row_avx512(&self, tex: &FlatTextures<'_>, j: usize, row: &mut [u8], id_row: &mut [u16]) {
+        self.pass1_row_impl::<LANES_AVX512>(tex, j, row, id_row);
     }
 
     /// One sample per pixel of row `j`, in packets of `LANES` (`TILE` is a
     /// multiple of `LANES`, so a packet never straddles two tiles).
     #[inline(always)]
-    fn pass1_row_impl(&self, tex: &FlatTextures<'_>, j: usize, row: &mut [u8], id_row: &mut [u16]) {
+    fn pass1_row_impl<const L: usize>(&self, tex: &FlatTextures<'_>, j: usize, row: &mut [u8], id_row: &mut [u16]) {
         let w = row.len().min(id_row.len());
         let ty = j / TILE;
-        let v = [j as f32; LANES];
-        let mut vals = [0.0f32; LANES];
-        let mut sids = [0u16; LANES];
-        for i0 in (0..w).step_by(LANES) {
-            let mut u = [0.0f32; LANES];
-            for (l, ul) in u.iter_mut().enumerate() {
-                *ul = (i0 + l) as f32;
+        let v = [j as f32; L];
+        let mut vals = [0.0f32; L];
+        let mut sids = [0u16; L];
+        let mut lane = [0.0f32; L];
+        for (l, x) in lane.iter_mut().enumerate() {
+            *x = l as f32;
+        }
+        for i0 in (0..w).step_by(L) {
+            let mut u = [0.0f32; L];
+            for l in 0..L {
+                u[l] = i0 as f32 + lane[l];
             }
             let cands = self.candidates(ty, i0 / TILE);
             self.frame.trace_packet(tex, &u, &v, cands, &mut vals, &mut sids);
-            let n = LANES.min(w - i0);
-            for l in 0..n {
-                row[i0 + l] = to_u8(vals[l]);
-                id_row[i0 + l] = sids[l];
+            let mut bytes = [0u8; L];
+            for l in 0..L {
+                bytes[l] = to_u8(vals[l]);
             }
+            let n = L.min(w - i0);
+            row[i0..i0 + n].copy_from_slice(&bytes[..n]);
+            id_row[i0..i0 + n].copy_from_slice(&sids[..n]);
         }
     }
 
     /// Pass 2 on row `j`, with the best available instruction set; returns
     /// the number of supersampled pixels.
     fn pass2_row(&self, simd: Simd, tex: &FlatTextures<'_>, ids: &[u16], j: usize, h: usize, row: &mut [u8]) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        if simd == Simd::Avx512 {
+            // SAFETY: as in `pass1_row`: AVX-512 support was detected at run time.
+            return unsafe { self.pass2_row_avx512(tex, ids, j, h, row) };
+        }
         #[cfg(target_arch = "x86_64")]
         if simd == Simd::Avx2 {
             // SAFETY: as in `pass1_row`: AVX2 support was detected at run time.
@@ -293,43 +331,89 @@ impl Renderer {
         self.pass2_row_impl(tex, ids, j, h, row)
     }
 
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
+    fn pass2_row_avx512(&self, tex: &FlatTextures<'_>, ids: &[u16], j: usize, h: usize, row: &mut [u8]) -> usize {
+        self.pass2_row_impl(tex, ids, j, h, row)
+    }
+
     /// Re-renders with `EDGE_OFFSETS.len()` samples the pixels of row `j`
-    /// whose surface id differs from one of their 4 neighbours.
+    /// whose surface id differs from one of their 4 neighbours. Two edge
+    /// pixels of the same tile share one packet.
     #[inline(always)]
     fn pass2_row_impl(&self, tex: &FlatTextures<'_>, ids: &[u16], j: usize, h: usize, row: &mut [u8]) -> usize {
+        const CHUNK: usize = 64;
+        const K: usize = EDGE_OFFSETS.len();
         let w = row.len();
-        if ids.len() < w * h {
+        if ids.len() < w * h || w == 0 {
             return 0;
         }
-        let mut n = 0;
         let ty = j / TILE;
-        let mut vals = [0.0f32; LANES];
-        let mut sids = [0u16; LANES];
-        for (i, px) in row.iter_mut().enumerate() {
-            let c = ids[j * w + i];
-            let edge = (i > 0 && ids[j * w + i - 1] != c)
-                || (i + 1 < w && ids[j * w + i + 1] != c)
-                || (j > 0 && ids[(j - 1) * w + i] != c)
-                || (j + 1 < h && ids[(j + 1) * w + i] != c);
-            if !edge {
-                continue;
+        let cur = &ids[j * w..(j + 1) * w];
+        let up = if j > 0 { &ids[(j - 1) * w..j * w] } else { cur };
+        let down = if j + 1 < h { &ids[(j + 1) * w..(j + 2) * w] } else { cur };
+        let mut n = 0;
+        let mut pending: Option<usize> = None;
+        let cands = |i: usize| self.candidates(ty, i / TILE);
+        for c0 in (0..w).step_by(CHUNK) {
+            let m = CHUNK.min(w - c0);
+            // Edge mask of the chunk (a simple, vectorizable loop).
+            let mut edge = [false; CHUNK];
+            for k in 0..m {
+                let i = c0 + k;
+                let c = cur[i];
+                let left = cur[i.saturating_sub(1)];
+                let right = cur[(i + 1).min(w - 1)];
+                edge[k] = (left != c) | (right != c) | (up[i] != c) | (down[i] != c);
             }
-            let cands = self.candidates(ty, i / TILE);
-            let mut acc = 0.0f32;
-            for chunk in EDGE_OFFSETS.chunks_exact(LANES) {
-                let mut u = [0.0f32; LANES];
-                let mut v = [0.0f32; LANES];
-                for (l, &(du, dv)) in chunk.iter().enumerate() {
-                    u[l] = i as f32 + du;
-                    v[l] = j as f32 + dv;
+            for (k, &e) in edge.iter().enumerate().take(m) {
+                if !e {
+                    continue;
                 }
-                self.frame.trace_packet(tex, &u, &v, cands, &mut vals, &mut sids);
-                acc += vals.iter().sum::<f32>();
+                let i = c0 + k;
+                n += 1;
+                match pending {
+                    Some(p) if p / TILE == i / TILE => {
+                        self.supersample_pair(tex, cands(p), p, i, j, row);
+                        pending = None;
+                    }
+                    Some(p) => {
+                        self.supersample_pair(tex, cands(p), p, p, j, row);
+                        pending = Some(i);
+                    }
+                    None => pending = Some(i),
+                }
             }
-            *px = to_u8(acc * (1.0 / EDGE_OFFSETS.len() as f32));
-            n += 1;
+        }
+        if let Some(p) = pending {
+            self.supersample_pair(tex, cands(p), p, p, j, row);
         }
         n
+    }
+
+    /// Supersamples pixels `a` and `b` (possibly equal) of row `j`, which
+    /// share the candidate list `cands`, in one packet.
+    #[inline(always)]
+    fn supersample_pair(&self, tex: &FlatTextures<'_>, cands: &[u16], a: usize, b: usize, j: usize, row: &mut [u8]) {
+        const K: usize = EDGE_OFFSETS.len();
+        let mut u = [0.0f32; LANES];
+        let mut v = [0.0f32; LANES];
+        for (l, &(du, dv)) in EDGE_OFFSETS.iter().enumerate() {
+            u[l] = a as f32 + du;
+            v[l] = j as f32 + dv;
+            u[l + K] = b as f32 + du;
+            v[l + K] = j as f32 + dv;
+        }
+        let mut vals = [0.0f32; LANES];
+        let mut sids = [0u16; LANES];
+        self.frame.trace_packet(tex, &u, &v, cands, &mut vals, &mut sids);
+        let scale = 1.0 / K as f32;
+        if let Some(p) = row.get_mut(a) {
+            *p = to_u8(vals[..K].iter().sum::<f32>() * scale);
+        }
+        if let Some(p) = row.get_mut(b) {
+            *p = to_u8(vals[K..].iter().sum::<f32>() * scale);
+        }
     }
 
     /// Candidate boxes of tile `(ty, tx)`.
@@ -465,10 +549,13 @@ impl Renderer {
     }
 }
 
-#[inline]
+/// Brightness (0–1) to an 8-bit level, rounded, saturating, NaN → 0.
+#[inline(always)]
 fn to_u8(v: f32) -> u8 {
-    // `as u8` saturates and maps NaN to 0.
-    (v * 255.0 + 0.5) as u8
+    let x = v * 255.0 + 0.5;
+    let x = if x > 0.0 { x } else { 0.0 }; // also maps NaN to 0
+    let x = if x < 255.0 { x } else { 255.0 };
+    floor_i32(x).0 as u8
 }
 
 /// Fast, continuous approximation of log2 (error < 0.01): exponent plus a
@@ -568,20 +655,19 @@ fn bilinear_quad(w: u32, ax: f32, ay: f32) -> f32 {
 }
 
 impl Frame {
-    /// Traces and shades `LANES` samples at continuous pixel coordinates
+    /// Traces and shades `L` samples at continuous pixel coordinates
     /// `(u[l], v[l])` against the room and the candidate boxes `cands`; writes
     /// the brightness (0–1) and the surface id of each sample.
     #[inline(always)]
-    fn trace_packet(
+    fn trace_packet<const L: usize>(
         &self,
         tex: &FlatTextures<'_>,
-        u: &Fx,
-        v: &Fx,
+        u: &[f32; L],
+        v: &[f32; L],
         cands: &[u16],
-        vals: &mut Fx,
-        ids: &mut [u16; LANES],
+        vals: &mut [f32; L],
+        ids: &mut [u16; L],
     ) {
-        const L: usize = LANES;
         // Ray directions (world, optical z component 1) and their inverses.
         let mut d = [[0.0f32; L]; 3];
         let mut inv = [[0.0f32; L]; 3];
@@ -593,13 +679,13 @@ impl Frame {
                 inv[k][l] = 1.0 / d[k][l];
             }
         }
-        // Room, seen from inside: exit distance.
+        // Room, seen from inside: exit distance = min over axes of the farther
+        // slab plane (branch-free: `&`, min/max and selects only).
         let mut best = [f32::INFINITY; L];
         let mut axis = [0i32; L];
         for k in 0..3 {
             for l in 0..L {
-                let b = if d[k][l] > 0.0 { self.room_max[k] } else { self.room_min[k] };
-                let t = b * inv[k][l];
+                let t = fmax(self.room_min[k] * inv[k][l], self.room_max[k] * inv[k][l]);
                 let c = t < best[l];
                 best[l] = if c { t } else { best[l] };
                 axis[l] = if c { k as i32 } else { axis[l] };
@@ -616,65 +702,49 @@ impl Frame {
                 let (nx, ny, nz) = (fmin(x0, x1), fmin(y0, y1), fmin(z0, z1));
                 let far = fmin(fmin(fmax(x0, x1), fmax(y0, y1)), fmax(z0, z1));
                 let near = fmax(fmax(nx, ny), nz);
-                let na = if nx >= ny && nx >= nz {
+                let na = if (nx >= ny) & (nx >= nz) {
                     0
                 } else if ny >= nz {
                     1
                 } else {
                     2
                 };
-                let hit = near <= far && near > T_MIN && near < best[l];
+                let hit = (near <= far) & (near > T_MIN) & (near < best[l]);
                 best[l] = if hit { near } else { best[l] };
                 prim[l] = if hit { c as i32 + 1 } else { prim[l] };
                 axis[l] = if hit { na } else { axis[l] };
             }
         }
-        // Hit points, face coordinates, footprints (exact derivative of the
-        // hit point on the face plane w.r.t. u and v:
-        // dp/du = (t/fx)(ex − d ex_a / d_a), likewise for v).
+        // Hit points, face coordinates and pixel footprints. The footprint is
+        // the length on the face of the pixel's major axis, (t/f)·|d|/|d_a|:
+        // the ray-normal footprint (≤ depth/f) stretched by 1/cos(incidence).
+        let inv_f2 = self.inv_fx * self.inv_fy;
         let mut pb = [0.0f32; L];
         let mut pc = [0.0f32; L];
         let mut py = [0.0f32; L];
         let mut pz = [0.0f32; L];
         let mut fp2 = [0.0f32; L];
-        let mut mat_idx = [0usize; L];
-        let mut ok = [false; L];
+        let mut face = [0u32; L];
+        let mut mat_idx = [0u32; L];
+        let mut ok = [0u32; L];
         for l in 0..L {
             let t = best[l];
             let a = axis[l];
-            let p = [
-                self.origin[0] + t * d[0][l],
-                self.origin[1] + t * d[1][l],
-                self.origin[2] + t * d[2][l],
-            ];
-            let pick = |x: [f32; 3]| {
-                // (component along the normal, first and second face axes)
-                if a == 0 {
-                    (x[0], x[1], x[2])
-                } else if a == 1 {
-                    (x[1], x[0], x[2])
-                } else {
-                    (x[2], x[0], x[1])
-                }
-            };
-            let (_, p1, p2) = pick(p);
-            let (da, d1, d2) = pick([d[0][l], d[1][l], d[2][l]]);
-            let (exa, ex1, ex2) = pick(self.ex);
-            let (eya, ey1, ey2) = pick(self.ey);
-            let inva = 1.0 / da;
-            let (ku, kv) = (t * self.inv_fx, t * self.inv_fy);
-            let (ru, rv) = (exa * inva, eya * inva);
-            let (du1, du2) = (ku * (ex1 - d1 * ru), ku * (ex2 - d2 * ru));
-            let (dv1, dv2) = (kv * (ey1 - d1 * rv), kv * (ey2 - d2 * rv));
-            fp2[l] = fmax(du1 * du1 + du2 * du2, dv1 * dv1 + dv2 * dv2);
-            pb[l] = p1;
-            pc[l] = p2;
-            py[l] = p[1];
-            pz[l] = p[2];
-            let face = 2 * a + i32::from(da < 0.0);
-            ids[l] = (prim[l] * 8 + face) as u16;
-            mat_idx[l] = (prim[l] * 6 + face) as usize;
-            ok[l] = t > 0.0 && t < f32::INFINITY;
+            let (d0, d1, d2) = (d[0][l], d[1][l], d[2][l]);
+            let (x, y, z) = (self.origin[0] + t * d0, self.origin[1] + t * d1, self.origin[2] + t * d2);
+            let da = if a == 0 { d0 } else if a == 1 { d1 } else { d2 };
+            pb[l] = if a == 0 { y } else { x };
+            pc[l] = if a == 2 { y } else { z };
+            py[l] = y;
+            pz[l] = z;
+            fp2[l] = t * t * inv_f2 * (d0 * d0 + d1 * d1 + d2 * d2) / (da * da);
+            let f = 2 * a as u32 + u32::from(da < 0.0);
+            face[l] = f;
+            mat_idx[l] = prim[l] as u32 * 6 + f;
+            ok[l] = u32::from((t > 0.0) & (t < f32::INFINITY));
+        }
+        for l in 0..L {
+            ids[l] = (prim[l] as u32 * 8 + face[l]) as u16;
         }
         // Materials (a gather from a small table; one lookup when the whole
         // packet is on one face, the common case).
@@ -686,7 +756,7 @@ impl Frame {
         let mut base = [0u32; L];
         let mut screen = [false; L];
         if mat_idx.iter().all(|&m| m == mat_idx[0]) {
-            let m = self.mats.get(mat_idx[0]).copied().unwrap_or_default();
+            let m = self.mats.get(mat_idx[0] as usize).copied().unwrap_or_default();
             let (o1, o2) = if m.swap { (m.offset[1], m.offset[0]) } else { (m.offset[0], m.offset[1]) };
             for l in 0..L {
                 let (s0, q0) = if m.swap { (pc[l], pb[l]) } else { (pb[l], pc[l]) };
@@ -700,7 +770,7 @@ impl Frame {
             screen = [m.screen; L];
         } else {
             for l in 0..L {
-                let m = self.mats.get(mat_idx[l]).copied().unwrap_or_default();
+                let m = self.mats.get(mat_idx[l] as usize).copied().unwrap_or_default();
                 ma[l] = m.a;
                 mb[l] = m.b;
                 let (s0, q0) = (pb[l] + m.offset[0], pc[l] + m.offset[1]);
@@ -723,7 +793,7 @@ impl Frame {
         for l in 0..L {
             let lod = 0.5 * fast_log2(fp2[l] * tpm[l] * tpm[l]) + LOD_BIAS;
             let lod = fmin(fmax(lod, 0.0), max_level as f32);
-            let l0 = lod as i32;
+            let l0 = floor_i32(lod).0;
             let l1 = if l0 + 1 < max_level { l0 + 1 } else { max_level };
             wl[l] = lod - l0 as f32;
             let (i0, ax0, ay0) = quad_index(s[l], q[l], l0, n_log2, base[l]);
@@ -741,17 +811,24 @@ impl Frame {
             quad0[l] = tex.data.get(idx0[l] as usize).copied().unwrap_or(0);
             quad1[l] = tex.data.get(idx1[l] as usize).copied().unwrap_or(0);
         }
+        // Masks as bit patterns (all ones / zero), so that the selects below
+        // are bitwise operations the compiler always vectorizes.
+        let mut okm = [0u32; L];
+        for l in 0..L {
+            okm[l] = 0u32.wrapping_sub(ok[l]);
+        }
         for l in 0..L {
             let a0 = bilinear_quad(quad0[l], fr[0][l], fr[1][l]);
             let a1 = bilinear_quad(quad1[l], fr[2][l], fr[3][l]);
             let tv = a0 + wl[l] * (a1 - a0);
-            vals[l] = if ok[l] { ma[l] + mb[l] * tv } else { 0.0 };
+            let r = ma[l] + mb[l] * tv;
+            vals[l] = f32::from_bits(r.to_bits() & okm[l]);
         }
         if any_screen {
             for l in 0..L {
-                if screen[l] && ok[l] {
-                    vals[l] = self.screen.shade(py[l], pz[l], fp2[l].sqrt());
-                }
+                let sv = self.screen.shade(py[l], pz[l], fp2[l].sqrt());
+                let m = okm[l] & 0u32.wrapping_sub(u32::from(screen[l]));
+                vals[l] = f32::from_bits((sv.to_bits() & m) | (vals[l].to_bits() & !m));
             }
         }
     }
@@ -772,6 +849,7 @@ mod tests {
     #[test]
     fn filtered_square_wave() {
         assert_eq!(fmin(1.0, 2.0), 1.0);
+        assert_eq!((to_u8(f32::NAN), to_u8(-1.0), to_u8(2.0), to_u8(0.5)), (0, 0, 255, 128));
         assert_eq!(fmax(1.0, 2.0), 2.0);
         let q = 0.07;
         assert!((square_filtered(0.035, 1e-4, q) - 1.0).abs() < 1e-3);
