@@ -53,6 +53,11 @@ const T_MIN: f32 = 1e-3;
 const EDGE_OFFSETS: [(f32, f32); 4] = [(-0.125, -0.375), (0.375, -0.125), (0.125, 0.375), (-0.375, 0.125)];
 const _: () = assert!(LANES == 2 * EDGE_OFFSETS.len());
 
+/// Smallest brightness step (8-bit levels) across a geometric edge that is
+/// supersampled: 4 levels (1.6 %). Fainter edges (e.g. creases between two
+/// faces of similar shade) cannot produce visible aliasing.
+const EDGE_MIN_CONTRAST: i16 = 4;
+
 /// Instruction set used by the inner loops (chosen at run time; all give
 /// bit-identical images).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -171,6 +176,8 @@ pub struct Renderer {
     frame: Frame,
     /// Surface id per pixel (box index + 1, or 0 for the room, × 8 + face).
     ids: Vec<u16>,
+    /// Pass-1 image (one sample per pixel).
+    base: Vec<u8>,
     tiles_x: usize,
     tile_counts: Vec<u16>,
     tile_items: Vec<u16>,
@@ -221,24 +228,27 @@ impl Renderer {
         self.setup(scene, state, camera, world_from_camera);
         // Moved out of `self` during the passes (no allocation), put back below.
         let mut ids = std::mem::take(&mut self.ids);
+        let mut base = std::mem::take(&mut self.base);
         ids.resize(w * h, 0);
+        base.resize(w * h, 0);
         let tex = scene.textures.flat();
         let this = &*self;
 
         // Pass 1: one sample per pixel, in packets of LANES along the row.
         let simd = Simd::detect();
-        out.par_chunks_mut(w)
+        base.par_chunks_mut(w)
             .zip(ids.par_chunks_mut(w))
             .enumerate()
             .for_each(|(j, (row, id_row))| this.pass1_row(simd, &tex, j, row, id_row));
-        // Pass 2: supersample the pixels on geometric edges.
-        let ids_ref = &ids;
+        // Pass 2: copy, and supersample the pixels on visible geometric edges.
+        let (ids_ref, base_ref) = (&ids, &base);
         let edge_pixels: usize = out
             .par_chunks_mut(w)
             .enumerate()
-            .map(|(j, row)| this.pass2_row(simd, &tex, ids_ref, j, h, row))
+            .map(|(j, row)| this.pass2_row(simd, &tex, ids_ref, base_ref, j, h, row))
             .sum();
         self.ids = ids;
+        self.base = base;
         Ok(RenderStats { edge_pixels })
     }
 
@@ -310,61 +320,102 @@ impl Renderer {
 
     /// Pass 2 on row `j`, with the best available instruction set; returns
     /// the number of supersampled pixels.
-    fn pass2_row(&self, simd: Simd, tex: &FlatTextures<'_>, ids: &[u16], j: usize, h: usize, row: &mut [u8]) -> usize {
+    fn pass2_row(
+        &self,
+        simd: Simd,
+        tex: &FlatTextures<'_>,
+        ids: &[u16],
+        base: &[u8],
+        j: usize,
+        h: usize,
+        row: &mut [u8],
+    ) -> usize {
         #[cfg(target_arch = "x86_64")]
         if simd == Simd::Avx512 {
             // SAFETY: as in `pass1_row`: AVX-512 support was detected at run time.
-            return unsafe { self.pass2_row_avx512(tex, ids, j, h, row) };
+            return unsafe { self.pass2_row_avx512(tex, ids, base, j, h, row) };
         }
         #[cfg(target_arch = "x86_64")]
         if simd == Simd::Avx2 {
             // SAFETY: as in `pass1_row`: AVX2 support was detected at run time.
-            return unsafe { self.pass2_row_avx2(tex, ids, j, h, row) };
+            return unsafe { self.pass2_row_avx2(tex, ids, base, j, h, row) };
         }
         let _ = simd;
-        self.pass2_row_impl(tex, ids, j, h, row)
+        self.pass2_row_impl(tex, ids, base, j, h, row)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn pass2_row_avx2(&self, tex: &FlatTextures<'_>, ids: &[u16], j: usize, h: usize, row: &mut [u8]) -> usize {
-        self.pass2_row_impl(tex, ids, j, h, row)
+    fn pass2_row_avx2(
+        &self,
+        tex: &FlatTextures<'_>,
+        ids: &[u16],
+        base: &[u8],
+        j: usize,
+        h: usize,
+        row: &mut [u8],
+    ) -> usize {
+        self.pass2_row_impl(tex, ids, base, j, h, row)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
-    fn pass2_row_avx512(&self, tex: &FlatTextures<'_>, ids: &[u16], j: usize, h: usize, row: &mut [u8]) -> usize {
-        self.pass2_row_impl(tex, ids, j, h, row)
+    fn pass2_row_avx512(
+        &self,
+        tex: &FlatTextures<'_>,
+        ids: &[u16],
+        base: &[u8],
+        j: usize,
+        h: usize,
+        row: &mut [u8],
+    ) -> usize {
+        self.pass2_row_impl(tex, ids, base, j, h, row)
     }
 
-    /// Re-renders with `EDGE_OFFSETS.len()` samples the pixels of row `j`
-    /// whose surface id differs from one of their 4 neighbours. Two edge
-    /// pixels of the same tile share one packet.
+    /// Copies row `j` of the pass-1 image `base` into `row` and re-renders
+    /// with `EDGE_OFFSETS.len()` samples the pixels with a 4-neighbour on
+    /// another surface and of visibly different brightness. Two edge pixels
+    /// of the same tile share one packet.
     #[inline(always)]
-    fn pass2_row_impl(&self, tex: &FlatTextures<'_>, ids: &[u16], j: usize, h: usize, row: &mut [u8]) -> usize {
+    fn pass2_row_impl(
+        &self,
+        tex: &FlatTextures<'_>,
+        ids: &[u16],
+        base: &[u8],
+        j: usize,
+        h: usize,
+        row: &mut [u8],
+    ) -> usize {
         const CHUNK: usize = 64;
         const K: usize = EDGE_OFFSETS.len();
         let w = row.len();
-        if ids.len() < w * h || w == 0 {
+        if ids.len() < w * h || base.len() < w * h || w == 0 {
             return 0;
         }
+        row.copy_from_slice(&base[j * w..(j + 1) * w]);
         let ty = j / TILE;
-        let cur = &ids[j * w..(j + 1) * w];
-        let up = if j > 0 { &ids[(j - 1) * w..j * w] } else { cur };
-        let down = if j + 1 < h { &ids[(j + 1) * w..(j + 2) * w] } else { cur };
+        let rows = |r: usize| (&ids[r * w..(r + 1) * w], &base[r * w..(r + 1) * w]);
+        let (cur, bcur) = rows(j);
+        let (up, bup) = if j > 0 { rows(j - 1) } else { (cur, bcur) };
+        let (down, bdown) = if j + 1 < h { rows(j + 1) } else { (cur, bcur) };
         let mut n = 0;
         let mut pending: Option<usize> = None;
         let cands = |i: usize| self.candidates(ty, i / TILE);
         for c0 in (0..w).step_by(CHUNK) {
             let m = CHUNK.min(w - c0);
-            // Edge mask of the chunk (a simple, vectorizable loop).
+            // Edge mask of the chunk (a simple, vectorizable loop): a
+            // neighbour on another surface whose pass-1 brightness differs by
+            // more than EDGE_MIN_CONTRAST.
             let mut edge = [false; CHUNK];
             for k in 0..m {
                 let i = c0 + k;
-                let c = cur[i];
-                let left = cur[i.saturating_sub(1)];
-                let right = cur[(i + 1).min(w - 1)];
-                edge[k] = (left != c) | (right != c) | (up[i] != c) | (down[i] != c);
+                let (il, ir) = (i.saturating_sub(1), (i + 1).min(w - 1));
+                let (c, bc) = (cur[i], i16::from(bcur[i]));
+                let differs = |id: u16, b: u8| (id != c) & ((i16::from(b) - bc).abs() > EDGE_MIN_CONTRAST);
+                edge[k] = differs(cur[il], bcur[il])
+                    | differs(cur[ir], bcur[ir])
+                    | differs(up[i], bup[i])
+                    | differs(down[i], bdown[i]);
             }
             for (k, &e) in edge.iter().enumerate().take(m) {
                 if !e {
