@@ -20,10 +20,18 @@ fn bench_render(c: &mut Criterion) {
         UnitQuaternion::from_euler_angles(0.05, 0.1, 0.4),
     );
     c.bench_function("render_640x480_zero_pose", |b| {
-        b.iter(|| renderer.render(&scene, &state, &cam, black_box(&zero), &mut img).unwrap())
+        b.iter(|| {
+            renderer
+                .render(&scene, &state, &cam, black_box(&zero), &mut img)
+                .unwrap()
+        })
     });
     c.bench_function("render_640x480_turned", |b| {
-        b.iter(|| renderer.render(&scene, &state, &cam, black_box(&turned), &mut img).unwrap())
+        b.iter(|| {
+            renderer
+                .render(&scene, &state, &cam, black_box(&turned), &mut img)
+                .unwrap()
+        })
     });
     let mut flow = vec![0f32; 2 * cam.pixel_count()];
     let mut valid = vec![0u8; cam.pixel_count()];
@@ -31,8 +39,17 @@ fn bench_render(c: &mut Criterion) {
     group.sample_size(10);
     group.bench_function("ground_truth_flow_640x480", |b| {
         b.iter(|| {
-            ground_truth_flow(&scene, &state, &zero, &state, black_box(&turned), &cam, &mut flow, &mut valid)
-                .unwrap()
+            ground_truth_flow(
+                &scene,
+                &state,
+                &zero,
+                &state,
+                black_box(&turned),
+                &cam,
+                &mut flow,
+                &mut valid,
+            )
+            .unwrap()
         })
     });
     group.finish();

@@ -64,7 +64,9 @@ impl PinholeCamera {
     /// field of view is not finite or outside `(0°, 180°)`.
     pub fn from_hfov(width: usize, height: usize, hfov_deg: f64) -> Result<Self, RenderError> {
         if width == 0 || height == 0 || width > 16384 || height > 16384 {
-            return Err(RenderError::InvalidCamera("image size must be in 1..=16384"));
+            return Err(RenderError::InvalidCamera(
+                "image size must be in 1..=16384",
+            ));
         }
         if !(hfov_deg.is_finite() && hfov_deg > 0.0 && hfov_deg < 180.0) {
             return Err(RenderError::InvalidCamera(
@@ -85,7 +87,8 @@ impl PinholeCamera {
     /// The default simulated wide camera: 640×480, 70° horizontal field of view
     /// (fx = fy ≈ 457.0 px).
     pub fn wide_default() -> Self {
-        let fx = (Self::DEFAULT_WIDTH as f64 / 2.0) / (Self::DEFAULT_HFOV_DEG.to_radians() / 2.0).tan();
+        let fx =
+            (Self::DEFAULT_WIDTH as f64 / 2.0) / (Self::DEFAULT_HFOV_DEG.to_radians() / 2.0).tan();
         Self {
             width: Self::DEFAULT_WIDTH,
             height: Self::DEFAULT_HEIGHT,
@@ -108,10 +111,14 @@ impl PinholeCamera {
     /// [`RenderError::InvalidCamera`] describing the first problem found.
     pub fn validate(&self) -> Result<(), RenderError> {
         if self.width == 0 || self.height == 0 || self.width > 16384 || self.height > 16384 {
-            return Err(RenderError::InvalidCamera("image size must be in 1..=16384"));
+            return Err(RenderError::InvalidCamera(
+                "image size must be in 1..=16384",
+            ));
         }
         if !(self.fx.is_finite() && self.fy.is_finite() && self.fx > 0.0 && self.fy > 0.0) {
-            return Err(RenderError::InvalidCamera("focal lengths must be finite and positive"));
+            return Err(RenderError::InvalidCamera(
+                "focal lengths must be finite and positive",
+            ));
         }
         if !(self.cx.is_finite() && self.cy.is_finite()) {
             return Err(RenderError::InvalidCamera("principal point must be finite"));
@@ -125,10 +132,15 @@ impl PinholeCamera {
     /// (behind the camera, or not finite).
     pub fn project_camera(&self, p_camera: &Point3<f64>) -> Option<(f64, f64, f64)> {
         let z = p_camera.z;
-        if !(z >= MIN_DEPTH_M) || !p_camera.x.is_finite() || !p_camera.y.is_finite() || !z.is_finite() {
+        let finite = p_camera.x.is_finite() && p_camera.y.is_finite() && z.is_finite();
+        if !finite || z < MIN_DEPTH_M {
             return None;
         }
-        Some((self.fx * p_camera.x / z + self.cx, self.fy * p_camera.y / z + self.cy, z))
+        Some((
+            self.fx * p_camera.x / z + self.cx,
+            self.fy * p_camera.y / z + self.cy,
+            z,
+        ))
     }
 
     /// Projects a world point seen by a camera at pose `world_from_camera`
@@ -176,14 +188,21 @@ pub fn link_from_optical() -> UnitQuaternion<f64> {
 /// whose link frame has orientation `world_from_link` (ROS convention: the
 /// camera looks along the link's +x).
 pub fn optical_pose(position: Point3<f64>, world_from_link: UnitQuaternion<f64>) -> Isometry3<f64> {
-    Isometry3::from_parts(Translation3::from(position.coords), world_from_link * link_from_optical())
+    Isometry3::from_parts(
+        Translation3::from(position.coords),
+        world_from_link * link_from_optical(),
+    )
 }
 
 /// Position (world, metres) of the left wide camera of ARMAR-III at zero pose,
 /// from the kinematic chain of SPEC §3: x = 0.158 − 0.035 + 0.100 + 0.020,
 /// y = +0.0465, z = 0.890 + 0.603 + 0.120 + 0.0545.
 pub fn left_camera_position_zero_pose() -> Point3<f64> {
-    Point3::new(0.158 - 0.035 + 0.100 + 0.020, 0.0465, 0.890 + 0.603 + 0.120 + 0.0545)
+    Point3::new(
+        0.158 - 0.035 + 0.100 + 0.020,
+        0.0465,
+        0.890 + 0.603 + 0.120 + 0.0545,
+    )
 }
 
 /// Optical-frame pose of the left wide camera at zero pose (looking along +x).
@@ -229,8 +248,14 @@ mod tests {
         let x = pose.rotation * Vector3::x();
         let y = pose.rotation * Vector3::y();
         assert!((z - Vector3::x()).norm() < 1e-12, "optical z is world +x");
-        assert!((x + Vector3::y()).norm() < 1e-12, "optical x is world -y (right)");
-        assert!((y + Vector3::z()).norm() < 1e-12, "optical y is world -z (down)");
+        assert!(
+            (x + Vector3::y()).norm() < 1e-12,
+            "optical x is world -y (right)"
+        );
+        assert!(
+            (y + Vector3::z()).norm() < 1e-12,
+            "optical y is world -z (down)"
+        );
     }
 
     /// A point on the front wall, at a known angle, projects where the

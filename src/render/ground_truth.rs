@@ -44,6 +44,7 @@ fn visibility_tolerance(dist: f64) -> f64 {
 /// [`RenderError::BufferSize`] for wrong buffer lengths, `InvalidCamera`,
 /// `InvalidPose` or `InvalidState` for unusable inputs; for non-finite inputs
 /// the buffers are zero-filled.
+#[allow(clippy::too_many_arguments)] // two instants × (state, pose), the camera, two outputs
 pub fn ground_truth_flow(
     scene: &Scene,
     state0: &SceneState,
@@ -57,13 +58,21 @@ pub fn ground_truth_flow(
     camera.validate()?;
     let (w, h) = (camera.width, camera.height);
     if flow.len() != 2 * w * h {
-        return Err(RenderError::BufferSize { expected: 2 * w * h, got: flow.len() });
+        return Err(RenderError::BufferSize {
+            expected: 2 * w * h,
+            got: flow.len(),
+        });
     }
     if valid.len() != w * h {
-        return Err(RenderError::BufferSize { expected: w * h, got: valid.len() });
+        return Err(RenderError::BufferSize {
+            expected: w * h,
+            got: valid.len(),
+        });
     }
     let finite_state = |s: &SceneState| {
-        [s.tv_azimuth_rad, s.tv_elevation_rad, s.tv_roll_rad].iter().all(|a| a.is_finite())
+        [s.tv_azimuth_rad, s.tv_elevation_rad, s.tv_roll_rad]
+            .iter()
+            .all(|a| a.is_finite())
     };
     if !pose_is_finite(pose0) || !pose_is_finite(pose1) {
         flow.fill(0.0);
@@ -132,7 +141,8 @@ fn pixel_flow(
     j: usize,
 ) -> ([f64; 2], bool) {
     let (u0, v0) = (i as f64, j as f64);
-    let Some((hit0, p1, on_screen)) = tracked_point(scene, state0, pose0, state1, camera, u0, v0) else {
+    let Some((hit0, p1, on_screen)) = tracked_point(scene, state0, pose0, state1, camera, u0, v0)
+    else {
         return ([0.0, 0.0], false);
     };
     let Some((u1, v1, _)) = camera.project(pose1, &p1) else {
@@ -142,16 +152,18 @@ fn pixel_flow(
     if !(on_screen && camera.contains(u1, v1)) {
         return (f, false);
     }
-    // Visibility at instant 1: the first hit along the ray towards p1 is p1,
-    // on the same face.
+    // Visibility at instant 1: the first hit along the ray towards p1 is p1
+    // (within the tolerance; at a crease either face will do), and a TV point
+    // is still seen on the screen.
     let o1 = Point3::from(pose1.translation.vector);
     let dir1 = p1 - o1;
     let dist = dir1.norm();
-    let visible = scene.cast_ray(&o1, &dir1, T_MIN / dist.max(1e-9)).is_some_and(|h1| {
-        (h1.t - 1.0).abs() * dist <= visibility_tolerance(dist)
-            && h1.surface == hit0.surface
-            && h1.axis == hit0.axis
-            && h1.normal_sign == hit0.normal_sign
-    });
+    let on_tv = scene.is_screen(&hit0);
+    let visible = scene
+        .cast_ray(&o1, &dir1, T_MIN / dist.max(1e-9))
+        .is_some_and(|h1| {
+            (h1.t - 1.0).abs() * dist <= visibility_tolerance(dist)
+                && (!on_tv || scene.is_screen(&h1))
+        });
     (f, visible)
 }

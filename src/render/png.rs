@@ -9,9 +9,17 @@ use super::RenderError;
 /// # Errors
 /// [`RenderError::BufferSize`] if `gray.len() != width × height`,
 /// [`RenderError::Image`] if encoding or writing fails.
-pub fn save_gray_png(path: &Path, width: usize, height: usize, gray: &[u8]) -> Result<(), RenderError> {
+pub fn save_gray_png(
+    path: &Path,
+    width: usize,
+    height: usize,
+    gray: &[u8],
+) -> Result<(), RenderError> {
     if gray.len() != width * height {
-        return Err(RenderError::BufferSize { expected: width * height, got: gray.len() });
+        return Err(RenderError::BufferSize {
+            expected: width * height,
+            got: gray.len(),
+        });
     }
     let (w, h) = (
         u32::try_from(width).map_err(|_| RenderError::Image("width too large".into()))?,
@@ -36,12 +44,21 @@ pub fn save_flow_magnitude_png(
     scale: f32,
 ) -> Result<(), RenderError> {
     if flow.len() != 2 * width * height || valid.len() != width * height {
-        return Err(RenderError::BufferSize { expected: 2 * width * height, got: flow.len() });
+        return Err(RenderError::BufferSize {
+            expected: 2 * width * height,
+            got: flow.len(),
+        });
     }
     let img: Vec<u8> = flow
         .chunks_exact(2)
         .zip(valid)
-        .map(|(f, &ok)| if ok == 0 { 0 } else { (f[0].hypot(f[1]) * scale).clamp(1.0, 255.0) as u8 })
+        .map(|(f, &ok)| {
+            if ok == 0 {
+                0
+            } else {
+                (f[0].hypot(f[1]) * scale).clamp(1.0, 255.0) as u8
+            }
+        })
         .collect();
     save_gray_png(path, width, height, &img)
 }

@@ -76,7 +76,14 @@ pub struct Material {
 impl Material {
     /// A material with the default density of 400 texels/m (2.5 mm texels).
     pub const fn new(texture: TextureKind, mean: f32, contrast: f32, offset_m: [f32; 2]) -> Self {
-        Self { texture, texels_per_m: 400.0, mean, contrast, offset_m, swap_axes: false }
+        Self {
+            texture,
+            texels_per_m: 400.0,
+            mean,
+            contrast,
+            offset_m,
+            swap_axes: false,
+        }
     }
 
     /// Same material with the face axes swapped.
@@ -116,10 +123,12 @@ pub struct TvScreen {
     /// [`SceneState`] are measured: the cyclopean point between the two eye
     /// cameras at zero pose, (0.243, 0, 1.6675).
     pub viewpoint: Point3<f64>,
-    /// Side of a chessboard square (m): 7 cm, ≈ 16 px at 2 m.
+    /// Side of a chessboard square (m): 8 cm, ≈ 19 px at 1.96 m.
     pub square_m: f64,
-    /// Number of squares along `a` and `b` (8 × 6: an inner corner lies at the
-    /// board centre, which is the fixation point at rest).
+    /// Number of squares along `a` and `b`: 30 × 20 (2.4 × 1.6 m), so the
+    /// board fills the whole screen even when displaced by 0.2 m; the count
+    /// is even so that an inner corner lies at the board centre, which is the
+    /// fixation point at rest.
     pub squares: [u32; 2],
     /// Brightness of white squares, black squares and the background (0–1).
     pub levels: [f32; 3],
@@ -152,7 +161,10 @@ impl TvScreen {
     pub fn content_placement(&self, state: &SceneState) -> (f64, f64, Vector2<f64>) {
         let d = self.viewing_distance();
         // Azimuth + = to the robot's left (+y world) = −a; elevation + = up (+b).
-        let shift = Vector2::new(-d * state.tv_azimuth_rad.tan(), d * state.tv_elevation_rad.tan());
+        let shift = Vector2::new(
+            -d * state.tv_azimuth_rad.tan(),
+            d * state.tv_elevation_rad.tan(),
+        );
         let (s, c) = state.tv_roll_rad.sin_cos();
         (c, s, shift)
     }
@@ -278,28 +290,107 @@ impl Scene {
         let poster = m(Blotches, 0.5, 0.9, [0.3, 1.9]);
         let mut boxes = Vec::new();
         let mut add = |name: &'static str, a: [f64; 3], b: [f64; 3], material: Material| {
-            boxes.push(SceneBox { name, aabb: Aabb::new(a, b), material });
+            boxes.push(SceneBox {
+                name,
+                aabb: Aabb::new(a, b),
+                material,
+            });
             boxes.len() - 1
         };
         // TV: a thin screen slab on a body, on a pole, above a sideboard.
-        let screen_box = add("tv_screen", [2.200, -0.600, 1.260], [2.205, 0.600, 1.940], plastic);
-        add("tv_body", [2.205, -0.625, 1.235], [2.260, 0.625, 1.965], plastic);
-        add("tv_pole", [2.260, -0.040, 0.550], [2.340, 0.040, 1.300], metal);
-        add("sideboard", [2.250, -0.800, 0.000], [2.750, 0.800, 0.550], wood_b);
+        let screen_box = add(
+            "tv_screen",
+            [2.200, -0.600, 1.260],
+            [2.205, 0.600, 1.940],
+            plastic,
+        );
+        add(
+            "tv_body",
+            [2.205, -0.625, 1.235],
+            [2.260, 0.625, 1.965],
+            plastic,
+        );
+        add(
+            "tv_pole",
+            [2.260, -0.040, 0.550],
+            [2.340, 0.040, 1.300],
+            metal,
+        );
+        add(
+            "sideboard",
+            [2.250, -0.800, 0.000],
+            [2.750, 0.800, 0.550],
+            wood_b,
+        );
         // Kitchen counters along the front wall, left (+y) and right (−y).
-        add("counter_left", [2.400, 0.950, 0.000], [3.000, 2.500, 0.880], wood_a);
-        add("countertop_left", [2.380, 0.950, 0.880], [3.000, 2.500, 0.920], stone);
-        add("counter_right", [2.400, -2.500, 0.000], [3.000, -0.950, 0.880], wood_a);
-        add("countertop_right", [2.380, -2.500, 0.880], [3.000, -0.950, 0.920], stone);
-        add("wall_cabinet_left", [2.650, 1.000, 1.450], [3.000, 2.500, 2.250], wood_c);
-        add("wall_cabinet_right", [2.650, -2.500, 1.450], [3.000, -1.000, 2.250], wood_c);
+        add(
+            "counter_left",
+            [2.400, 0.950, 0.000],
+            [3.000, 2.500, 0.880],
+            wood_a,
+        );
+        add(
+            "countertop_left",
+            [2.380, 0.950, 0.880],
+            [3.000, 2.500, 0.920],
+            stone,
+        );
+        add(
+            "counter_right",
+            [2.400, -2.500, 0.000],
+            [3.000, -0.950, 0.880],
+            wood_a,
+        );
+        add(
+            "countertop_right",
+            [2.380, -2.500, 0.880],
+            [3.000, -0.950, 0.920],
+            stone,
+        );
+        add(
+            "wall_cabinet_left",
+            [2.650, 1.000, 1.450],
+            [3.000, 2.500, 2.250],
+            wood_c,
+        );
+        add(
+            "wall_cabinet_right",
+            [2.650, -2.500, 1.450],
+            [3.000, -1.000, 2.250],
+            wood_c,
+        );
         // Island with two packages (left, 1.3–1.8 m away).
-        add("island", [1.550, 0.700, 0.000], [2.050, 1.600, 0.900], wood_b);
-        add("island_top", [1.520, 0.670, 0.900], [2.080, 1.630, 0.940], stone);
-        add("package_tall", [1.700, 0.850, 0.940], [1.780, 1.050, 1.240], pack1);
-        add("package_flat", [1.800, 1.200, 0.940], [1.950, 1.450, 1.060], pack2);
+        add(
+            "island",
+            [1.550, 0.700, 0.000],
+            [2.050, 1.600, 0.900],
+            wood_b,
+        );
+        add(
+            "island_top",
+            [1.520, 0.670, 0.900],
+            [2.080, 1.630, 0.940],
+            stone,
+        );
+        add(
+            "package_tall",
+            [1.700, 0.850, 0.940],
+            [1.780, 1.050, 1.240],
+            pack1,
+        );
+        add(
+            "package_flat",
+            [1.800, 1.200, 0.940],
+            [1.950, 1.450, 1.060],
+            pack2,
+        );
         // Table with a box (right, 1.2–1.9 m away).
-        add("table_top", [1.400, -1.700, 0.720], [2.100, -0.800, 0.760], wood_c);
+        add(
+            "table_top",
+            [1.400, -1.700, 0.720],
+            [2.100, -0.800, 0.760],
+            wood_c,
+        );
         for (name, x, y) in [
             ("table_leg_1", 1.42, -1.68),
             ("table_leg_2", 2.03, -1.68),
@@ -308,15 +399,50 @@ impl Scene {
         ] {
             add(name, [x, y, 0.0], [x + 0.05, y + 0.05, 0.72], wood_c);
         }
-        add("table_box", [1.600, -1.300, 0.760], [1.800, -1.050, 0.980], pack2);
+        add(
+            "table_box",
+            [1.600, -1.300, 0.760],
+            [1.800, -1.050, 0.980],
+            pack2,
+        );
         // Pendant lamp hanging from the ceiling (upper left, ≈ 1.3 m away).
-        add("lamp_shade", [1.450, 0.450, 2.050], [1.700, 0.700, 2.250], metal);
-        add("lamp_cord", [1.570, 0.570, 2.250], [1.580, 0.580, 2.700], plastic);
+        add(
+            "lamp_shade",
+            [1.450, 0.450, 2.050],
+            [1.700, 0.700, 2.250],
+            metal,
+        );
+        add(
+            "lamp_cord",
+            [1.570, 0.570, 2.250],
+            [1.580, 0.580, 2.700],
+            plastic,
+        );
         // Tall shelf on the right, pictures on the walls.
-        add("shelf", [1.900, -2.500, 0.000], [2.300, -1.900, 2.000], wood_a);
-        add("picture_front", [2.980, -0.500, 2.020], [3.000, 0.500, 2.550], poster);
-        add("picture_left", [0.500, 2.480, 1.200], [1.500, 2.500, 1.900], pack1);
-        add("picture_right", [0.300, -2.500, 1.100], [1.200, -2.480, 1.800], poster);
+        add(
+            "shelf",
+            [1.900, -2.500, 0.000],
+            [2.300, -1.900, 2.000],
+            wood_a,
+        );
+        add(
+            "picture_front",
+            [2.980, -0.500, 2.020],
+            [3.000, 0.500, 2.550],
+            poster,
+        );
+        add(
+            "picture_left",
+            [0.500, 2.480, 1.200],
+            [1.500, 2.500, 1.900],
+            pack1,
+        );
+        add(
+            "picture_right",
+            [0.300, -2.500, 1.100],
+            [1.200, -2.480, 1.800],
+            poster,
+        );
 
         let light = Vector3::new(-0.35, 0.25, 1.0).normalize();
         let mut shading = [0.0f32; 6];
@@ -328,12 +454,12 @@ impl Scene {
         Self {
             room: Aabb::new([-2.5, -2.5, 0.0], [3.0, 2.5, 2.7]),
             room_materials: [
-                m(Plaster, 0.62, 0.55, [0.0, 0.0]),  // front wall (x = 3.0)
-                m(Plaster, 0.62, 0.55, [1.1, 0.5]),  // back wall (x = −2.5)
-                m(Plaster, 0.58, 0.55, [0.6, 1.7]),  // left wall (y = 2.5)
-                m(Plaster, 0.58, 0.55, [2.0, 0.2]),  // right wall (y = −2.5)
-                m(Plaster, 0.78, 0.35, [0.3, 0.8]),  // ceiling (z = 2.7)
-                m(Tiles, 0.55, 0.75, [0.0, 0.0]),    // floor (z = 0)
+                m(Plaster, 0.62, 0.55, [0.0, 0.0]), // front wall (x = 3.0)
+                m(Plaster, 0.62, 0.55, [1.1, 0.5]), // back wall (x = −2.5)
+                m(Plaster, 0.58, 0.55, [0.6, 1.7]), // left wall (y = 2.5)
+                m(Plaster, 0.58, 0.55, [2.0, 0.2]), // right wall (y = −2.5)
+                m(Plaster, 0.78, 0.35, [0.3, 0.8]), // ceiling (z = 2.7)
+                m(Tiles, 0.55, 0.75, [0.0, 0.0]),   // floor (z = 0)
             ],
             boxes,
             screen_box,
@@ -342,8 +468,8 @@ impl Scene {
                 half_width: 0.60,
                 half_height: 0.34,
                 viewpoint: Point3::new(0.243, 0.0, 1.6675),
-                square_m: 0.07,
-                squares: [8, 6],
+                square_m: 0.08,
+                squares: [30, 20],
                 levels: [0.92, 0.08, 0.22],
             },
             shading,
@@ -361,7 +487,13 @@ impl Scene {
     /// Returns `None` for non-finite input or if nothing is hit (only possible
     /// from outside the room).
     pub fn cast_ray(&self, origin: &Point3<f64>, dir: &Vector3<f64>, t_min: f64) -> Option<RayHit> {
-        if !(origin.coords.iter().chain(dir.iter()).all(|c| c.is_finite())) || dir.norm_squared() == 0.0 {
+        if !(origin
+            .coords
+            .iter()
+            .chain(dir.iter())
+            .all(|c| c.is_finite()))
+            || dir.norm_squared() == 0.0
+        {
             return None;
         }
         let inv = dir.map(|c| 1.0 / c);
@@ -388,8 +520,9 @@ impl Scene {
         let mut t_exit = f64::INFINITY;
         let mut exit_axis = 0;
         for k in 0..3 {
-            let bound = if dir[k] > 0.0 { self.room.max[k] } else { self.room.min[k] };
-            let t = (bound - origin[k]) * inv[k];
+            // Farther of the two slab planes (robust to dir[k] = 0).
+            let t = ((self.room.min[k] - origin[k]) * inv[k])
+                .max((self.room.max[k] - origin[k]) * inv[k]);
             if t < t_exit {
                 t_exit = t;
                 exit_axis = k;
@@ -443,22 +576,36 @@ mod tests {
     #[test]
     fn picture_placement_round_trips_and_has_the_stated_signs() {
         let tv = Scene::kitchen().tv;
-        let st = SceneState { tv_azimuth_rad: 0.1, tv_elevation_rad: -0.05, tv_roll_rad: 0.3 };
+        let st = SceneState {
+            tv_azimuth_rad: 0.1,
+            tv_elevation_rad: -0.05,
+            tv_roll_rad: 0.3,
+        };
         let p = Point2::new(0.12, -0.07);
         let back = tv.screen_to_picture(&st, &tv.picture_to_screen(&st, &p));
         assert!((back - p).norm() < 1e-12);
         // Azimuth > 0 moves the picture centre to +y (robot's left) by D·tan(0.1).
-        let left = SceneState { tv_azimuth_rad: 0.1, ..Default::default() };
+        let left = SceneState {
+            tv_azimuth_rad: 0.1,
+            ..Default::default()
+        };
         let c = tv.world_point(&tv.picture_to_screen(&left, &Point2::origin()));
         assert!((c.y - tv.viewing_distance() * 0.1f64.tan()).abs() < 1e-12);
         let angle = ((c.y - tv.viewpoint.y) / (c.x - tv.viewpoint.x)).atan();
-        assert!((angle - 0.1).abs() < 1e-12, "seen from the viewpoint under 0.1 rad");
+        assert!(
+            (angle - 0.1).abs() < 1e-12,
+            "seen from the viewpoint under 0.1 rad"
+        );
     }
 
     #[test]
     fn nan_rays_do_not_hit() {
         let s = Scene::kitchen();
-        assert!(s.cast_ray(&Point3::new(f64::NAN, 0.0, 1.0), &Vector3::x(), 0.0).is_none());
-        assert!(s.cast_ray(&Point3::new(0.0, 0.0, 1.0), &Vector3::zeros(), 0.0).is_none());
+        assert!(s
+            .cast_ray(&Point3::new(f64::NAN, 0.0, 1.0), &Vector3::x(), 0.0)
+            .is_none());
+        assert!(s
+            .cast_ray(&Point3::new(0.0, 0.0, 1.0), &Vector3::zeros(), 0.0)
+            .is_none());
     }
 }

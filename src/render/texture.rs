@@ -79,7 +79,11 @@ impl Texture {
                 *texel = f(x, y).clamp(0.0, 1.0) as f32;
             }
         });
-        let mut levels = vec![Level { size: n as u32, mask: n as u32 - 1, data }];
+        let mut levels = vec![Level {
+            size: n as u32,
+            mask: n as u32 - 1,
+            data,
+        }];
         while levels.last().map_or(0, |l| l.size) > 4 {
             let prev = &levels[levels.len() - 1];
             let ps = prev.size as usize;
@@ -94,7 +98,11 @@ impl Texture {
                     d[j * s + i] = 0.25 * (a + b + c + e);
                 }
             }
-            levels.push(Level { size: s as u32, mask: s as u32 - 1, data: d });
+            levels.push(Level {
+                size: s as u32,
+                mask: s as u32 - 1,
+                data: d,
+            });
         }
         let inv_scale = (0..levels.len()).map(|k| (0.5f32).powi(k as i32)).collect();
         Self { levels, inv_scale }
@@ -140,11 +148,11 @@ impl Texture {
     fn bilinear(&self, level: usize, s: f32, t: f32) -> f32 {
         let l = &self.levels[level];
         let k = self.inv_scale[level];
-        let x = s * k - 0.5;
-        let y = t * k - 0.5;
-        // Floor without a libm call (SSE2 has no rounding instruction): `as i32`
-        // truncates towards zero and saturates (NaN → 0); the mask keeps the
-        // indices in range for any value, which is how the texture wraps around.
+        let x = if s.is_nan() { 0.0 } else { s * k - 0.5 };
+        let y = if t.is_nan() { 0.0 } else { t * k - 0.5 };
+        // Floor without a libm call (SSE2 has no rounding instruction); the
+        // mask keeps the indices in range for any value, which is how the
+        // texture wraps around.
         let (ix, fx) = floor_i32(x);
         let (iy, fy) = floor_i32(y);
         let ax = x - fx;
@@ -171,7 +179,7 @@ impl Texture {
 pub const FLOOR_RANGE: f32 = 2_097_152.0;
 
 /// `(floor(x) as i32, floor(x) as f32)` for `|x| ≤ 2^21`; inputs beyond are
-/// clamped to ±2^21 and NaN gives 2^21 (never a panic).
+/// clamped to ±2^21 and NaN gives −2^21 (never a panic).
 ///
 /// Implemented with the "magic number" rounding trick (adding 1.5 · 2^23
 /// leaves round(x) in the low mantissa bits), not with `as i32`, whose
@@ -269,7 +277,12 @@ impl TextureBank {
                 }
             }
         }
-        Self { textures, flat, stride, level_offsets }
+        Self {
+            textures,
+            flat,
+            stride,
+            level_offsets,
+        }
     }
 
     /// The concatenated pyramids, for the renderer.
@@ -294,7 +307,7 @@ impl TextureBank {
 pub fn pattern(kind: TextureKind, x: f64, y: f64) -> f64 {
     let n = (1u32 << TEXTURE_SIZE_LOG2) as f64; // texels per period
     match kind {
-        TextureKind::Plaster => 0.5 + 0.55 * fbm(x, y, 4.0, n / 4.0, 1.0, 11),
+        TextureKind::Plaster => 0.5 + 1.3 * fbm(x, y, 4.0, n / 4.0, 1.0, 11),
         TextureKind::Tiles => {
             let tiles = n / 128.0; // 8 tiles per period: 128 texels = 32 cm each
             let (tx, ty) = (x * tiles, y * tiles);
@@ -310,7 +323,7 @@ pub fn pattern(kind: TextureKind, x: f64, y: f64) -> f64 {
                 23,
             );
             let marble = fbm(x, y, 8.0, n / 4.0, 1.0, 29);
-            let v = 0.55 + 0.15 * cell + 0.35 * marble;
+            let v = 0.55 + 0.15 * cell + 0.9 * marble;
             v * (1.0 - 0.7 * grout)
         }
         TextureKind::Wood => {
@@ -320,7 +333,7 @@ pub fn pattern(kind: TextureKind, x: f64, y: f64) -> f64 {
                 + 0.5 * value_noise_periodic(x * 8.0, y * 64.0, 8, 64, 41);
             let rings = (std::f64::consts::TAU * (y * 96.0 + 1.5 * bend)).sin();
             let fine = fbm(x, y, 16.0, n / 4.0, 1.0, 43);
-            0.5 + 0.22 * rings + 0.3 * fine
+            0.5 + 0.2 * rings + 0.8 * fine
         }
         TextureKind::Blotches => {
             let b = fbm(x, y, 8.0, n / 4.0, 0.85, 53);
@@ -341,7 +354,8 @@ fn fbm(x: f64, y: f64, min_cells: f64, max_cells: f64, gain: f64, seed: u64) -> 
     let mut octave = 0u64;
     while cells <= max_cells {
         let c = cells as i64;
-        sum += amp * value_noise_periodic(x * cells, y * cells, c, c, seed.wrapping_add(octave * 101));
+        sum +=
+            amp * value_noise_periodic(x * cells, y * cells, c, c, seed.wrapping_add(octave * 101));
         norm += amp * amp;
         amp *= gain;
         cells *= 2.0;
@@ -392,7 +406,21 @@ mod tests {
 
     #[test]
     fn floor_matches_std() {
-        for &x in &[0.0f32, -0.0, 0.5, -0.5, 1.0, -1.0, 3.999, -3.001, 1e6 + 0.5, -7.0, 0.49999997, 2.5, -2.5] {
+        for &x in &[
+            0.0f32,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            3.999,
+            -3.001,
+            1e6 + 0.5,
+            -7.0,
+            0.49999997,
+            2.5,
+            -2.5,
+        ] {
             assert_eq!(floor_i32(x).1, x.floor(), "{x}");
             assert_eq!(floor_i32(x).0, x.floor() as i32, "{x}");
         }
@@ -401,7 +429,7 @@ mod tests {
             assert_eq!(floor_i32(x).0, x.floor() as i32, "{x}");
             x += 0.0137;
         }
-        assert_eq!(floor_i32(f32::NAN).0, FLOOR_RANGE as i32);
+        assert_eq!(floor_i32(f32::NAN).0, -FLOOR_RANGE as i32);
         assert_eq!(floor_i32(1e20).0, FLOOR_RANGE as i32);
         assert_eq!(floor_i32(-1e20).0, -FLOOR_RANGE as i32);
     }
@@ -411,7 +439,11 @@ mod tests {
         let t = Texture::bake(4, |_, _| 0.25);
         assert_eq!(t.size(), 16);
         assert_eq!(t.level_count(), 3); // 16, 8, 4
-        for &(s, u, l) in &[(0.3, 7.9, 0.0), (-100.0, 1e9, 1.5), (f32::NAN, 0.0, f32::INFINITY)] {
+        for &(s, u, l) in &[
+            (0.3, 7.9, 0.0),
+            (-100.0, 1e9, 1.5),
+            (f32::NAN, 0.0, f32::INFINITY),
+        ] {
             assert!((t.sample(s, u, l) - 0.25).abs() < 1e-6);
         }
     }

@@ -24,6 +24,12 @@
 //! one trilinear texture lookup, and no allocation: all buffers live in the
 //! [`Renderer`] and are reused from frame to frame.
 
+// The inner loops index several lane arrays with one lane index on purpose:
+// that is the shape the auto-vectorizer turns into SIMD code.
+#![allow(clippy::needless_range_loop)]
+// The private per-row functions take the pass buffers explicitly.
+#![allow(clippy::too_many_arguments)]
+
 use nalgebra::Isometry3;
 use rayon::prelude::*;
 
@@ -50,7 +56,12 @@ const T_MIN: f32 = 1e-3;
 /// Supersampling offsets (pixels) for edge pixels: 2×2 rotated-grid
 /// supersampling (RGSS, 4 rooks on a 1/8-pixel grid within ±0.5 px); two edge
 /// pixels fill one packet of `LANES` = 8 samples.
-const EDGE_OFFSETS: [(f32, f32); 4] = [(-0.125, -0.375), (0.375, -0.125), (0.125, 0.375), (-0.375, 0.125)];
+const EDGE_OFFSETS: [(f32, f32); 4] = [
+    (-0.125, -0.375),
+    (0.375, -0.125),
+    (0.125, 0.375),
+    (-0.375, 0.125),
+];
 const _: () = assert!(LANES == 2 * EDGE_OFFSETS.len());
 
 /// Smallest brightness step (8-bit levels) across a geometric edge that is
@@ -83,7 +94,8 @@ impl Simd {
             #[cfg(target_arch = "x86_64")]
             {
                 use std::arch::is_x86_feature_detected as has;
-                let avx512 = has!("avx512f") && has!("avx512vl") && has!("avx512bw") && has!("avx512dq");
+                let avx512 =
+                    has!("avx512f") && has!("avx512vl") && has!("avx512bw") && has!("avx512dq");
                 if avx512 && cap.is_empty() {
                     return Simd::Avx512;
                 }
@@ -178,6 +190,8 @@ pub struct Renderer {
     ids: Vec<u16>,
     /// Pass-1 image (one sample per pixel).
     base: Vec<u8>,
+    /// Instruction set forced by tests (None: detected).
+    simd_override: Option<Simd>,
     tiles_x: usize,
     tile_counts: Vec<u16>,
     tile_items: Vec<u16>,
@@ -209,15 +223,22 @@ impl Renderer {
         camera.validate()?;
         let (w, h) = (camera.width, camera.height);
         if out.len() != w * h {
-            return Err(RenderError::BufferSize { expected: w * h, got: out.len() });
+            return Err(RenderError::BufferSize {
+                expected: w * h,
+                got: out.len(),
+            });
         }
         if !pose_is_finite(world_from_camera) {
             out.fill(0);
             return Err(RenderError::InvalidPose);
         }
-        if ![state.tv_azimuth_rad, state.tv_elevation_rad, state.tv_roll_rad]
-            .iter()
-            .all(|a| a.is_finite())
+        if ![
+            state.tv_azimuth_rad,
+            state.tv_elevation_rad,
+            state.tv_roll_rad,
+        ]
+        .iter()
+        .all(|a| a.is_finite())
         {
             out.fill(0);
             return Err(RenderError::InvalidState);
@@ -235,7 +256,7 @@ impl Renderer {
         let this = &*self;
 
         // Pass 1: one sample per pixel, in packets of LANES along the row.
-        let simd = Simd::detect();
+        let simd = self.simd_override.unwrap_or_else(Simd::detect);
         base.par_chunks_mut(w)
             .zip(ids.par_chunks_mut(w))
             .enumerate()
@@ -253,7 +274,14 @@ impl Renderer {
     }
 
     /// Pass 1 on row `j`, with the best available instruction set.
-    fn pass1_row(&self, simd: Simd, tex: &FlatTextures<'_>, j: usize, row: &mut [u8], id_row: &mut [u16]) {
+    fn pass1_row(
+        &self,
+        simd: Simd,
+        tex: &FlatTextures<'_>,
+        j: usize,
+        row: &mut [u8],
+        id_row: &mut [u16],
+    ) {
         #[cfg(target_arch = "x86_64")]
         if simd == Simd::Avx512 {
             // SAFETY: `Simd::Avx512` is only produced by `Simd::detect` after
@@ -284,14 +312,26 @@ impl Renderer {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
-    fn pass1_row_avx512(&self, tex: &FlatTextures<'_>, j: usize, row: &mut [u8], id_row: &mut [u16]) {
+    fn pass1_row_avx512(
+        &self,
+        tex: &FlatTextures<'_>,
+        j: usize,
+        row: &mut [u8],
+        id_row: &mut [u16],
+    ) {
         self.pass1_row_impl::<LANES_AVX512>(tex, j, row, id_row);
     }
 
     /// One sample per pixel of row `j`, in packets of `LANES` (`TILE` is a
     /// multiple of `LANES`, so a packet never straddles two tiles).
     #[inline(always)]
-    fn pass1_row_impl<const L: usize>(&self, tex: &FlatTextures<'_>, j: usize, row: &mut [u8], id_row: &mut [u16]) {
+    fn pass1_row_impl<const L: usize>(
+        &self,
+        tex: &FlatTextures<'_>,
+        j: usize,
+        row: &mut [u8],
+        id_row: &mut [u16],
+    ) {
         let w = row.len().min(id_row.len());
         let ty = j / TILE;
         let v = [j as f32; L];
@@ -307,7 +347,8 @@ impl Renderer {
                 u[l] = i0 as f32 + lane[l];
             }
             let cands = self.candidates(ty, i0 / TILE);
-            self.frame.trace_packet(tex, &u, &v, cands, &mut vals, &mut sids);
+            self.frame
+                .trace_packet(tex, &u, &v, cands, &mut vals, &mut sids);
             let mut bytes = [0u8; L];
             for l in 0..L {
                 bytes[l] = to_u8(vals[l]);
@@ -387,7 +428,6 @@ impl Renderer {
         row: &mut [u8],
     ) -> usize {
         const CHUNK: usize = 64;
-        const K: usize = EDGE_OFFSETS.len();
         let w = row.len();
         if ids.len() < w * h || base.len() < w * h || w == 0 {
             return 0;
@@ -411,7 +451,8 @@ impl Renderer {
                 let i = c0 + k;
                 let (il, ir) = (i.saturating_sub(1), (i + 1).min(w - 1));
                 let (c, bc) = (cur[i], i16::from(bcur[i]));
-                let differs = |id: u16, b: u8| (id != c) & ((i16::from(b) - bc).abs() > EDGE_MIN_CONTRAST);
+                let differs =
+                    |id: u16, b: u8| (id != c) & ((i16::from(b) - bc).abs() > EDGE_MIN_CONTRAST);
                 edge[k] = differs(cur[il], bcur[il])
                     | differs(cur[ir], bcur[ir])
                     | differs(up[i], bup[i])
@@ -445,7 +486,15 @@ impl Renderer {
     /// Supersamples pixels `a` and `b` (possibly equal) of row `j`, which
     /// share the candidate list `cands`, in one packet.
     #[inline(always)]
-    fn supersample_pair(&self, tex: &FlatTextures<'_>, cands: &[u16], a: usize, b: usize, j: usize, row: &mut [u8]) {
+    fn supersample_pair(
+        &self,
+        tex: &FlatTextures<'_>,
+        cands: &[u16],
+        a: usize,
+        b: usize,
+        j: usize,
+        row: &mut [u8],
+    ) {
         const K: usize = EDGE_OFFSETS.len();
         let mut u = [0.0f32; LANES];
         let mut v = [0.0f32; LANES];
@@ -457,7 +506,8 @@ impl Renderer {
         }
         let mut vals = [0.0f32; LANES];
         let mut sids = [0u16; LANES];
-        self.frame.trace_packet(tex, &u, &v, cands, &mut vals, &mut sids);
+        self.frame
+            .trace_packet(tex, &u, &v, cands, &mut vals, &mut sids);
         let scale = 1.0 / K as f32;
         if let Some(p) = row.get_mut(a) {
             *p = to_u8(vals[..K].iter().sum::<f32>() * scale);
@@ -473,11 +523,19 @@ impl Renderer {
         let stride = self.frame.boxes.len();
         let t = ty * self.tiles_x + tx;
         let n = self.tile_counts.get(t).copied().unwrap_or(0) as usize;
-        self.tile_items.get(t * stride..t * stride + n).unwrap_or(&[])
+        self.tile_items
+            .get(t * stride..t * stride + n)
+            .unwrap_or(&[])
     }
 
     /// Fills the per-frame constants and the tile culling lists.
-    fn setup(&mut self, scene: &Scene, state: &SceneState, camera: &PinholeCamera, pose: &Isometry3<f64>) {
+    fn setup(
+        &mut self,
+        scene: &Scene,
+        state: &SceneState,
+        camera: &PinholeCamera,
+        pose: &Isometry3<f64>,
+    ) {
         let f = &mut self.frame;
         let o = pose.translation.vector;
         let r = pose.rotation.to_rotation_matrix();
@@ -492,11 +550,16 @@ impl Renderer {
         f.inv_fy = (1.0 / camera.fy) as f32;
         f.cx = camera.cx as f32;
         f.cy = camera.cy as f32;
-        let rel = |p: &nalgebra::Point3<f64>| [(p.x - o.x) as f32, (p.y - o.y) as f32, (p.z - o.z) as f32];
+        let rel = |p: &nalgebra::Point3<f64>| {
+            [(p.x - o.x) as f32, (p.y - o.y) as f32, (p.z - o.z) as f32]
+        };
         f.room_min = rel(&scene.room.min);
         f.room_max = rel(&scene.room.max);
         f.boxes.clear();
-        f.boxes.extend(scene.boxes.iter().map(|b| BoxRel { min: rel(&b.aabb.min), max: rel(&b.aabb.max) }));
+        f.boxes.extend(scene.boxes.iter().map(|b| BoxRel {
+            min: rel(&b.aabb.min),
+            max: rel(&b.aabb.max),
+        }));
         let tex = scene.textures.flat();
         let face_mat = |mat: &Material, face: usize| {
             let shade = scene.shading[face];
@@ -600,6 +663,16 @@ impl Renderer {
     }
 }
 
+#[cfg(test)]
+impl Renderer {
+    fn with_simd(simd: Simd) -> Self {
+        Self {
+            simd_override: Some(simd),
+            ..Self::default()
+        }
+    }
+}
+
 /// Brightness (0–1) to an 8-bit level, rounded, saturating, NaN → 0.
 #[inline(always)]
 fn to_u8(v: f32) -> u8 {
@@ -688,8 +761,12 @@ fn quad_index(s: f32, q: f32, lev: i32, n_log2: i32, base: u32) -> (u32, f32, f3
     // difference is a multiple of 3, so the division is a multiplication by
     // the inverse of 3 modulo 2^32.
     let n1 = (n_log2 + 1) as u32;
-    let off = ((1u32 << (2 * n1)).wrapping_sub(1u32 << (2 * (n1 - lev as u32)))).wrapping_mul(0xAAAA_AAAB);
-    let idx = base.wrapping_add(off).wrapping_add(((iy as u32) & mask) << sl).wrapping_add((ix as u32) & mask);
+    let off = ((1u32 << (2 * n1)).wrapping_sub(1u32 << (2 * (n1 - lev as u32))))
+        .wrapping_mul(0xAAAA_AAAB);
+    let idx = base
+        .wrapping_add(off)
+        .wrapping_add(((iy as u32) & mask) << sl)
+        .wrapping_add((ix as u32) & mask);
     (idx, x - fx, y - fy)
 }
 
@@ -745,7 +822,9 @@ impl Frame {
         // Candidate boxes: slab test, keep the nearest entry.
         let mut prim = [0i32; L];
         for &c in cands {
-            let Some(b) = self.boxes.get(c as usize) else { continue };
+            let Some(b) = self.boxes.get(c as usize) else {
+                continue;
+            };
             for l in 0..L {
                 let (x0, x1) = (b.min[0] * inv[0][l], b.max[0] * inv[0][l]);
                 let (y0, y1) = (b.min[1] * inv[1][l], b.max[1] * inv[1][l]);
@@ -782,8 +861,18 @@ impl Frame {
             let t = best[l];
             let a = axis[l];
             let (d0, d1, d2) = (d[0][l], d[1][l], d[2][l]);
-            let (x, y, z) = (self.origin[0] + t * d0, self.origin[1] + t * d1, self.origin[2] + t * d2);
-            let da = if a == 0 { d0 } else if a == 1 { d1 } else { d2 };
+            let (x, y, z) = (
+                self.origin[0] + t * d0,
+                self.origin[1] + t * d1,
+                self.origin[2] + t * d2,
+            );
+            let da = if a == 0 {
+                d0
+            } else if a == 1 {
+                d1
+            } else {
+                d2
+            };
             pb[l] = if a == 0 { y } else { x };
             pc[l] = if a == 2 { y } else { z };
             py[l] = y;
@@ -807,10 +896,22 @@ impl Frame {
         let mut base = [0u32; L];
         let mut screen = [false; L];
         if mat_idx.iter().all(|&m| m == mat_idx[0]) {
-            let m = self.mats.get(mat_idx[0] as usize).copied().unwrap_or_default();
-            let (o1, o2) = if m.swap { (m.offset[1], m.offset[0]) } else { (m.offset[0], m.offset[1]) };
+            let m = self
+                .mats
+                .get(mat_idx[0] as usize)
+                .copied()
+                .unwrap_or_default();
+            let (o1, o2) = if m.swap {
+                (m.offset[1], m.offset[0])
+            } else {
+                (m.offset[0], m.offset[1])
+            };
             for l in 0..L {
-                let (s0, q0) = if m.swap { (pc[l], pb[l]) } else { (pb[l], pc[l]) };
+                let (s0, q0) = if m.swap {
+                    (pc[l], pb[l])
+                } else {
+                    (pb[l], pc[l])
+                };
                 s[l] = (s0 + o1) * m.texels_per_m;
                 q[l] = (q0 + o2) * m.texels_per_m;
             }
@@ -821,7 +922,11 @@ impl Frame {
             screen = [m.screen; L];
         } else {
             for l in 0..L {
-                let m = self.mats.get(mat_idx[l] as usize).copied().unwrap_or_default();
+                let m = self
+                    .mats
+                    .get(mat_idx[l] as usize)
+                    .copied()
+                    .unwrap_or_default();
                 ma[l] = m.a;
                 mb[l] = m.b;
                 let (s0, q0) = (pb[l] + m.offset[0], pc[l] + m.offset[1]);
@@ -845,7 +950,11 @@ impl Frame {
             let lod = 0.5 * fast_log2(fp2[l] * tpm[l] * tpm[l]) + LOD_BIAS;
             let lod = fmin(fmax(lod, 0.0), max_level as f32);
             let l0 = floor_i32(lod).0;
-            let l1 = if l0 + 1 < max_level { l0 + 1 } else { max_level };
+            let l1 = if l0 + 1 < max_level {
+                l0 + 1
+            } else {
+                max_level
+            };
             wl[l] = lod - l0 as f32;
             let (i0, ax0, ay0) = quad_index(s[l], q[l], l0, n_log2, base[l]);
             let (i1, ax1, ay1) = quad_index(s[l], q[l], l1, n_log2, base[l]);
@@ -889,6 +998,49 @@ impl Frame {
 mod tests {
     use super::*;
 
+    /// The AVX2 / AVX-512 copies of the inner loops give the same bytes as the
+    /// portable one (no FMA contraction; lane-wise IEEE operations).
+    #[test]
+    fn simd_paths_are_bit_identical() {
+        use crate::render::camera::{left_camera_position_zero_pose, optical_pose};
+        let scene = Scene::kitchen();
+        let cam = PinholeCamera::wide_default();
+        let pose = optical_pose(
+            left_camera_position_zero_pose(),
+            nalgebra::UnitQuaternion::from_euler_angles(0.03, 0.12, 0.35),
+        );
+        let state = SceneState {
+            tv_azimuth_rad: 0.05,
+            tv_elevation_rad: -0.02,
+            tv_roll_rad: 0.1,
+        };
+        let mut reference = vec![0u8; cam.pixel_count()];
+        Renderer::with_simd(Simd::Portable)
+            .render(&scene, &state, &cam, &pose, &mut reference)
+            .unwrap();
+        let mut levels = vec![];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                levels.push(Simd::Avx2);
+            }
+            if std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512vl")
+                && std::arch::is_x86_feature_detected!("avx512bw")
+                && std::arch::is_x86_feature_detected!("avx512dq")
+            {
+                levels.push(Simd::Avx512);
+            }
+        }
+        for simd in levels {
+            let mut img = vec![0u8; cam.pixel_count()];
+            Renderer::with_simd(simd)
+                .render(&scene, &state, &cam, &pose, &mut img)
+                .unwrap();
+            assert!(img == reference, "{simd:?} differs from the portable path");
+        }
+    }
+
     #[test]
     fn fast_log2_is_close_and_continuous() {
         for &x in &[1.0f32, 1.5, 2.0, 3.0, 0.1, 1000.0, 1.0e-6] {
@@ -900,25 +1052,18 @@ mod tests {
     #[test]
     fn filtered_square_wave() {
         assert_eq!(fmin(1.0, 2.0), 1.0);
-        assert_eq!((to_u8(f32::NAN), to_u8(-1.0), to_u8(2.0), to_u8(0.5)), (0, 0, 255, 128));
+        assert_eq!(
+            (to_u8(f32::NAN), to_u8(-1.0), to_u8(2.0), to_u8(0.5)),
+            (0, 0, 255, 128)
+        );
         assert_eq!(fmax(1.0, 2.0), 2.0);
         let q = 0.07;
         assert!((square_filtered(0.035, 1e-4, q) - 1.0).abs() < 1e-3);
         assert!((square_filtered(0.105, 1e-4, q) + 1.0).abs() < 1e-3);
-        assert!(square_filtered(0.07, 0.01, q).abs() < 1e-3, "edge centre is mid-grey");
+        assert!(
+            square_filtered(0.07, 0.01, q).abs() < 1e-3,
+            "edge centre is mid-grey"
+        );
         assert!((square_filtered(-0.035, 1e-4, q) + 1.0).abs() < 1e-3);
-    }
-}
-#[cfg(test)]
-mod debug_counts {
-    #[test]
-    fn print_tile_counts() {
-        let scene = super::super::Scene::kitchen();
-        let cam = super::super::PinholeCamera::wide_default();
-        let mut r = super::Renderer::new();
-        let mut img = vec![0u8; cam.pixel_count()];
-        r.render(&scene, &Default::default(), &cam, &super::super::left_camera_zero_pose(), &mut img).unwrap();
-        let total: usize = r.tile_counts.iter().map(|&c| c as usize).sum();
-        println!("avg cands per tile {}", total as f64 / r.tile_counts.len() as f64);
     }
 }
