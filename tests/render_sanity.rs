@@ -434,3 +434,85 @@ fn ground_truth_rejects_bad_buffers() {
         Err(RenderError::BufferSize { .. })
     ));
 }
+
+/// Brightness constancy along the ground-truth flow: for a sub-pixel camera
+/// motion, frame 1 sampled at `x + flow(x)` reproduces frame 0 to about the
+/// 8-bit quantisation, on smooth-flow pixels. This checks the renderer's
+/// anti-aliasing (no shimmer: appearance moves with the surface) and the
+/// ground truth together, without an optical-flow estimator.
+#[test]
+fn frames_are_consistent_with_the_ground_truth_flow() {
+    let scene = Scene::kitchen();
+    let cam = PinholeCamera::wide_default();
+    let (w, h) = (cam.width, cam.height);
+    let s = SceneState::default();
+    for (yaw0, dyaw, dpitch) in [
+        (0.1, 0.0007, 0.0),
+        (0.1, 0.003, 0.0),
+        (-0.3, 0.0, 0.004),
+        (0.0, 0.004, -0.002),
+    ] {
+        let p0 = yawed(yaw0);
+        let p1 = optical_pose(
+            left_camera_position_zero_pose(),
+            UnitQuaternion::from_euler_angles(0.0, dpitch, yaw0 + dyaw),
+        );
+        let i0 = render(&scene, &s, &cam, &p0);
+        let i1 = render(&scene, &s, &cam, &p1);
+        let (mut flow, mut valid) = (vec![0f32; 2 * w * h], vec![0u8; w * h]);
+        ground_truth_flow(&scene, &s, &p0, &s, &p1, &cam, &mut flow, &mut valid).unwrap();
+        let at = |img: &[u8], x: f64, y: f64| {
+            let (xf, yf) = (x.floor(), y.floor());
+            let (ax, ay) = (x - xf, y - yf);
+            let (xi, yi) = (xf as usize, yf as usize);
+            let p = |i: usize, j: usize| img[j * w + i] as f64;
+            let top = p(xi, yi) * (1.0 - ax) + p(xi + 1, yi) * ax;
+            let bot = p(xi, yi + 1) * (1.0 - ax) + p(xi + 1, yi + 1) * ax;
+            top * (1.0 - ay) + bot * ay
+        };
+        let (mut warped, mut static_diff, mut n) = (0.0, 0.0, 0usize);
+        for j in 2..h - 2 {
+            for i in 2..w - 2 {
+                let k = j * w + i;
+                // Smooth flow in the 5×5 neighbourhood: no depth edge nearby.
+                let smooth = (-2i64..=2).all(|dj| {
+                    (-2i64..=2).all(|di| {
+                        let q = (k as i64 + dj * w as i64 + di) as usize;
+                        valid[q] == 1
+                            && (flow[2 * q] - flow[2 * k]).abs() < 0.02
+                            && (flow[2 * q + 1] - flow[2 * k + 1]).abs() < 0.02
+                    })
+                });
+                if !smooth {
+                    continue;
+                }
+                let (x1, y1) = (
+                    i as f64 + flow[2 * k] as f64,
+                    j as f64 + flow[2 * k + 1] as f64,
+                );
+                if x1 < 0.0 || y1 < 0.0 || x1 >= (w - 1) as f64 || y1 >= (h - 1) as f64 {
+                    continue;
+                }
+                warped += (at(&i1, x1, y1) - i0[k] as f64).abs();
+                static_diff += (i1[k] as f64 - i0[k] as f64).abs();
+                n += 1;
+            }
+        }
+        let (warped, static_diff) = (warped / n as f64, static_diff / n as f64);
+        println!("yaw {yaw0} +{dyaw}, pitch +{dpitch}: {n} px, |I1(x+f) − I0| {warped:.3}, |I1 − I0| {static_diff:.3}");
+        assert!(n > w * h / 2);
+        assert!(warped < 1.5, "mean residual {warped} gray levels");
+        // The motion is visible and compensated (bilinear interpolation of the
+        // 8-bit frame costs ≈ 0.5–0.9 levels by itself, hence the looser bound
+        // for the 0.3 px motion).
+        let ratio = if dyaw + dpitch.abs() < 0.001 {
+            0.6
+        } else {
+            0.3
+        };
+        assert!(
+            warped < ratio * static_diff,
+            "residual {warped} vs uncompensated {static_diff}"
+        );
+    }
+}

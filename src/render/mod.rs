@@ -22,7 +22,7 @@
 //! | element | extent (m) |
 //! |---|---|
 //! | room | x ∈ [−2.5, 3.0], y ∈ [−2.5, 2.5], z ∈ [0, 2.7] |
-//! | TV screen (picture on the −x face) | x = 2.200, y ∈ [−0.60, 0.60], z ∈ [1.26, 1.94]; centre (2.2, 0, 1.6) = fixation point |
+//! | TV screen (picture on the −x face) | x = 2.200, y ∈ [−0.60, 0.60], z ∈ [1.26, 1.94]; centre (2.2, 0, 1.6) = fixation point; shows a chessboard of 8 cm squares (≈ 19 px) filling the screen, an inner corner at the centre at rest |
 //! | TV body, pole, sideboard | behind/below the screen, x ∈ [2.2, 2.75] |
 //! | counters + countertops | x ∈ [2.38, 3.0], |y| ∈ [0.95, 2.5], z ∈ [0, 0.92] |
 //! | wall cabinets | x ∈ [2.65, 3.0], |y| ∈ [1.0, 2.5], z ∈ [1.45, 2.25] |
@@ -31,6 +31,21 @@
 //! | pendant lamp | x ∈ [1.45, 1.7], y ∈ [0.45, 0.7], z ∈ [2.05, 2.25] + cord to the ceiling |
 //! | tall shelf | x ∈ [1.9, 2.3], y ∈ [−2.5, −1.9], z ∈ [0, 2.0] |
 //! | pictures | front wall above the TV, left and right walls |
+//!
+//! Lighting is a fixed diffuse term per face orientation
+//! ([`Scene::shading`]); the TV picture is emissive (not shaded).
+//!
+//! # Example
+//!
+//! ```
+//! use gazestab::render::{left_camera_zero_pose, PinholeCamera, Renderer, Scene, SceneState};
+//! let scene = Scene::kitchen();
+//! let camera = PinholeCamera::wide_default(); // 640×480, 70° HFOV
+//! let mut image = vec![0u8; camera.pixel_count()];
+//! Renderer::new()
+//!     .render(&scene, &SceneState::default(), &camera, &left_camera_zero_pose(), &mut image)
+//!     .unwrap();
+//! ```
 
 pub mod camera;
 pub mod ground_truth;
@@ -39,7 +54,9 @@ pub mod scene;
 pub mod texture;
 pub mod trace;
 
-pub use camera::{left_camera_zero_pose, optical_pose, PinholeCamera};
+pub use camera::{
+    left_camera_position_zero_pose, left_camera_zero_pose, optical_pose, PinholeCamera,
+};
 pub use ground_truth::{ground_truth_flow, FlowStats};
 pub use scene::{Scene, SceneState};
 pub use trace::{RenderStats, Renderer};

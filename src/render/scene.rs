@@ -271,7 +271,7 @@ pub fn normal_index(axis: usize, positive: bool) -> usize {
 }
 
 impl Scene {
-    /// The default kitchen-like room (see the crate's render docs for the
+    /// The default kitchen-like room (see the [`crate::render`] docs for the
     /// layout): room x ∈ [−2.5, 3.0], y ∈ [−2.5, 2.5], z ∈ [0, 2.7] m; TV
     /// screen at x = 2.2 m centred on (2.2, 0, 1.6); kitchen counters and wall
     /// cabinets along the front wall; an island with objects on the left, a

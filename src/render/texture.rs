@@ -345,7 +345,8 @@ pub fn pattern(kind: TextureKind, x: f64, y: f64) -> f64 {
 /// Multi-octave periodic value noise at periodic coordinates `x, y ∈ [0, 1)`:
 /// octaves with `cells` lattice cells per period from `min_cells` up to
 /// `max_cells` (powers of two), amplitudes multiplied by `gain` per finer
-/// octave, normalised to a standard deviation of ≈ 0.3 · √(octaves)/√(octaves).
+/// octave; the sum is divided by the root-sum-square of the amplitudes, so
+/// its standard deviation (≈ 0.15) does not depend on the number of octaves.
 fn fbm(x: f64, y: f64, min_cells: f64, max_cells: f64, gain: f64, seed: u64) -> f64 {
     let mut cells = min_cells.max(1.0);
     let mut amp = 1.0;

@@ -1,28 +1,37 @@
 //! The CPU ray caster: one primary ray per pixel, plus supersampling of the
-//! pixels on geometric edges.
+//! pixels on visible geometric edges.
 //!
 //! # Anti-aliasing
 //!
 //! * **Texture detail** is filtered analytically by the pixel footprint:
-//!   trilinear mip-mapping of the band-limited baked textures (level of detail
-//!   from the exact derivative of the surface point with respect to the pixel
-//!   coordinates), and an exact box filter of the TV chessboard over the
-//!   footprint. Interiors of surfaces therefore need a single sample and do not
-//!   shimmer when the camera moves.
+//!   trilinear mip-mapping of the band-limited baked textures, with the level
+//!   of detail from the length of the footprint's major axis on the surface,
+//!   `(depth / f) · |d| / |d · n|` (the ray-normal footprint stretched by
+//!   1 / cos(incidence)), and an exact box filter of the TV chessboard over
+//!   the same footprint. Surface interiors therefore need a single sample and
+//!   do not shimmer when the camera moves.
 //! * **Geometric edges** (silhouettes, creases between faces) are found from a
-//!   per-pixel surface-id buffer: every pixel whose id differs from one of its
-//!   4 neighbours is re-rendered with 2×2 rotated-grid supersampling (4
-//!   samples, 4 rooks), i.e. with 5 coverage levels per edge direction.
+//!   per-pixel surface-id buffer: every pixel with a 4-neighbour on another
+//!   surface and of visibly different brightness (more than
+//!   `EDGE_MIN_CONTRAST` = 4 levels) is re-rendered with 2×2 rotated-grid
+//!   supersampling (4 samples, 4 rooks), i.e. 5 coverage levels per edge
+//!   direction.
 //!
 //! Both passes are data-parallel over rows with rayon; each pixel depends only
-//! on the inputs, so results are bit-identical whatever the thread count.
+//! on the inputs, so results are bit-identical whatever the thread count and
+//! the instruction set (see below).
 //!
 //! # Performance
 //!
 //! The scene's boxes are culled per 16×16-pixel tile from their projected
-//! bounding rectangles; the inner loop is f32 arithmetic on a handful of boxes,
-//! one trilinear texture lookup, and no allocation: all buffers live in the
-//! [`Renderer`] and are reused from frame to frame.
+//! bounding rectangles. Samples are traced in packets of 8 (16 with AVX-512)
+//! written as loops over lane arrays with selects, min/max and bit masks only,
+//! which the compiler vectorizes; texels are stored as packed 2×2 quads of
+//! 8-bit values, so a trilinear lookup is two 4-byte loads. The per-row
+//! functions are compiled a second and third time with AVX2 and AVX-512
+//! enabled and chosen at run time (`is_x86_feature_detected!`); the
+//! environment variable `GAZESTAB_RENDER_SIMD=portable|avx2` caps the choice.
+//! No allocation per frame: all buffers live in the [`Renderer`].
 
 // The inner loops index several lane arrays with one lane index on purpose:
 // that is the shape the auto-vectorizer turns into SIMD code.
