@@ -452,20 +452,35 @@ impl Renderer {
         let cands = |i: usize| self.candidates(ty, i / TILE);
         for c0 in (0..w).step_by(CHUNK) {
             let m = CHUNK.min(w - c0);
-            // Edge mask of the chunk (a simple, vectorizable loop): a
-            // neighbour on another surface whose pass-1 brightness differs by
-            // more than EDGE_MIN_CONTRAST.
+            // Edge mask of the chunk: a neighbour on another surface whose
+            // pass-1 brightness differs by more than EDGE_MIN_CONTRAST.
             let mut edge = [false; CHUNK];
-            for k in 0..m {
-                let i = c0 + k;
-                let (il, ir) = (i.saturating_sub(1), (i + 1).min(w - 1));
-                let (c, bc) = (cur[i], i16::from(bcur[i]));
-                let differs =
-                    |id: u16, b: u8| (id != c) & ((i16::from(b) - bc).abs() > EDGE_MIN_CONTRAST);
-                edge[k] = differs(cur[il], bcur[il])
-                    | differs(cur[ir], bcur[ir])
-                    | differs(up[i], bup[i])
-                    | differs(down[i], bdown[i]);
+            let differs = |c: u16, bc: u8, id: u16, b: u8| {
+                (id != c) & ((i16::from(b) - i16::from(bc)).abs() > EDGE_MIN_CONTRAST)
+            };
+            if c0 >= 1 && c0 + m < w {
+                // Interior chunk: contiguous, equal-length slices (vectorizes).
+                let (c, bc) = (&cur[c0..c0 + m], &bcur[c0..c0 + m]);
+                let (l, bl) = (&cur[c0 - 1..c0 - 1 + m], &bcur[c0 - 1..c0 - 1 + m]);
+                let (r, br) = (&cur[c0 + 1..c0 + 1 + m], &bcur[c0 + 1..c0 + 1 + m]);
+                let (u, bu) = (&up[c0..c0 + m], &bup[c0..c0 + m]);
+                let (d, bd) = (&down[c0..c0 + m], &bdown[c0..c0 + m]);
+                for k in 0..m {
+                    edge[k] = differs(c[k], bc[k], l[k], bl[k])
+                        | differs(c[k], bc[k], r[k], br[k])
+                        | differs(c[k], bc[k], u[k], bu[k])
+                        | differs(c[k], bc[k], d[k], bd[k]);
+                }
+            } else {
+                for k in 0..m {
+                    let i = c0 + k;
+                    let (il, ir) = (i.saturating_sub(1), (i + 1).min(w - 1));
+                    let (c, bc) = (cur[i], bcur[i]);
+                    edge[k] = differs(c, bc, cur[il], bcur[il])
+                        | differs(c, bc, cur[ir], bcur[ir])
+                        | differs(c, bc, up[i], bup[i])
+                        | differs(c, bc, down[i], bdown[i]);
+                }
             }
             for (k, &e) in edge.iter().enumerate().take(m) {
                 if !e {
