@@ -7,7 +7,7 @@
 //! `prev(y, x) ≈ next(y + v, x + u)`, stored interleaved `[u0, v0, u1, v1, …]`
 //! row-major, in pixels.
 
-use nalgebra::{Isometry3, Point3};
+use nalgebra::{Isometry3, IsometryMatrix3, Point3};
 use rayon::prelude::*;
 
 use super::camera::{pose_is_finite, PinholeCamera};
@@ -84,6 +84,12 @@ pub fn ground_truth_flow(
         valid.fill(0);
         return Err(RenderError::InvalidState);
     }
+    let rects0 = BoxRects::new(scene, camera, pose0);
+    let rects1 = BoxRects::new(scene, camera, pose1);
+    // Rotation matrices once, instead of quaternion rotations per pixel.
+    let m0 = to_matrix(pose0);
+    let m1 = to_matrix(pose1);
+    let (pose0, pose1) = (&m0, &m1);
     let count: usize = flow
         .par_chunks_mut(2 * w)
         .zip(valid.par_chunks_mut(w))
@@ -91,7 +97,17 @@ pub fn ground_truth_flow(
         .map(|(j, (frow, vrow))| {
             let mut n = 0;
             for i in 0..w {
-                let (f, ok) = pixel_flow(scene, state0, pose0, state1, pose1, camera, i, j);
+                let (f, ok) = pixel_flow(
+                    scene,
+                    state0,
+                    pose0,
+                    state1,
+                    pose1,
+                    camera,
+                    (&rects0, &rects1),
+                    i,
+                    j,
+                );
                 frow[2 * i] = f[0] as f32;
                 frow[2 * i + 1] = f[1] as f32;
                 vrow[i] = u8::from(ok);
@@ -103,9 +119,74 @@ pub fn ground_truth_flow(
     Ok(FlowStats { valid: count })
 }
 
+fn to_matrix(pose: &Isometry3<f64>) -> IsometryMatrix3<f64> {
+    IsometryMatrix3::from_parts(pose.translation, pose.rotation.to_rotation_matrix())
+}
+
+/// Conservative image-space bounds of each scene box in one camera, to skip
+/// the boxes a pixel's ray cannot hit (a culling step only: results are those
+/// of testing every box).
+struct BoxRects {
+    /// `[u_min, u_max, v_min, v_max]` (px, with a 2 px margin); infinite for
+    /// boxes crossing the camera plane, empty for boxes behind it.
+    rects: Vec<[f64; 4]>,
+}
+
+impl BoxRects {
+    fn new(scene: &Scene, camera: &PinholeCamera, pose: &Isometry3<f64>) -> Self {
+        let cam_from_world = pose.inverse();
+        let rects = scene
+            .boxes
+            .iter()
+            .map(|b| {
+                let mut r = [
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                ];
+                let (mut front, mut behind) = (false, false);
+                for c in b.aabb.corners() {
+                    let pc = cam_from_world * c;
+                    if pc.z > 1e-6 {
+                        front = true;
+                        let (u, v) = (
+                            camera.fx * pc.x / pc.z + camera.cx,
+                            camera.fy * pc.y / pc.z + camera.cy,
+                        );
+                        r = [r[0].min(u), r[1].max(u), r[2].min(v), r[3].max(v)];
+                    } else {
+                        behind = true;
+                    }
+                }
+                match (front, behind) {
+                    (true, true) => [
+                        f64::NEG_INFINITY,
+                        f64::INFINITY,
+                        f64::NEG_INFINITY,
+                        f64::INFINITY,
+                    ],
+                    (true, false) => [r[0] - 2.0, r[1] + 2.0, r[2] - 2.0, r[3] + 2.0],
+                    _ => r, // empty: min > max
+                }
+            })
+            .collect();
+        Self { rects }
+    }
+
+    /// `true` if box `i` may be hit by the ray through pixel `(u, v)`.
+    fn may_hit(&self, i: usize, u: f64, v: f64) -> bool {
+        // NaN pixel coordinates keep every box (comparisons are false).
+        self.rects
+            .get(i)
+            .is_none_or(|r| !(u < r[0] || u > r[1] || v < r[2] || v > r[3]))
+    }
+}
+
 /// Where the surface point seen at pixel centre `(i, j)` at instant 0 is at
-/// instant 1 (m, world), with the hit at instant 0; `None` if no surface is
-/// seen or the point leaves the TV screen.
+/// instant 1 (m, world), with the hit at instant 0 and whether it is still
+/// on the scene (always, except TV points whose picture point left the
+/// screen); `None` if no surface is seen.
 pub fn tracked_point(
     scene: &Scene,
     state0: &SceneState,
@@ -115,9 +196,32 @@ pub fn tracked_point(
     i: f64,
     j: f64,
 ) -> Option<(RayHit, Point3<f64>, bool)> {
+    tracked_point_where(
+        scene,
+        state0,
+        &to_matrix(pose0),
+        state1,
+        camera,
+        i,
+        j,
+        |_| true,
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+fn tracked_point_where(
+    scene: &Scene,
+    state0: &SceneState,
+    pose0: &IsometryMatrix3<f64>,
+    state1: &SceneState,
+    camera: &PinholeCamera,
+    i: f64,
+    j: f64,
+    keep: impl Fn(usize) -> bool,
+) -> Option<(RayHit, Point3<f64>, bool)> {
     let dir = pose0.rotation * camera.ray_camera(i, j);
     let origin = Point3::from(pose0.translation.vector);
-    let hit = scene.cast_ray(&origin, &dir, T_MIN)?;
+    let hit = scene.cast_ray_where(&origin, &dir, T_MIN, keep)?;
     if scene.is_screen(&hit) {
         let tv = &scene.tv;
         let s0 = tv.screen_coords(&hit.point);
@@ -133,19 +237,22 @@ pub fn tracked_point(
 fn pixel_flow(
     scene: &Scene,
     state0: &SceneState,
-    pose0: &Isometry3<f64>,
+    pose0: &IsometryMatrix3<f64>,
     state1: &SceneState,
-    pose1: &Isometry3<f64>,
+    pose1: &IsometryMatrix3<f64>,
     camera: &PinholeCamera,
+    (rects0, rects1): (&BoxRects, &BoxRects),
     i: usize,
     j: usize,
 ) -> ([f64; 2], bool) {
     let (u0, v0) = (i as f64, j as f64);
-    let Some((hit0, p1, on_screen)) = tracked_point(scene, state0, pose0, state1, camera, u0, v0)
+    let keep0 = |b: usize| rects0.may_hit(b, u0, v0);
+    let Some((hit0, p1, on_screen)) =
+        tracked_point_where(scene, state0, pose0, state1, camera, u0, v0, keep0)
     else {
         return ([0.0, 0.0], false);
     };
-    let Some((u1, v1, _)) = camera.project(pose1, &p1) else {
+    let Some((u1, v1, _)) = camera.project_camera(&pose1.inverse_transform_point(&p1)) else {
         return ([0.0, 0.0], false);
     };
     let f = [u1 - u0, v1 - v0];
@@ -159,11 +266,75 @@ fn pixel_flow(
     let dir1 = p1 - o1;
     let dist = dir1.norm();
     let on_tv = scene.is_screen(&hit0);
+    let keep1 = |b: usize| rects1.may_hit(b, u1, v1);
     let visible = scene
-        .cast_ray(&o1, &dir1, T_MIN / dist.max(1e-9))
+        .cast_ray_where(&o1, &dir1, T_MIN / dist.max(1e-9), keep1)
         .is_some_and(|h1| {
             (h1.t - 1.0).abs() * dist <= visibility_tolerance(dist)
                 && (!on_tv || scene.is_screen(&h1))
         });
     (f, visible)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::camera::{left_camera_position_zero_pose, optical_pose};
+    use nalgebra::UnitQuaternion;
+
+    /// Box culling by projected bounds changes nothing.
+    #[test]
+    fn culling_gives_the_same_flow_as_testing_every_box() {
+        let scene = Scene::kitchen();
+        let cam = PinholeCamera::from_hfov(160, 120, 70.0).unwrap();
+        let p0 = optical_pose(
+            left_camera_position_zero_pose(),
+            UnitQuaternion::from_euler_angles(0.0, 0.2, 0.4),
+        );
+        let mut p1 = optical_pose(
+            left_camera_position_zero_pose(),
+            UnitQuaternion::from_euler_angles(0.02, 0.25, 0.3),
+        );
+        p1.translation.vector.y -= 0.2;
+        let (s0, s1) = (
+            SceneState::default(),
+            SceneState {
+                tv_azimuth_rad: 0.05,
+                ..Default::default()
+            },
+        );
+        let culled = (
+            BoxRects::new(&scene, &cam, &p0),
+            BoxRects::new(&scene, &cam, &p1),
+        );
+        let (p0, p1) = (to_matrix(&p0), to_matrix(&p1));
+        let all = BoxRects {
+            rects: vec![
+                [
+                    f64::NEG_INFINITY,
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                    f64::INFINITY
+                ];
+                scene.boxes.len()
+            ],
+        };
+        for j in 0..cam.height {
+            for i in 0..cam.width {
+                let a = pixel_flow(
+                    &scene,
+                    &s0,
+                    &p0,
+                    &s1,
+                    &p1,
+                    &cam,
+                    (&culled.0, &culled.1),
+                    i,
+                    j,
+                );
+                let b = pixel_flow(&scene, &s0, &p0, &s1, &p1, &cam, (&all, &all), i, j);
+                assert_eq!(a, b, "pixel ({i}, {j})");
+            }
+        }
+    }
 }

@@ -487,6 +487,19 @@ impl Scene {
     /// Returns `None` for non-finite input or if nothing is hit (only possible
     /// from outside the room).
     pub fn cast_ray(&self, origin: &Point3<f64>, dir: &Vector3<f64>, t_min: f64) -> Option<RayHit> {
+        self.cast_ray_where(origin, dir, t_min, |_| true)
+    }
+
+    /// [`Self::cast_ray`] testing only the boxes `i` with `keep(i)` (and the
+    /// room): for callers that know, e.g. from projected bounds, which boxes
+    /// the ray cannot hit.
+    pub fn cast_ray_where(
+        &self,
+        origin: &Point3<f64>,
+        dir: &Vector3<f64>,
+        t_min: f64,
+        keep: impl Fn(usize) -> bool,
+    ) -> Option<RayHit> {
         if !(origin
             .coords
             .iter()
@@ -499,6 +512,9 @@ impl Scene {
         let inv = dir.map(|c| 1.0 / c);
         let mut best: Option<(f64, usize, Surface)> = None;
         for (i, b) in self.boxes.iter().enumerate() {
+            if !keep(i) {
+                continue;
+            }
             let mut t_near = f64::NEG_INFINITY;
             let mut t_far = f64::INFINITY;
             let mut axis = 0;
