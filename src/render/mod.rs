@@ -47,6 +47,8 @@
 //!     .unwrap();
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod camera;
 pub mod ground_truth;
 pub mod png;
