@@ -9,6 +9,7 @@ pub mod flow;
 pub mod kinematics;
 pub mod model;
 pub mod paper;
+pub mod render;
 pub mod report;
 pub mod rng;
 pub mod robot;
