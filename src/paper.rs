@@ -2,7 +2,7 @@
 //! scenarios beyond it, run in parallel, then the report.
 
 use crate::control::Method;
-use crate::experiment::{self, GeometricCamera, RunLog};
+use crate::experiment::{self, FrameRecorder, GeometricCamera, RenderedCamera, RunLog};
 use crate::robot::Robot;
 use crate::sim::Scenario;
 use rayon::prelude::*;
@@ -18,6 +18,8 @@ pub const EXTRA_SCENARIOS: [&str; 2] = ["gaze-shift", "combined"];
 pub enum CameraKind {
     /// Exact image motion of a planar scene (no rendering).
     Geometric,
+    /// Rendered frames, Farnebäck flow: the paper's measure.
+    Rendered,
 }
 
 /// What to run.
@@ -36,6 +38,8 @@ pub struct PaperResults {
     pub runs: Vec<RunLog>,
     /// Wall time of all the runs (s).
     pub wall_s: f64,
+    /// Recorded evaluation-camera frames for animations: (scenario, method, frames).
+    pub recordings: Vec<(String, Method, FrameRecorder)>,
 }
 
 impl PaperResults {
@@ -72,20 +76,49 @@ pub fn run_all(
     let total = jobs.len();
     let done = AtomicUsize::new(0);
     let start = std::time::Instant::now();
-    let runs: Result<Vec<RunLog>, String> = jobs
+    type Job = (RunLog, Option<(String, Method, FrameRecorder)>);
+    let runs: Result<Vec<Job>, String> = jobs
         .par_iter()
         .map(|(sc, m)| {
-            let camera = match options.camera {
-                CameraKind::Geometric => GeometricCamera::new(robot.intrinsics),
+            let name = |e: String| format!("{} / {m}: {e}", sc.name);
+            let out = match options.camera {
+                CameraKind::Geometric => {
+                    let camera = GeometricCamera::new(robot.intrinsics);
+                    let log = experiment::run(robot, sc, *m, sc.controller, camera, |_, _| {});
+                    (log.map_err(name)?, None)
+                }
+                CameraKind::Rendered => {
+                    let mut camera = RenderedCamera::new(robot.intrinsics, robot.camera_rate_hz)?;
+                    let animate = matches!(m, Method::None | Method::Reafference)
+                        && PAPER_SCENARIOS.contains(&sc.name.as_str());
+                    if animate {
+                        // 10 frames per second, quarter resolution, the first 8 seconds.
+                        camera.recorder = Some(FrameRecorder {
+                            every: 3,
+                            until_s: 8.0,
+                            downscale: 4,
+                            frames: Vec::new(),
+                        });
+                    }
+                    let log = experiment::run(robot, sc, *m, sc.controller, &mut camera, |_, _| {});
+                    let log = log.map_err(name)?;
+                    let rec = camera.recorder.take().map(|r| (sc.name.clone(), *m, r));
+                    (log, rec)
+                }
             };
-            let log = experiment::run(robot, sc, *m, sc.controller, camera, |_, _| {})
-                .map_err(|e| format!("{} / {m}: {e}", sc.name))?;
             progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
-            Ok(log)
+            Ok(out)
         })
         .collect();
+    let mut logs = Vec::new();
+    let mut recordings = Vec::new();
+    for (log, rec) in runs? {
+        logs.push(log);
+        recordings.extend(rec);
+    }
     Ok(PaperResults {
-        runs: runs?,
+        runs: logs,
         wall_s: start.elapsed().as_secs_f64(),
+        recordings,
     })
 }

@@ -14,18 +14,45 @@ pub struct PaperArgs {
     /// Output folder for report.md, the figures and results.json.
     #[arg(long, default_value = "out/paper")]
     pub out: PathBuf,
-    /// Short runs (6 s simulated each) for a quick look and for tests.
+    /// Short runs (6 s simulated each) with the geometric camera, for a quick look and tests.
     #[arg(long)]
     pub quick: bool,
+    /// Evaluation camera: `rendered` (rendered frames, Farnebäck flow: the paper's measure;
+    /// default) or `geometric` (exact image motion of a planar scene; default with --quick).
+    #[arg(long)]
+    pub camera: Option<String>,
+    /// Simulated seconds per run (default: each scenario's, 30 s for the paper's; 6 with --quick).
+    #[arg(long)]
+    pub duration: Option<f64>,
 }
 
 /// Runs `gazestab paper`.
 pub fn run(args: PaperArgs) -> Result<(), String> {
     let robot = Robot::load("armar3").map_err(|e| e.to_string())?;
-    let options = PaperOptions {
-        duration_s: args.quick.then_some(QUICK_DURATION_S),
-        camera: CameraKind::Geometric,
+    let camera = match args.camera.as_deref() {
+        None if args.quick => CameraKind::Geometric,
+        None | Some("rendered") => CameraKind::Rendered,
+        Some("geometric") => CameraKind::Geometric,
+        Some(other) => {
+            return Err(format!(
+                "--camera '{other}': expected 'rendered' or 'geometric'"
+            ))
+        }
     };
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(format!(
+                "--duration {d}: must be a positive number of seconds"
+            ));
+        }
+    }
+    let options = PaperOptions {
+        duration_s: args.duration.or(args.quick.then_some(QUICK_DURATION_S)),
+        camera,
+    };
+    if camera == CameraKind::Rendered {
+        eprintln!("rendering every frame and computing Farnebäck flow: this takes minutes (--quick or --camera geometric for seconds)");
+    }
     let bar = indicatif::ProgressBar::new(0);
     bar.set_style(
         indicatif::ProgressStyle::with_template("runs {pos}/{len} [{bar:40}] {elapsed}")

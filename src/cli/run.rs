@@ -2,7 +2,7 @@
 //! and a JSON summary.
 
 use gazestab::control::Method;
-use gazestab::experiment::{self, GeometricCamera};
+use gazestab::experiment::{self, GeometricCamera, RenderedCamera};
 use gazestab::robot::Robot;
 use gazestab::sim::Scenario;
 use std::path::PathBuf;
@@ -26,6 +26,11 @@ pub struct RunArgs {
     /// Random seed of the sensors; default: the scenario's.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Evaluation camera: `rendered` (frames rendered and measured with Farnebäck flow, the
+    /// paper's metric; the OKR sees the rendered frames) or `geometric` (exact image motion of
+    /// a planar scene, no rendering, ~100× faster).
+    #[arg(long, default_value = "rendered")]
+    pub camera: String,
     /// Output folder for `timeseries.csv` and `summary.json`.
     #[arg(long, default_value = "out/run")]
     pub out: PathBuf,
@@ -53,15 +58,33 @@ pub fn run(args: RunArgs) -> Result<(), String> {
             .map_err(|e| e.to_string())?,
     );
     bar.set_message(format!("{} / {}", scenario.name, method));
-    let camera = GeometricCamera::new(robot.intrinsics);
-    let log = experiment::run(
-        &robot,
-        &scenario,
-        method,
-        scenario.controller,
-        camera,
-        |t, d| bar.set_position((1000.0 * t / d) as u64),
-    )?;
+    let progress = |t: f64, d: f64| bar.set_position((1000.0 * t / d) as u64);
+    let log = match args.camera.as_str() {
+        "geometric" => experiment::run(
+            &robot,
+            &scenario,
+            method,
+            scenario.controller,
+            GeometricCamera::new(robot.intrinsics),
+            progress,
+        )?,
+        "rendered" => {
+            let camera = RenderedCamera::new(robot.intrinsics, robot.camera_rate_hz)?;
+            experiment::run(
+                &robot,
+                &scenario,
+                method,
+                scenario.controller,
+                camera,
+                progress,
+            )?
+        }
+        other => {
+            return Err(format!(
+                "--camera '{other}': expected 'rendered' or 'geometric'"
+            ))
+        }
+    };
     bar.finish_and_clear();
     std::fs::create_dir_all(&args.out)
         .map_err(|e| format!("{}: cannot create: {e}", args.out.display()))?;

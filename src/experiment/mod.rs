@@ -4,9 +4,11 @@
 
 mod geometric;
 mod log;
+mod rendered;
 
 pub use geometric::GeometricCamera;
 pub use log::{RunLog, RunSummary, TickRow};
+pub use rendered::{FrameRecorder, RenderedCamera};
 
 use crate::control::{Controller, ControllerConfig, GyroSample, Method, SlipSample};
 use crate::robot::Robot;
@@ -22,6 +24,15 @@ pub trait EvaluationCamera: SlipSource {
     fn drain_frame_metrics(&mut self, out: &mut Vec<(f64, f64)>);
     /// What this camera computes the metric with, for the report.
     fn metric_name(&self) -> &'static str;
+}
+
+impl<C: EvaluationCamera + ?Sized> EvaluationCamera for &mut C {
+    fn drain_frame_metrics(&mut self, out: &mut Vec<(f64, f64)>) {
+        (**self).drain_frame_metrics(out)
+    }
+    fn metric_name(&self) -> &'static str {
+        (**self).metric_name()
+    }
 }
 
 /// Runs `method` in `scenario` on `robot` to the scenario's end and returns the time series

@@ -1,6 +1,7 @@
 //! The report of `gazestab paper`: tables, figures (PNG) and the claims checked against our
 //! numbers, written as Markdown.
 
+pub mod animation;
 pub mod claims;
 pub mod figures;
 
@@ -133,6 +134,23 @@ pub fn write(r: &PaperResults, dir: &Path, command: &str) -> Result<String, Stri
             "![Fig. 7](fig7_gyro_self_robot.png)\n\n![Fig. 8](fig8_slip_self_robot.png)\n".into();
     }
 
+    let mut gifs = String::new();
+    for sc in PAPER_SCENARIOS {
+        let find = |m: Method| {
+            r.recordings
+                .iter()
+                .find(|x| x.0 == sc && x.1 == m)
+                .map(|x| &x.2)
+        };
+        if let (Some(a), Some(b)) = (find(None), find(Reafference)) {
+            let name = format!("video_{sc}.gif");
+            animation::side_by_side_gif(&dir.join(&name), a, b, 10)?;
+            let _ = writeln!(gifs, "- `{sc}`: ![{sc}]({name})");
+        }
+    }
+    if gifs.is_empty() {
+        gifs = "No animations: this run used the geometric (renderer-free) camera.\n".into();
+    }
     let claims = claims::evaluate(r);
     let metric = r
         .runs
@@ -169,6 +187,7 @@ pub fn write(r: &PaperResults, dir: &Path, command: &str) -> Result<String, Stri
         md,
         "## Reafference in Self Robot (Fig. 7 and Fig. 8)\n\n{fig78}"
     );
+    let _ = writeln!(md, "## The evaluation camera, None (left) beside Reafference (right)\n\nThe first 8 s at 10 frames/s, quarter resolution (the paper's accompanying video).\n\n{gifs}");
     let _ = writeln!(md, "## The paper's claims against our numbers\n");
     let _ = writeln!(md, "\"≈\" means within {:.0}%.\n", claims::SIMILAR * 100.0);
     for c in &claims {

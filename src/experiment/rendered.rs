@@ -1,0 +1,187 @@
+//! The paper's evaluation camera: frames rendered by [`crate::render`] from the simulated
+//! camera pose, the OKR's slip from [`SlipEstimator`] (what the robot perceives), and eq. (9)
+//! from OpenCV-exact Farnebäck flow of consecutive full-resolution frames (what the paper
+//! measured).
+
+use super::EvaluationCamera;
+use crate::flow::{
+    stabilization_index, Farneback, FarnebackParams, FlowField, GrayView, SlipConfig, SlipEstimator,
+};
+use crate::render::{PinholeCamera, Renderer, Scene, SceneState};
+use crate::robot::Intrinsics;
+use crate::sim::sensors::{CaptureRequest, FrameInfo, SlipEstimate, SlipSource};
+use crate::sim::world::CameraView;
+
+/// Keeps every `every`-th frame, downscaled, for animations.
+#[derive(Debug, Clone, Default)]
+pub struct FrameRecorder {
+    /// Keep one frame in `every`.
+    pub every: u64,
+    /// Keep frames up to this time (s).
+    pub until_s: f64,
+    /// Downscaling factor (1, 2, 4…).
+    pub downscale: usize,
+    /// Frames kept: (time, width, height, gray pixels).
+    pub frames: Vec<(f64, usize, usize, Vec<u8>)>,
+}
+
+/// See the module documentation.
+pub struct RenderedCamera {
+    scene: Scene,
+    renderer: Renderer,
+    camera: PinholeCamera,
+    rate_hz: f64,
+    sub: Vec<u8>,
+    accum: Vec<u32>,
+    subframes: u32,
+    frame: Vec<u8>,
+    prev: Vec<u8>,
+    prev_t: Option<f64>,
+    flow: Farneback,
+    field: FlowField,
+    slip: SlipEstimator,
+    metrics: Vec<(f64, f64)>,
+    /// Optional recording of frames (for the report's animations).
+    pub recorder: Option<FrameRecorder>,
+    /// Render or flow errors met (frames skipped).
+    pub errors: u64,
+}
+
+impl RenderedCamera {
+    /// A camera with the robot's intrinsics looking into the built-in kitchen.
+    pub fn new(intrinsics: Intrinsics, rate_hz: f64) -> Result<RenderedCamera, String> {
+        let camera = PinholeCamera {
+            width: intrinsics.width as usize,
+            height: intrinsics.height as usize,
+            fx: intrinsics.fx,
+            fy: intrinsics.fy,
+            cx: intrinsics.cx,
+            cy: intrinsics.cy,
+        };
+        camera.validate().map_err(|e| e.to_string())?;
+        let n = camera.width * camera.height;
+        Ok(RenderedCamera {
+            scene: Scene::kitchen(),
+            renderer: Renderer::new(),
+            camera,
+            rate_hz,
+            sub: vec![0; n],
+            accum: vec![0; n],
+            subframes: 0,
+            frame: vec![0; n],
+            prev: vec![0; n],
+            prev_t: None,
+            flow: Farneback::new(FarnebackParams::PAPER).map_err(|e| e.to_string())?,
+            field: FlowField::new(camera.width, camera.height),
+            slip: SlipEstimator::new(SlipConfig::default()).map_err(|e| e.to_string())?,
+            metrics: Vec::with_capacity(16),
+            recorder: None,
+            errors: 0,
+        })
+    }
+
+    /// The scene state seen in `view`: the simulator's target displacement is `+` to the
+    /// right; the renderer's azimuth is `+` to the robot's left.
+    fn state(view: &CameraView) -> SceneState {
+        SceneState {
+            tv_azimuth_rad: -view.target_displacement[0],
+            tv_elevation_rad: view.target_displacement[1],
+            tv_roll_rad: 0.0,
+        }
+    }
+}
+
+impl SlipSource for RenderedCamera {
+    fn capture(&mut self, _request: &CaptureRequest, view: &CameraView) {
+        let state = Self::state(view);
+        match self.renderer.render(
+            &self.scene,
+            &state,
+            &self.camera,
+            &view.world_from_camera,
+            &mut self.sub,
+        ) {
+            Ok(_) => {
+                for (a, &p) in self.accum.iter_mut().zip(&self.sub) {
+                    *a += p as u32;
+                }
+                self.subframes += 1;
+            }
+            Err(_) => self.errors += 1,
+        }
+    }
+
+    fn frame_complete(&mut self, frame: &FrameInfo) -> Option<SlipEstimate> {
+        let n = std::mem::take(&mut self.subframes);
+        if n == 0 {
+            return None;
+        }
+        for (f, a) in self.frame.iter_mut().zip(self.accum.iter_mut()) {
+            *f = ((*a + n / 2) / n) as u8;
+            *a = 0;
+        }
+        if let Some(rec) = self.recorder.as_mut() {
+            let k = rec.downscale.max(1);
+            if rec.every > 0 && frame.frame % rec.every == 0 && frame.t <= rec.until_s {
+                let (w, h) = (self.camera.width / k, self.camera.height / k);
+                let mut small = Vec::with_capacity(w * h);
+                for y in 0..h {
+                    for x in 0..w {
+                        let mut s = 0u32;
+                        for dy in 0..k {
+                            let row = (k * y + dy) * self.camera.width + k * x;
+                            s += self.frame[row..row + k]
+                                .iter()
+                                .map(|&p| p as u32)
+                                .sum::<u32>();
+                        }
+                        small.push(((s + (k * k) as u32 / 2) / (k * k) as u32) as u8);
+                    }
+                }
+                rec.frames.push((frame.t, w, h, small));
+            }
+        }
+        let (w, h) = (self.camera.width, self.camera.height);
+        let mut out = None;
+        if let Some(t0) = self.prev_t {
+            let dt = frame.t - t0;
+            if let (Ok(prev), Ok(next)) = (
+                GrayView::new(w, h, &self.prev),
+                GrayView::new(w, h, &self.frame),
+            ) {
+                match self.flow.calc(prev, next, &mut self.field) {
+                    Ok(()) => {
+                        if let Ok(phi) = stabilization_index(&self.field, self.camera.fx, 1.0 / dt)
+                        {
+                            self.metrics.push((frame.t, phi));
+                        }
+                    }
+                    Err(_) => self.errors += 1,
+                }
+                match self.slip.estimate(prev, next, self.camera.fx, dt) {
+                    Ok(s) => {
+                        out = Some(SlipEstimate {
+                            rate: s.rate_rad_s,
+                            confidence: s.confidence,
+                        })
+                    }
+                    Err(_) => self.errors += 1,
+                }
+            }
+        }
+        std::mem::swap(&mut self.prev, &mut self.frame);
+        self.prev_t = Some(frame.t);
+        let _ = self.rate_hz;
+        out
+    }
+}
+
+impl EvaluationCamera for RenderedCamera {
+    fn drain_frame_metrics(&mut self, out: &mut Vec<(f64, f64)>) {
+        out.append(&mut self.metrics);
+    }
+
+    fn metric_name(&self) -> &'static str {
+        "eq. 9 on Farnebäck flow (OpenCV-exact) of rendered 640×480 frames"
+    }
+}
