@@ -5,6 +5,7 @@
 
 pub mod control;
 pub mod experiment;
+pub mod fault_matrix;
 pub mod flow;
 pub mod kinematics;
 pub mod model;

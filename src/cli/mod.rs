@@ -1,5 +1,6 @@
 //! Argument parsing and dispatch; each subcommand lives in its own module.
 
+mod faults;
 mod flow;
 mod inspect;
 mod paper;
@@ -23,6 +24,8 @@ pub enum Command {
     Run(run::RunArgs),
     /// Reproduce the paper's experiment (Fig. 5–8): every method in every scenario, a report.
     Paper(paper::PaperArgs),
+    /// The fault matrix: every sensor fault in every scenario under Reafference.
+    Faults(faults::FaultsArgs),
     /// Dense optical flow between two PNG frames (Farnebäck, as OpenCV's calcOpticalFlowFarneback).
     Flow(flow::FlowArgs),
 }
@@ -33,6 +36,7 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Inspect(a) => inspect::run(a),
         Command::Run(a) => run::run(a),
         Command::Paper(a) => paper::run(a),
+        Command::Faults(a) => faults::run(a),
         Command::Flow(args) => flow::run(args),
     }
 }

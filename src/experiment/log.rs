@@ -55,6 +55,10 @@ pub struct RunLog {
     pub summary: RunSummary,
     /// Parameters of the run as JSON (scenario, sensors, controller, robot).
     pub parameters: Value,
+    /// Every pathway change the controller logged (faults raised and cleared).
+    pub fault_events: Vec<crate::control::FaultEvent>,
+    /// Control ticks whose command had a NaN or infinite entry.
+    pub non_finite_commands: usize,
     limits: Vec<(f64, f64)>,
 }
 
@@ -80,6 +84,7 @@ impl RunLog {
                 "perturbations": format!("{:?}", scenario.joint_perturbations),
                 "target": format!("{:?}", scenario.target),
                 "gaze_shifts": format!("{:?}", scenario.gaze_shifts),
+                "faults": format!("{:?}", scenario.faults),
             },
             "sensors": serde_json::to_value(scenario.sensors).unwrap_or(Value::Null),
             "controller": serde_json::to_value(config).unwrap_or(Value::Null),
@@ -110,12 +115,17 @@ impl RunLog {
                 worst_limit_violation: 0.0,
             },
             parameters,
+            fault_events: Vec::new(),
+            non_finite_commands: 0,
             limits: (0..robot.nq()).map(|i| robot.model.q_limits(i)).collect(),
         }
     }
 
     pub(super) fn push_tick(&mut self, world: &World, command: &[f64], d: &Diagnostics) {
         let v3 = |v: &nalgebra::Vector3<f64>| [v.x, v.y, v.z];
+        if !command.iter().all(|v| v.is_finite()) {
+            self.non_finite_commands += 1;
+        }
         let q = world.q().to_vec();
         for (i, &x) in q.iter().enumerate() {
             let (lo, hi) = self.limits[i];

@@ -10,9 +10,10 @@ pub use geometric::GeometricCamera;
 pub use log::{RunLog, RunSummary, TickRow};
 pub use rendered::{FrameRecorder, RenderedCamera};
 
-use crate::control::{Controller, ControllerConfig, GyroSample, Method, SlipSample};
+use crate::control::{Controller, ControllerConfig, EncoderSample, GyroSample, Method, SlipSample};
 use crate::robot::Robot;
 use crate::sim::backend::{Backend, SimBackend};
+use crate::sim::faults::FaultInjector;
 use crate::sim::scenario::Scenario;
 use crate::sim::sensors::SlipSource;
 use nalgebra::Vector3;
@@ -54,6 +55,10 @@ pub fn run<C: EvaluationCamera>(
     let mut log = RunLog::new(robot, scenario, method, config, metric_name);
     let mut cmd = vec![0.0; robot.nq()];
     let mut last_target: Option<Vector3<f64>> = None;
+    let mut faults = FaultInjector::new(&scenario.faults);
+    let mut enc_q = vec![0.0; robot.nq()];
+    let mut enc_qd = vec![0.0; robot.nq()];
+    let mut delivered: Vec<SlipSample> = Vec::with_capacity(16);
     while !backend.is_finished() {
         let t = backend.time();
         let target = backend.world().gaze_target().coords;
@@ -61,13 +66,25 @@ pub fn run<C: EvaluationCamera>(
             ctl.set_target(target);
             last_target = Some(target);
         }
-        ctl.set_encoders(backend.encoders());
+        let enc = backend.encoders();
+        let mut enc_t = enc.t;
+        enc_q.copy_from_slice(enc.q);
+        enc_qd.copy_from_slice(enc.qd);
+        faults.encoders(&mut enc_t, &mut enc_q, robot.eye_pan);
+        ctl.set_encoders(EncoderSample {
+            t: enc_t,
+            q: &enc_q,
+            qd: &enc_qd,
+        });
         backend.drain_gyro(&mut gyro);
         for g in gyro.drain(..) {
-            ctl.push_gyro(g);
+            if let Some(g) = faults.gyro(t, g) {
+                ctl.push_gyro(g);
+            }
         }
         backend.drain_slip(&mut slip);
-        for s in slip.drain(..) {
+        faults.slip(t, slip.drain(..), &mut delivered);
+        for s in delivered.drain(..) {
             ctl.push_slip(s);
         }
         cmd.copy_from_slice(ctl.step(t));
@@ -79,6 +96,7 @@ pub fn run<C: EvaluationCamera>(
         }
         on_tick(t, scenario.duration_s);
     }
+    log.fault_events.extend(ctl.fault_log().iter().copied());
     log.finish();
     Ok(log)
 }

@@ -9,6 +9,7 @@
 //! - [`scenario`]: the scenario TOML files (built in and from paths).
 
 pub mod backend;
+pub mod faults;
 pub mod perturbation;
 pub mod scenario;
 pub mod sensors;

@@ -141,6 +141,8 @@ pub struct Scenario {
     pub target: TargetPerturbation,
     /// Voluntary fixation-target changes, in time order.
     pub gaze_shifts: Vec<GazeShift>,
+    /// Sensor faults injected between robot and controller (`[[fault]]` tables).
+    pub faults: Vec<super::faults::ScheduledFault>,
     /// Sensor parameters.
     pub sensors: SensorParams,
     /// Controller parameters for this scenario (`[controller]` table; the paper's values by
@@ -177,6 +179,8 @@ struct ScenarioFile {
     target_perturbation: TargetPerturbationFile,
     #[serde(default)]
     gaze_shift: Vec<GazeShiftFile>,
+    #[serde(default)]
+    fault: Vec<super::faults::FaultFile>,
     #[serde(default)]
     sensors: SensorParams,
     #[serde(default)]
@@ -479,6 +483,12 @@ impl Scenario {
         file.sensors
             .check()
             .map_err(|(k, p)| err(&format!("sensors.{k}"), p))?;
+        let mut faults = Vec::new();
+        for (i, f) in file.fault.iter().enumerate() {
+            let fault = super::faults::ScheduledFault::from_file(f)
+                .map_err(|(k, p)| err(&format!("fault[{i}].{k}"), p))?;
+            faults.push(fault);
+        }
         file.controller.validate().map_err(|m| {
             let (key, problem) = m.split_once(": ").unwrap_or(("controller", m.as_str()));
             err(key.split(" = ").next().unwrap_or(key), problem.to_string())
@@ -505,6 +515,7 @@ impl Scenario {
             joint_perturbations,
             target,
             gaze_shifts,
+            faults,
             sensors: file.sensors,
             controller: file.controller,
         })
