@@ -25,6 +25,9 @@ pub struct FaultRow {
     pub index_clean: f64,
     /// Index of None (deg/s): the fault must never make Reafference worse than this.
     pub index_none: f64,
+    /// Index of Reafference without the faulty pathway for the whole run (deg/s): what the
+    /// remaining modalities achieve (None for encoder faults: nothing works without them).
+    pub index_remaining: f64,
     /// The controller reported the fault on its pathway during the fault window.
     pub detected: bool,
     /// Time from the fault's end until its pathway was trusted again (s).
@@ -60,36 +63,45 @@ pub fn run(
     start_s: f64,
     fault_s: f64,
 ) -> Result<Vec<FaultRow>, String> {
-    let run_one =
-        |sc: &Scenario, method: Method, fault: Option<FaultKind>| -> Result<RunLog, String> {
-            let mut sc = sc.clone();
-            sc.duration_s = duration_s;
-            if let Some(kind) = fault {
-                sc.faults.push(ScheduledFault {
-                    kind,
-                    start_s,
-                    duration_s: fault_s,
-                });
-            }
-            experiment::run(
-                robot,
-                &sc,
-                method,
-                sc.controller,
-                GeometricCamera::new(robot.intrinsics),
-                |_, _| {},
-            )
+    let run_with = |sc: &Scenario,
+                    method: Method,
+                    fault: Option<FaultKind>,
+                    vor: bool,
+                    okr: bool|
+     -> Result<RunLog, String> {
+        let mut sc = sc.clone();
+        sc.duration_s = duration_s;
+        if let Some(kind) = fault {
+            sc.faults.push(ScheduledFault {
+                kind,
+                start_s,
+                duration_s: fault_s,
+            });
+        }
+        let config = crate::control::ControllerConfig {
+            vor_enabled: vor,
+            okr_enabled: okr,
+            ..sc.controller
         };
+        let camera = GeometricCamera::new(robot.intrinsics);
+        experiment::run(robot, &sc, method, config, camera, |_, _| {})
+    };
+    let run_one = |sc: &Scenario, method: Method, fault: Option<FaultKind>| {
+        run_with(sc, method, fault, true, true)
+    };
     let loaded: Vec<Scenario> = scenarios
         .iter()
         .map(|s| Scenario::load(s).map_err(|e| e.to_string()))
         .collect::<Result<_, _>>()?;
-    let baselines: Vec<(RunLog, RunLog)> = loaded
+    type Baseline = (RunLog, RunLog, RunLog, RunLog);
+    let baselines: Vec<Baseline> = loaded
         .par_iter()
         .map(|sc| {
             Ok((
                 run_one(sc, Method::Reafference, None)?,
                 run_one(sc, Method::None, None)?,
+                run_with(sc, Method::Reafference, None, false, true)?,
+                run_with(sc, Method::Reafference, None, true, false)?,
             ))
         })
         .collect::<Result<_, String>>()?;
@@ -119,6 +131,13 @@ pub fn run(
                 index_fault: log.summary.stabilization_index_deg_s,
                 index_clean: baselines[i].0.summary.stabilization_index_deg_s,
                 index_none: baselines[i].1.summary.stabilization_index_deg_s,
+                index_remaining: if kind.is_gyro() {
+                    baselines[i].2.summary.stabilization_index_deg_s
+                } else if kind.is_slip() {
+                    baselines[i].3.summary.stabilization_index_deg_s
+                } else {
+                    baselines[i].1.summary.stabilization_index_deg_s
+                },
                 detected,
                 recovery_s: if detected { recovery_s } else { None },
             })
@@ -128,16 +147,17 @@ pub fn run(
 
 /// The matrix as a Markdown table.
 pub fn table(rows: &[FaultRow]) -> String {
-    let mut s = String::from("| fault | scenario | limit violations (rad) | NaN commands | index with fault | fault-free | None | detected | recovery (s) | pass |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut s = String::from("| fault | scenario | limit violations (rad) | NaN commands | index with fault | fault-free | remaining modalities | None | detected | recovery (s) | pass |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in rows {
         s.push_str(&format!(
-            "| {} | {} | {:.3} | {} | {:.3} | {:.3} | {:.3} | {} | {} | {} |\n",
+            "| {} | {} | {:.3} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} |\n",
             r.fault,
             r.scenario,
             r.limit_violation_rad,
             r.nan_commands,
             r.index_fault,
             r.index_clean,
+            r.index_remaining,
             r.index_none,
             if r.detected { "yes" } else { "no" },
             r.recovery_s.map_or("-".into(), |v| format!("{v:.2}")),

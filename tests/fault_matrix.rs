@@ -23,6 +23,16 @@ fn reduced_fault_matrix_passes() {
             r.index_fault,
             r.index_none
         );
+        // It falls back to what the remaining modalities achieve (the fault lasts a third of
+        // the run, so the index lies between the fault-free run and that fallback).
+        let bound = r.index_clean.max(r.index_remaining) * 1.1 + 0.02;
+        assert!(
+            r.index_fault <= bound,
+            "{what}: {} beyond fault-free {} / remaining {}",
+            r.index_fault,
+            r.index_clean,
+            r.index_remaining
+        );
         assert!(r.detected, "{what}: not detected");
         let rec = r.recovery_s.unwrap_or(f64::INFINITY);
         assert!(rec < 1.0, "{what}: recovery {rec} s");

@@ -48,7 +48,7 @@ pub fn run(args: FaultsArgs) -> Result<(), String> {
                     "fault": r.fault.as_str(), "scenario": r.scenario,
                     "limit_violation_rad": r.limit_violation_rad, "nan_commands": r.nan_commands,
                     "index_fault_deg_s": r.index_fault, "index_fault_free_deg_s": r.index_clean,
-                    "index_none_deg_s": r.index_none, "detected": r.detected,
+                    "index_none_deg_s": r.index_none, "index_remaining_modalities_deg_s": r.index_remaining, "detected": r.detected,
                     "recovery_s": r.recovery_s, "pass": r.passes(),
                 })
             })

@@ -54,6 +54,10 @@ pub struct ControllerConfig {
     pub encoder_jump_factor: f64,
     /// A pathway healthy again is trusted only after this long (s): hysteresis.
     pub recovery_time: f64,
+    /// Use the VOR pathway at all (false: as if the gyro had failed for good).
+    pub vor_enabled: bool,
+    /// Use the OKR pathway at all (false: as if the camera had failed for good).
+    pub okr_enabled: bool,
     /// Initial distance to the fixation point along the line of sight (m), until a target
     /// is set.
     pub fixation_distance: f64,
@@ -82,6 +86,8 @@ impl Default for ControllerConfig {
             gyro_max_jump: 3.0,
             encoder_jump_factor: 3.0,
             recovery_time: 0.2,
+            vor_enabled: true,
+            okr_enabled: true,
             fixation_distance: 2.0,
         }
     }

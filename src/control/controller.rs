@@ -501,6 +501,12 @@ impl Controller {
                 }
             }
         };
+        if !self.config.vor_enabled {
+            vor_input = None;
+        }
+        if !self.config.okr_enabled {
+            okr_input = None;
+        }
         if let Some(w) = vor_input {
             self.diag.vor = reflex_rate(self.vor.camera_rate(&w, &camera_from_imu), &mut faults);
         }
