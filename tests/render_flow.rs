@@ -27,14 +27,7 @@ fn frames_of(scenario: &str, t0: f64) -> (Vec<u8>, Vec<u8>, Vec<f32>, Vec<u8>, P
         tv_roll_rad: 0.0,
     };
     let k = robot.intrinsics;
-    let camera = PinholeCamera {
-        width: k.width as usize,
-        height: k.height as usize,
-        fx: k.fx,
-        fy: k.fy,
-        cx: k.cx,
-        cy: k.cy,
-    };
+    let camera = PinholeCamera::from(k);
     let scene = Scene::kitchen();
     let mut renderer = Renderer::new();
     let n = camera.width * camera.height;

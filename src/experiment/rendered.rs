@@ -50,14 +50,7 @@ pub struct RenderedCamera {
 impl RenderedCamera {
     /// A camera with the robot's intrinsics looking into the built-in kitchen.
     pub fn new(intrinsics: Intrinsics, rate_hz: f64) -> Result<RenderedCamera, String> {
-        let camera = PinholeCamera {
-            width: intrinsics.width as usize,
-            height: intrinsics.height as usize,
-            fx: intrinsics.fx,
-            fy: intrinsics.fy,
-            cx: intrinsics.cx,
-            cy: intrinsics.cy,
-        };
+        let camera = PinholeCamera::from(intrinsics);
         camera.validate().map_err(|e| e.to_string())?;
         let n = camera.width * camera.height;
         Ok(RenderedCamera {

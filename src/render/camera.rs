@@ -217,6 +217,20 @@ pub fn pose_is_finite(pose: &Isometry3<f64>) -> bool {
         && pose.rotation.coords.iter().all(|c| c.is_finite())
 }
 
+impl From<crate::robot::Intrinsics> for PinholeCamera {
+    /// The renderer's camera for a robot's evaluation-camera intrinsics.
+    fn from(k: crate::robot::Intrinsics) -> Self {
+        PinholeCamera {
+            width: k.width as usize,
+            height: k.height as usize,
+            fx: k.fx,
+            fy: k.fy,
+            cx: k.cx,
+            cy: k.cy,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
