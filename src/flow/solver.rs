@@ -21,7 +21,8 @@ use super::matrices::{update_row, RowInputs, M_CHANNELS};
 use super::poly_exp::CHANNELS;
 use super::pyramid::border_weight;
 use super::window::{
-    box_advance, box_solve, box_start, gauss_len, gauss_solve, vsum_len, WindowKernel,
+    box_advance, box_solve, box_start, gauss_len, gauss_solve, planes_len, vsum_len,
+    WindowKernel,
 };
 
 /// Most iterations run in one pipeline.
@@ -52,7 +53,7 @@ pub(crate) fn scratch_len(window: &WindowKernel, w: usize) -> (usize, usize, usi
     let m = window.half();
     let ring = MAX_STAGES * ring_rows(m) * M_CHANNELS * w;
     let f = gauss_len(window, w) + 2 * w;
-    let d = MAX_STAGES * vsum_len(window, w) + M_CHANNELS * w;
+    let d = MAX_STAGES * vsum_len(window, w) + planes_len(window, w);
     (ring, f, d)
 }
 
@@ -211,7 +212,7 @@ fn row_inputs<'a>(inp: &LevelInputs<'a>, y: usize, flow: &'a [f32]) -> RowInputs
 mod tests {
     use super::*;
     use crate::flow::pyramid::border_weight;
-    use crate::flow::window::{box_solve, box_start, gauss_len, gauss_solve, vsum_len};
+    use crate::flow::window::{box_solve, box_start, gauss_len, gauss_solve, planes_len, vsum_len};
 
     fn noise(seed: u64) -> impl FnMut() -> f32 {
         let mut s = seed;
@@ -244,7 +245,7 @@ mod tests {
         };
         update_all(&flow, &mut mat);
         let mut vsum = vec![0f64; vsum_len(window, w)];
-        let mut planes = vec![0f64; M_CHANNELS * w];
+        let mut planes = vec![0f64; planes_len(window, w)];
         let mut tmp = vec![0f32; gauss_len(window, w)];
         for it in 0..iterations {
             for y in 0..h {

@@ -75,23 +75,8 @@ kernel! {
 }
 
 kernel! {
-    /// Solves `G d = h` for a row of window sums given as five planes `g11 … h2`.
-    fn solve_planes(s: &[f64], w: usize, flow: &mut [f32]) {
-        let (g11, rest) = s.split_at(w);
-        let (g12, rest) = rest.split_at(w);
-        let (g22, rest) = rest.split_at(w);
-        let (h1, h2) = rest.split_at(w);
-        let h2 = &h2[..w];
-        for (x, f) in flow[..2 * w].chunks_exact_mut(2).enumerate() {
-            let idet = 1.0 / (g11[x] * g22[x] - g12[x] * g12[x] + 1e-3);
-            f[0] = ((g11[x] * h2[x] - g12[x] * h1[x]) * idet) as f32;
-            f[1] = ((g22[x] * h1[x] - g12[x] * h2[x]) * idet) as f32;
-        }
-    }
-}
-
-kernel! {
-    /// [`solve_planes`] for f32 sums (the Gaussian path), solved in f64 as OpenCV.
+    /// Solves `G d = h` for a row of f32 window sums given as five planes `g11 … h2` (the
+    /// Gaussian path), in f64 as OpenCV.
     fn solve_planes_f32(s: &[f32], w: usize, flow: &mut [f32]) {
         let (g11, rest) = s.split_at(w);
         let (g12, rest) = rest.split_at(w);
@@ -99,11 +84,13 @@ kernel! {
         let (h1, h2) = rest.split_at(w);
         let h2 = &h2[..w];
         for (x, f) in flow[..2 * w].chunks_exact_mut(2).enumerate() {
-            let (g11, g12, g22) = (g11[x] as f64, g12[x] as f64, g22[x] as f64);
-            let (h1, h2) = (h1[x] as f64, h2[x] as f64);
-            let idet = 1.0 / (g11 * g22 - g12 * g12 + 1e-3);
-            f[0] = ((g11 * h2 - g12 * h1) * idet) as f32;
-            f[1] = ((g22 * h1 - g12 * h2) * idet) as f32;
+            (f[0], f[1]) = solve_px(
+                g11[x] as f64,
+                g12[x] as f64,
+                g22[x] as f64,
+                h1[x] as f64,
+                h2[x] as f64,
+            );
         }
     }
 }
@@ -115,54 +102,109 @@ fn replicate<T: Copy>(seg: &mut [T], pad: usize, w: usize) {
     seg[pad + w..pad + w + pad].fill(last);
 }
 
+/// The flow of one pixel from its window sums `[g11, g12, g22, h1, h2]` (the 2×2 solve with
+/// 10⁻³ added to det G, in f64 as OpenCV).
+#[inline(always)]
+fn solve_px(g11: f64, g12: f64, g22: f64, h1: f64, h2: f64) -> (f32, f32) {
+    let idet = 1.0 / (g11 * g22 - g12 * g12 + 1e-3);
+    (
+        ((g11 * h2 - g12 * h1) * idet) as f32,
+        ((g22 * h1 - g12 * h2) * idet) as f32,
+    )
+}
+
+/// Lanes of the horizontal running sums in [`box_rows_solve`].
+const LANES: usize = 4;
+
 kernel! {
-    /// Sliding horizontal box sums of the five padded segments `v` (segment c at `c · seg`,
-    /// pixel x at `pad + x`), scaled, into five planes. The row is cut in two halves with their
-    /// own running sums, so that ten independent additions are in flight.
-    fn box_rows(v: &[f64], w: usize, m: usize, pad: usize, scale: f64, planes: &mut [f64]) {
+    /// Horizontal box sums of the five padded segments `v` (segment c at `c · seg`, pixel x at
+    /// `pad + x`), scaled, then the 2×2 solve of every pixel into `flow` (`2 w` values).
+    ///
+    /// The sums slide by four pixels at a time: `quad[i] = v[i] + … + v[i + 3]` (one
+    /// vectorized pass), then lane j of the running sum steps from pixel x − 4 to x by adding
+    /// `quad[pad + x + m − 3]` and dropping `quad[pad + x − m − 4]`, so four pixels (and the
+    /// five channels) advance together with vector operations. All in f64: the sums of f32
+    /// matrix entries are exact to ~10⁻¹⁶ whatever the order, as in OpenCV's f64 sums.
+    fn box_rows_solve(v: &[f64], w: usize, m: usize, pad: usize, scale: f64, quad: &mut [f64], flow: &mut [f32]) {
         let seg = w + 2 * pad;
-        let half = w / 2;
+        let ql = seg - 3;
+        for c in 0..C {
+            let s = &v[c * seg..(c + 1) * seg];
+            let q = &mut quad[c * ql..(c + 1) * ql];
+            for ((((o, &a), &b), &d), &e) in q
+                .iter_mut()
+                .zip(s)
+                .zip(&s[1..])
+                .zip(&s[2..])
+                .zip(&s[3..])
+            {
+                *o = (a + b) + (d + e);
+            }
+        }
+        let quad = &quad[..C * ql];
         let seg_of = |c: usize| &v[c * seg..(c + 1) * seg];
-        let mut acc = [[0f64; C]; 2];
-        for (k, x0) in [0, half].into_iter().enumerate() {
-            for c in 0..C {
-                acc[k][c] = seg_of(c)[pad + x0 - m..pad + x0 + m + 1].iter().sum();
-                planes[c * w + x0] = acc[k][c] * scale;
+        let q_of = |c: usize| &quad[c * ql..(c + 1) * ql];
+        let head = w.min(LANES);
+        let mut acc = [[0f64; LANES]; C];
+        for (c, a) in acc.iter_mut().enumerate() {
+            for (x, ax) in a.iter_mut().enumerate().take(head) {
+                *ax = seg_of(c)[pad + x - m..pad + x + m + 1].iter().sum();
             }
         }
-        // Pixel x adds v[x + m] and drops v[x − m − 1]; both halves advance together.
-        let add = |c: usize, x0: usize, n: usize| &seg_of(c)[pad + x0 + m + 1..pad + x0 + m + 1 + n];
-        let sub = |c: usize, x0: usize, n: usize| &seg_of(c)[pad + x0 - m..pad + x0 - m + n];
-        let n = half.saturating_sub(1);
-        let (a0, s0) = ([add(0, 0, n), add(1, 0, n), add(2, 0, n), add(3, 0, n), add(4, 0, n)],
-            [sub(0, 0, n), sub(1, 0, n), sub(2, 0, n), sub(3, 0, n), sub(4, 0, n)]);
-        let (a1, s1) = (
-            [add(0, half, n), add(1, half, n), add(2, half, n), add(3, half, n), add(4, half, n)],
-            [sub(0, half, n), sub(1, half, n), sub(2, half, n), sub(3, half, n), sub(4, half, n)],
-        );
-        let mut out: [&mut [f64]; C] = {
-            let (p0, rest) = planes.split_at_mut(w);
-            let (p1, rest) = rest.split_at_mut(w);
-            let (p2, rest) = rest.split_at_mut(w);
-            let (p3, p4) = rest.split_at_mut(w);
-            [p0, p1, p2, p3, &mut p4[..w]]
+        let flow = &mut flow[..2 * w];
+        let store = |acc: &[[f64; LANES]; C], j: usize, f: &mut [f32]| {
+            let (u, v) = solve_px(
+                acc[0][j] * scale,
+                acc[1][j] * scale,
+                acc[2][j] * scale,
+                acc[3][j] * scale,
+                acc[4][j] * scale,
+            );
+            f[0] = u;
+            f[1] = v;
         };
-        for j in 0..n {
-            for c in 0..C {
-                acc[0][c] += a0[c][j] - s0[c][j];
-                acc[1][c] += a1[c][j] - s1[c][j];
+        for x in 0..head {
+            store(&acc, x, &mut flow[2 * x..2 * x + 2]);
+        }
+        let blocks = w / LANES;
+        let (q0, q1, q2, q3, q4) = (q_of(0), q_of(1), q_of(2), q_of(3), q_of(4));
+        for (b, f) in flow[..2 * LANES * blocks]
+            .chunks_exact_mut(2 * LANES)
+            .enumerate()
+            .skip(1)
+        {
+            let x = LANES * b;
+            let (lo, hi) = (pad + x - m - 4, pad + x + m - 3);
+            for (a, q) in acc.iter_mut().zip([q0, q1, q2, q3, q4]) {
+                let add: &[f64; LANES] = q[hi..hi + LANES].try_into().expect("lanes");
+                let sub: &[f64; LANES] = q[lo..lo + LANES].try_into().expect("lanes");
+                for j in 0..LANES {
+                    a[j] += add[j] - sub[j];
+                }
             }
-            for c in 0..C {
-                out[c][1 + j] = acc[0][c] * scale;
-                out[c][half + 1 + j] = acc[1][c] * scale;
+            let mut u = [0f32; LANES];
+            let mut vv = [0f32; LANES];
+            for j in 0..LANES {
+                (u[j], vv[j]) = solve_px(
+                    acc[0][j] * scale,
+                    acc[1][j] * scale,
+                    acc[2][j] * scale,
+                    acc[3][j] * scale,
+                    acc[4][j] * scale,
+                );
+            }
+            for j in 0..LANES {
+                f[2 * j] = u[j];
+                f[2 * j + 1] = vv[j];
             }
         }
-        // The second half may be one pixel longer.
-        for x in half + 1 + n..w {
-            for (c, o) in out.iter_mut().enumerate() {
-                acc[1][c] += seg_of(c)[pad + x + m] - seg_of(c)[pad + x - m - 1];
-                o[x] = acc[1][c] * scale;
+        // The last w mod 4 pixels (and pixels 4.. of a row shorter than 8), lane by lane.
+        for x in (LANES * blocks).max(head)..w {
+            let j = x % LANES;
+            for (a, q) in acc.iter_mut().zip([q0, q1, q2, q3, q4]) {
+                a[j] += q[pad + x + m - 3] - q[pad + x - m - 4];
             }
+            store(&acc, j, &mut flow[2 * x..2 * x + 2]);
         }
     }
 }
@@ -223,8 +265,13 @@ pub(crate) fn box_advance<'a>(
     }
 }
 
+/// The f64 scratch `planes` of [`box_solve`].
+pub(crate) fn planes_len(window: &WindowKernel, w: usize) -> usize {
+    C * (w + 2 * (window.half() + 1))
+}
+
 /// Box window: the flow row (`2 w` values) from the running vertical sum; `planes` is scratch
-/// of `5 w` f64.
+/// of [`planes_len`] f64.
 pub(crate) fn box_solve(
     vsum: &mut [f64],
     w: usize,
@@ -238,8 +285,7 @@ pub(crate) fn box_solve(
     for c in 0..C {
         replicate(&mut vsum[c * seg..(c + 1) * seg], pad, w);
     }
-    box_rows(vsum, w, m, pad, scale, planes);
-    solve_planes(planes, w, flow);
+    box_rows_solve(vsum, w, m, pad, scale, planes, flow);
 }
 
 /// The f32 scratch of [`gauss_solve`].
@@ -351,7 +397,7 @@ mod tests {
             panic!()
         };
         let mut vsum = vec![0f64; vsum_len(&win, w)];
-        let mut planes = vec![0f64; C * w];
+        let mut planes = vec![0f64; planes_len(&win, w)];
         box_start(&mut vsum, w, h, m, 0, &get);
         box_solve(&mut vsum, w, m, scale, &mut planes, &mut flow);
         check(&flow);
