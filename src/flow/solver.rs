@@ -72,9 +72,10 @@ pub(crate) fn solve_level(
     while done < iterations {
         let stages = (iterations - done).min(MAX_STAGES);
         let src = &*init;
-        let m = window.half();
-        // Bands of at least ~4 halos where possible, as many per thread.
-        let bands = super::bands::balanced_bands(h, pool.len(), (4 * stages * m).clamp(16, 160));
+        // One band per thread: every extra band boundary recomputes (stages − s)·m halo rows
+        // on each side at every stage s (~12 % more matrix updates at 640×480 with four bands
+        // on two threads than with two).
+        let bands = super::bands::balanced_bands(h, pool.len(), h.max(1));
         super::bands::par_rows(out, 2 * w, h, pool, h.div_ceil(bands), |rows, dst, s| {
             band(window, stages, inp, src, rows, dst, s)
         });
