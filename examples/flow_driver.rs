@@ -106,6 +106,9 @@ fn main() {
         }
         let dt = t.elapsed().as_secs_f64() * 1e3 / repeat as f64;
         let c = flow.get(a.width / 2, a.height / 2).expect("centre");
-        println!("{}x{} {mode}: {dt:.2} ms/call, centre flow {c:?}", a.width, a.height);
+        println!(
+            "{}x{} {mode}: {dt:.2} ms/call, centre flow {c:?}",
+            a.width, a.height
+        );
     });
 }

@@ -21,8 +21,7 @@ use super::matrices::{update_row, RowInputs, M_CHANNELS};
 use super::poly_exp::CHANNELS;
 use super::pyramid::border_weight;
 use super::window::{
-    box_advance, box_solve, box_start, gauss_len, gauss_solve, planes_len, vsum_len,
-    WindowKernel,
+    box_advance, box_solve, box_start, gauss_len, gauss_solve, planes_len, vsum_len, WindowKernel,
 };
 
 /// Most iterations run in one pipeline.

@@ -113,98 +113,121 @@ fn solve_px(g11: f64, g12: f64, g22: f64, h1: f64, h2: f64) -> (f32, f32) {
     )
 }
 
-/// Lanes of the horizontal running sums in [`box_rows_solve`].
+/// Lanes of the horizontal running sums in [`box_rows`].
 const LANES: usize = 4;
 
 kernel! {
     /// Horizontal box sums of the five padded segments `v` (segment c at `c · seg`, pixel x at
-    /// `pad + x`), scaled, then the 2×2 solve of every pixel into `flow` (`2 w` values).
+    /// `pad + x`), scaled, into five planes (the first `5 w` values of `planes`; the rest is
+    /// scratch for one segment).
     ///
     /// The sums slide by four pixels at a time: `quad[i] = v[i] + … + v[i + 3]` (one
     /// vectorized pass), then lane j of the running sum steps from pixel x − 4 to x by adding
-    /// `quad[pad + x + m − 3]` and dropping `quad[pad + x − m − 4]`, so four pixels (and the
-    /// five channels) advance together with vector operations. All in f64: the sums of f32
-    /// matrix entries are exact to ~10⁻¹⁶ whatever the order, as in OpenCV's f64 sums.
-    fn box_rows_solve(v: &[f64], w: usize, m: usize, pad: usize, scale: f64, quad: &mut [f64], flow: &mut [f32]) {
+    /// `quad[pad + x + m − 3]` and dropping `quad[pad + x − m − 4]` ([`slide4`]), so four
+    /// pixels advance together. All in f64: the sums of f32 matrix entries are exact to
+    /// ~10⁻¹⁶ whatever the order, as OpenCV's f64 sums.
+    fn box_rows(v: &[f64], w: usize, m: usize, pad: usize, scale: f64, planes: &mut [f64]) {
         let seg = w + 2 * pad;
         let ql = seg - 3;
-        for c in 0..C {
-            let s = &v[c * seg..(c + 1) * seg];
-            let q = &mut quad[c * ql..(c + 1) * ql];
-            for ((((o, &a), &b), &d), &e) in q
-                .iter_mut()
-                .zip(s)
-                .zip(&s[1..])
-                .zip(&s[2..])
-                .zip(&s[3..])
-            {
-                *o = (a + b) + (d + e);
-            }
-        }
-        let quad = &quad[..C * ql];
-        let seg_of = |c: usize| &v[c * seg..(c + 1) * seg];
-        let q_of = |c: usize| &quad[c * ql..(c + 1) * ql];
+        let (planes, quad) = planes.split_at_mut(C * w);
+        let q = &mut quad[..ql];
         let head = w.min(LANES);
-        let mut acc = [[0f64; LANES]; C];
-        for (c, a) in acc.iter_mut().enumerate() {
-            for (x, ax) in a.iter_mut().enumerate().take(head) {
-                *ax = seg_of(c)[pad + x - m..pad + x + m + 1].iter().sum();
-            }
-        }
-        let flow = &mut flow[..2 * w];
-        let store = |acc: &[[f64; LANES]; C], j: usize, f: &mut [f32]| {
-            let (u, v) = solve_px(
-                acc[0][j] * scale,
-                acc[1][j] * scale,
-                acc[2][j] * scale,
-                acc[3][j] * scale,
-                acc[4][j] * scale,
-            );
-            f[0] = u;
-            f[1] = v;
-        };
-        for x in 0..head {
-            store(&acc, x, &mut flow[2 * x..2 * x + 2]);
-        }
-        let blocks = w / LANES;
-        let (q0, q1, q2, q3, q4) = (q_of(0), q_of(1), q_of(2), q_of(3), q_of(4));
-        for (b, f) in flow[..2 * LANES * blocks]
-            .chunks_exact_mut(2 * LANES)
-            .enumerate()
-            .skip(1)
-        {
-            let x = LANES * b;
-            let (lo, hi) = (pad + x - m - 4, pad + x + m - 3);
-            for (a, q) in acc.iter_mut().zip([q0, q1, q2, q3, q4]) {
-                let add: &[f64; LANES] = q[hi..hi + LANES].try_into().expect("lanes");
-                let sub: &[f64; LANES] = q[lo..lo + LANES].try_into().expect("lanes");
-                for j in 0..LANES {
-                    a[j] += add[j] - sub[j];
+        let n = w.saturating_sub(LANES) / LANES * LANES;
+        for (c, out) in planes.chunks_exact_mut(w).enumerate() {
+            let s = &v[c * seg..(c + 1) * seg];
+            {
+                let (s0, s1, s2, s3) = (&s[..ql], &s[1..ql + 1], &s[2..ql + 2], &s[3..ql + 3]);
+                for i in 0..ql {
+                    q[i] = (s0[i] + s1[i]) + (s2[i] + s3[i]);
                 }
             }
-            let mut u = [0f32; LANES];
-            let mut vv = [0f32; LANES];
-            for j in 0..LANES {
-                (u[j], vv[j]) = solve_px(
-                    acc[0][j] * scale,
-                    acc[1][j] * scale,
-                    acc[2][j] * scale,
-                    acc[3][j] * scale,
-                    acc[4][j] * scale,
-                );
+            let mut acc = [0f64; LANES];
+            for x in 0..head {
+                acc[x] = s[pad + x - m..pad + x + m + 1].iter().sum();
+                out[x] = acc[x] * scale;
             }
-            for j in 0..LANES {
-                f[2 * j] = u[j];
-                f[2 * j + 1] = vv[j];
+            slide4(
+                &mut acc,
+                &q[pad + LANES + m - 3..][..n],
+                &q[pad + LANES - m - 4..][..n],
+                scale,
+                &mut out[LANES.min(w)..LANES.min(w) + n],
+            );
+            // The last w mod 4 pixels, lane by lane.
+            for x in (LANES + n).max(head)..w {
+                let j = x % LANES;
+                acc[j] += q[pad + x + m - 3] - q[pad + x - m - 4];
+                out[x] = acc[j] * scale;
             }
         }
-        // The last w mod 4 pixels (and pixels 4.. of a row shorter than 8), lane by lane.
-        for x in (LANES * blocks).max(head)..w {
-            let j = x % LANES;
-            for (a, q) in acc.iter_mut().zip([q0, q1, q2, q3, q4]) {
-                a[j] += q[pad + x + m - 3] - q[pad + x - m - 4];
-            }
-            store(&acc, j, &mut flow[2 * x..2 * x + 2]);
+    }
+}
+
+/// `acc[j] += add[4k + j] − sub[4k + j]; out[4k + j] = acc[j] · scale` for every block k of
+/// `out` (whose length is a multiple of 4; `add` and `sub` as long): four running sums that
+/// advance together. LLVM keeps this recurrence scalar, so it has an AVX2 version with the same
+/// operations in the same order (bit-identical).
+fn slide4(acc: &mut [f64; LANES], add: &[f64], sub: &[f64], scale: f64, out: &mut [f64]) {
+    let n = out.len();
+    assert!(n % LANES == 0 && add.len() == n && sub.len() == n);
+    #[cfg(target_arch = "x86_64")]
+    if super::simd::wide_enabled() {
+        // SAFETY: `wide_enabled()` has checked that the CPU supports AVX2; the lengths that
+        // `slide4_avx2` relies on were asserted just above.
+        unsafe { slide4_avx2(acc, add, sub, scale, out) };
+        return;
+    }
+    for ((o, a), b) in out
+        .chunks_exact_mut(LANES)
+        .zip(add.chunks_exact(LANES))
+        .zip(sub.chunks_exact(LANES))
+    {
+        for j in 0..LANES {
+            acc[j] += a[j] - b[j];
+            o[j] = acc[j] * scale;
+        }
+    }
+}
+
+/// [`slide4`] with 4-lane f64 vectors.
+///
+/// # Safety
+/// The CPU must support AVX2; `add`, `sub` and `out` must have the same length, a multiple of
+/// 4 (every load and store is then one full block inside the slices).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn slide4_avx2(
+    acc: &mut [f64; LANES],
+    add: &[f64],
+    sub: &[f64],
+    scale: f64,
+    out: &mut [f64],
+) {
+    use std::arch::x86_64::*;
+    let n = out.len();
+    let (pa, ps, po) = (add.as_ptr(), sub.as_ptr(), out.as_mut_ptr());
+    let s = _mm256_set1_pd(scale);
+    let mut a = _mm256_loadu_pd(acc.as_ptr());
+    let mut k = 0;
+    while k < n {
+        let d = _mm256_sub_pd(_mm256_loadu_pd(pa.add(k)), _mm256_loadu_pd(ps.add(k)));
+        a = _mm256_add_pd(a, d);
+        _mm256_storeu_pd(po.add(k), _mm256_mul_pd(a, s));
+        k += LANES;
+    }
+    _mm256_storeu_pd(acc.as_mut_ptr(), a);
+}
+
+kernel! {
+    /// Solves `G d = h` for a row of window sums given as five planes `g11 … h2`.
+    fn solve_planes(s: &[f64], w: usize, flow: &mut [f32]) {
+        let (g11, rest) = s.split_at(w);
+        let (g12, rest) = rest.split_at(w);
+        let (g22, rest) = rest.split_at(w);
+        let (h1, h2) = rest.split_at(w);
+        let h2 = &h2[..w];
+        for (x, f) in flow[..2 * w].chunks_exact_mut(2).enumerate() {
+            (f[0], f[1]) = solve_px(g11[x], g12[x], g22[x], h1[x], h2[x]);
         }
     }
 }
@@ -267,7 +290,7 @@ pub(crate) fn box_advance<'a>(
 
 /// The f64 scratch `planes` of [`box_solve`].
 pub(crate) fn planes_len(window: &WindowKernel, w: usize) -> usize {
-    C * (w + 2 * (window.half() + 1))
+    C * w + w + 2 * (window.half() + 1)
 }
 
 /// Box window: the flow row (`2 w` values) from the running vertical sum; `planes` is scratch
@@ -285,7 +308,8 @@ pub(crate) fn box_solve(
     for c in 0..C {
         replicate(&mut vsum[c * seg..(c + 1) * seg], pad, w);
     }
-    box_rows_solve(vsum, w, m, pad, scale, planes, flow);
+    box_rows(vsum, w, m, pad, scale, planes);
+    solve_planes(planes, w, flow);
 }
 
 /// The f32 scratch of [`gauss_solve`].
