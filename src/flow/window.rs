@@ -436,4 +436,46 @@ mod tests {
         gauss_solve(k, w, h, 3, &get, &mut tmp, &mut flow);
         check(&flow);
     }
+
+    /// The sliding horizontal sums (AVX2 and portable, bit for bit) equal the direct window
+    /// sums, for widths that are and are not multiples of 4 and several window sizes.
+    #[test]
+    fn box_rows_match_direct_sums() {
+        let mut seed = 11u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 40) as f64 / (1u64 << 24) as f64) * 2.0 - 1.0
+        };
+        for w in [32usize, 37, 45, 130] {
+            for winsize in [3usize, 15, 21] {
+                let win = WindowKernel::new(winsize, false);
+                let WindowKernel::Box { m, scale } = win else {
+                    panic!()
+                };
+                let pad = m + 1;
+                let seg = w + 2 * pad;
+                let mut v: Vec<f64> = (0..C * seg).map(|_| rnd() * 1e3).collect();
+                for c in 0..C {
+                    replicate(&mut v[c * seg..(c + 1) * seg], pad, w);
+                }
+                let mut wide = vec![0f64; planes_len(&win, w)];
+                box_rows(&v, w, m, pad, scale, &mut wide);
+                super::super::simd::force_portable(true);
+                let mut portable = vec![0f64; planes_len(&win, w)];
+                box_rows(&v, w, m, pad, scale, &mut portable);
+                super::super::simd::force_portable(false);
+                for c in 0..C {
+                    for x in 0..w {
+                        let (a, b) = (wide[c * w + x], portable[c * w + x]);
+                        assert_eq!(a.to_bits(), b.to_bits(), "w {w} m {m} c {c} x {x}");
+                        let s = &v[c * seg + pad + x - m..c * seg + pad + x + m + 1];
+                        let direct: f64 = s.iter().sum::<f64>() * scale;
+                        assert!((a - direct).abs() < 1e-9, "w {w} m {m} x {x}: {a} {direct}");
+                    }
+                }
+            }
+        }
+    }
 }
