@@ -1,6 +1,7 @@
 //! Farnebäck timing at 640×480 and 320×240 with the paper's parameters (pyr_scale 0.5,
 //! levels 3, winsize 15, iterations 3, poly_n 5, poly_sigma 1.2), box and Gaussian windows,
-//! plus the retinal-slip estimator. `cargo bench --bench flow`.
+//! a stream of alternating frames (box), plus the retinal-slip estimator.
+//! `cargo bench --bench flow`.
 //!
 //! Frames: the reference `trans` pair (320×240) and its 2× bilinear enlargement (640×480);
 //! a synthetic texture shifted by (1.7, −0.8) px if the reference data is absent.
@@ -95,6 +96,20 @@ fn bench(c: &mut Criterion) {
                 })
             });
         }
+        // A stream: the frames alternate, so every call's first frame is the previous call's
+        // second one (whose expansions the estimator reuses).
+        let mut fb = Farneback::new(FarnebackParams::PAPER).expect("valid parameters");
+        let mut flow = FlowField::default();
+        let mut odd = false;
+        c.bench_function(&format!("farneback_box_stream_{size}"), |bench| {
+            pool.install(|| {
+                bench.iter(|| {
+                    let (p, q) = if odd { (&b, &a) } else { (&a, &b) };
+                    odd = !odd;
+                    fb.calc(p.view(), q.view(), &mut flow).expect("flow")
+                })
+            })
+        });
         let mut slip = SlipEstimator::new(SlipConfig::default()).expect("valid config");
         c.bench_function(&format!("slip_{size}"), |bench| {
             pool.install(|| {

@@ -1,6 +1,7 @@
 //! A small driver for load-independent measurements of the Farnebäck flow (e.g. instruction
 //! counts under `valgrind --tool=callgrind`): `cargo run --release --example flow_driver --
-//! [640|320] [repeat] [box|gauss|slip]`.
+//! [640|320] [repeat] [box|gauss|slip|stream]` (`stream`: box window, frames alternated
+//! so that each call's first frame is the previous call's second one).
 //!
 //! Frames: the reference `trans` pair (320×240), enlarged 2× bilinearly for 640×480; a
 //! synthetic texture shifted by (1.7, −0.8) px if the reference data is absent.
@@ -89,6 +90,7 @@ fn main() {
             }
             return;
         }
+        let stream = mode == "stream";
         let window = if mode == "gauss" {
             Window::Gaussian
         } else {
@@ -101,8 +103,15 @@ fn main() {
         .expect("valid parameters");
         let mut flow = FlowField::default();
         let t = std::time::Instant::now();
-        for _ in 0..repeat {
-            fb.calc(a.view(), b.view(), &mut flow).expect("flow");
+        for i in 0..repeat {
+            // "stream": alternate the frames, so that every call's first frame is the last
+            // call's second one (as in a video stream).
+            let (p, q) = if stream && i % 2 == 1 {
+                (&b, &a)
+            } else {
+                (&a, &b)
+            };
+            fb.calc(p.view(), q.view(), &mut flow).expect("flow");
         }
         let dt = t.elapsed().as_secs_f64() * 1e3 / repeat as f64;
         let c = flow.get(a.width / 2, a.height / 2).expect("centre");

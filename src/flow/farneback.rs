@@ -11,7 +11,7 @@
 //!
 //! Every stage is row-parallel (rayon) over bands with preallocated scratch.
 
-use super::bands::Scratch;
+use super::bands::{par_rows, Scratch};
 use super::error::invalid;
 use super::matrices::R1_TAIL;
 use super::poly_exp::{expand, Layout, PolyBasis, CHANNELS};
@@ -147,7 +147,16 @@ struct Workspace {
     height: usize,
     levels: Vec<Level>,
     img: [Vec<f32>; 2],
-    r: [Vec<f32>; 2],
+    /// Expansion of the first frame at the current level (row-planar).
+    r0: Vec<f32>,
+    /// Expansion of the second frame at every level (interleaved, with [`R1_TAIL`]); kept
+    /// after the call so that the next call, when its first frame is this call's second one
+    /// (a video stream), takes the first frame's expansions from here instead of recomputing
+    /// them.
+    r1: Vec<Vec<f32>>,
+    /// The second frame of the last call (`width × height`), valid when `cached`.
+    last_next: Vec<u8>,
+    cached: bool,
     init: Vec<f32>,
     coarse: Vec<f32>,
     hbuf: Vec<f32>,
@@ -272,7 +281,13 @@ impl Workspace {
             width: w,
             height: h,
             img: [vec![0.0; n], vec![0.0; n]],
-            r: [vec![0.0; CHANNELS * n], vec![0.0; CHANNELS * n + R1_TAIL]],
+            r0: vec![0.0; CHANNELS * n],
+            r1: levels
+                .iter()
+                .map(|l| vec![0.0; CHANNELS * l.width * l.height + R1_TAIL])
+                .collect(),
+            last_next: vec![0; n],
+            cached: false,
             init: vec![0.0; 2 * n],
             coarse: vec![0.0; 2 * n],
             hbuf: vec![0.0; n],
@@ -298,7 +313,10 @@ fn run(
     let Workspace {
         levels,
         img,
-        r,
+        r0,
+        r1,
+        last_next,
+        cached,
         init,
         coarse,
         hbuf,
@@ -311,6 +329,11 @@ fn run(
         ..
     } = ws;
     let top = levels.len() - 1;
+    // A stream: this call's first frame is the last call's second one, whose expansions are
+    // still in `r1` (the same values recomputing them would give).
+    let reuse = *cached
+        && (0..prev.height()).all(|y| prev.row(y) == &last_next[y * *width..(y + 1) * *width]);
+    *cached = false;
     for k in (0..=top).rev() {
         let level = &levels[k];
         let (lw, lh) = (level.width, level.height);
@@ -338,27 +361,36 @@ fn run(
         } else {
             init.copy_from_slice(out.data());
         }
-        for (i, (frame, layout)) in [(prev, Layout::RowPlanar), (next, Layout::Interleaved)]
-            .into_iter()
-            .enumerate()
-        {
-            build_level(frame, level, hbuf, vbuf, &mut img[i][..n], scratch);
-            let len = layout.row_len(lw) * lh;
+        let len = CHANNELS * n;
+        if reuse {
+            deinterleave(&r1[k][..len], lw, lh, &mut r0[..len], scratch);
+        } else {
+            build_level(prev, level, hbuf, vbuf, &mut img[0][..n], scratch);
             expand(
-                &img[i][..n],
+                &img[0][..n],
                 lw,
                 lh,
                 basis,
-                layout,
-                &mut r[i][..len],
+                Layout::RowPlanar,
+                &mut r0[..len],
                 scratch,
             );
         }
+        build_level(next, level, hbuf, vbuf, &mut img[1][..n], scratch);
+        expand(
+            &img[1][..n],
+            lw,
+            lh,
+            basis,
+            Layout::Interleaved,
+            &mut r1[k][..len],
+            scratch,
+        );
         let inputs = LevelInputs {
             w: lw,
             h: lh,
-            r0: &r[0][..CHANNELS * n],
-            r1: &r[1][..CHANNELS * n + R1_TAIL],
+            r0: &r0[..len],
+            r1: &r1[k][..len + R1_TAIL],
             border_x: &level.border_x,
         };
         let dst = if k == 0 {
@@ -368,6 +400,26 @@ fn run(
         };
         solve_level(window, p.iterations as usize, &inputs, init, dst, scratch);
     }
+    for y in 0..next.height() {
+        last_next[y * *width..(y + 1) * *width].copy_from_slice(next.row(y));
+    }
+    *cached = true;
+}
+
+/// The row-planar copy `dst` of the interleaved expansion `src` (`w × h` pixels).
+fn deinterleave(src: &[f32], w: usize, h: usize, dst: &mut [f32], scratch: &mut [Scratch]) {
+    let len = CHANNELS * w;
+    par_rows(dst, len, h, scratch, 8, |rows, out, _| {
+        for (i, y) in rows.enumerate() {
+            let s = &src[y * len..(y + 1) * len];
+            let o = &mut out[i * len..(i + 1) * len];
+            for (x, px) in s.chunks_exact(CHANNELS).enumerate() {
+                for (c, &v) in px.iter().enumerate() {
+                    o[c * w + x] = v;
+                }
+            }
+        }
+    });
 }
 
 #[cfg(test)]
@@ -503,6 +555,40 @@ mod tests {
                 .iter()
                 .zip(portable.data())
                 .all(|(x, y)| x.to_bits() == y.to_bits()));
+        }
+    }
+
+    /// In a stream (each call's first frame is the previous call's second one) the first
+    /// frame's expansions are reused; the flow is bit for bit that of a fresh estimator.
+    #[test]
+    fn stream_reuse_is_bit_identical() {
+        let (w, h) = (130, 97);
+        let frames: Vec<Vec<u8>> = (0..4)
+            .map(|i| texture(w, h, 0.7 * i as f64, -0.4 * i as f64))
+            .collect();
+        let view = |i: usize| GrayView::new(w, h, &frames[i]).unwrap();
+        for window in [Window::Box, Window::Gaussian] {
+            let p = FarnebackParams {
+                window,
+                ..FarnebackParams::PAPER
+            };
+            let mut stream = Farneback::new(p).unwrap();
+            let mut flow = FlowField::default();
+            // 0→1, 1→2 (reuse), 2→3 (reuse), 1→0 (no reuse), 0→1 (reuse).
+            for (a, b) in [(0, 1), (1, 2), (2, 3), (1, 0), (0, 1)] {
+                stream.calc(view(a), view(b), &mut flow).unwrap();
+                let fresh = Farneback::new(p)
+                    .unwrap()
+                    .compute(view(a), view(b))
+                    .unwrap();
+                assert!(
+                    flow.data()
+                        .iter()
+                        .zip(fresh.data())
+                        .all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "{window:?} {a}→{b}"
+                );
+            }
         }
     }
 
