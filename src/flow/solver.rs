@@ -21,7 +21,7 @@ use super::matrices::{update_row, RowInputs, M_CHANNELS};
 use super::poly_exp::CHANNELS;
 use super::pyramid::border_weight;
 use super::window::{
-    box_advance, box_solve, box_start, gauss_len, gauss_solve, vsum_len, WindowKernel,
+    box_advance, box_solve, box_start, gauss_len, gauss_solve, planes_len, vsum_len, WindowKernel,
 };
 
 /// Most iterations run in one pipeline.
@@ -52,7 +52,7 @@ pub(crate) fn scratch_len(window: &WindowKernel, w: usize) -> (usize, usize, usi
     let m = window.half();
     let ring = MAX_STAGES * ring_rows(m) * M_CHANNELS * w;
     let f = gauss_len(window, w) + 2 * w;
-    let d = MAX_STAGES * vsum_len(window, w) + M_CHANNELS * w;
+    let d = MAX_STAGES * vsum_len(window, w) + planes_len(window, w);
     (ring, f, d)
 }
 
@@ -71,9 +71,10 @@ pub(crate) fn solve_level(
     while done < iterations {
         let stages = (iterations - done).min(MAX_STAGES);
         let src = &*init;
-        let m = window.half();
-        // Bands of at least ~4 halos where possible, as many per thread.
-        let bands = super::bands::balanced_bands(h, pool.len(), (4 * stages * m).clamp(16, 160));
+        // One band per thread: every extra band boundary recomputes (stages − s)·m halo rows
+        // on each side at every stage s (~12 % more matrix updates at 640×480 with four bands
+        // on two threads than with two).
+        let bands = super::bands::balanced_bands(h, pool.len(), h.max(1));
         super::bands::par_rows(out, 2 * w, h, pool, h.div_ceil(bands), |rows, dst, s| {
             band(window, stages, inp, src, rows, dst, s)
         });
@@ -211,7 +212,7 @@ fn row_inputs<'a>(inp: &LevelInputs<'a>, y: usize, flow: &'a [f32]) -> RowInputs
 mod tests {
     use super::*;
     use crate::flow::pyramid::border_weight;
-    use crate::flow::window::{box_solve, box_start, gauss_len, gauss_solve, vsum_len};
+    use crate::flow::window::{box_solve, box_start, gauss_len, gauss_solve, planes_len, vsum_len};
 
     fn noise(seed: u64) -> impl FnMut() -> f32 {
         let mut s = seed;
@@ -244,7 +245,7 @@ mod tests {
         };
         update_all(&flow, &mut mat);
         let mut vsum = vec![0f64; vsum_len(window, w)];
-        let mut planes = vec![0f64; M_CHANNELS * w];
+        let mut planes = vec![0f64; planes_len(window, w)];
         let mut tmp = vec![0f32; gauss_len(window, w)];
         for it in 0..iterations {
             for y in 0..h {

@@ -75,23 +75,8 @@ kernel! {
 }
 
 kernel! {
-    /// Solves `G d = h` for a row of window sums given as five planes `g11 … h2`.
-    fn solve_planes(s: &[f64], w: usize, flow: &mut [f32]) {
-        let (g11, rest) = s.split_at(w);
-        let (g12, rest) = rest.split_at(w);
-        let (g22, rest) = rest.split_at(w);
-        let (h1, h2) = rest.split_at(w);
-        let h2 = &h2[..w];
-        for (x, f) in flow[..2 * w].chunks_exact_mut(2).enumerate() {
-            let idet = 1.0 / (g11[x] * g22[x] - g12[x] * g12[x] + 1e-3);
-            f[0] = ((g11[x] * h2[x] - g12[x] * h1[x]) * idet) as f32;
-            f[1] = ((g22[x] * h1[x] - g12[x] * h2[x]) * idet) as f32;
-        }
-    }
-}
-
-kernel! {
-    /// [`solve_planes`] for f32 sums (the Gaussian path), solved in f64 as OpenCV.
+    /// Solves `G d = h` for a row of f32 window sums given as five planes `g11 … h2` (the
+    /// Gaussian path), in f64 as OpenCV.
     fn solve_planes_f32(s: &[f32], w: usize, flow: &mut [f32]) {
         let (g11, rest) = s.split_at(w);
         let (g12, rest) = rest.split_at(w);
@@ -99,11 +84,13 @@ kernel! {
         let (h1, h2) = rest.split_at(w);
         let h2 = &h2[..w];
         for (x, f) in flow[..2 * w].chunks_exact_mut(2).enumerate() {
-            let (g11, g12, g22) = (g11[x] as f64, g12[x] as f64, g22[x] as f64);
-            let (h1, h2) = (h1[x] as f64, h2[x] as f64);
-            let idet = 1.0 / (g11 * g22 - g12 * g12 + 1e-3);
-            f[0] = ((g11 * h2 - g12 * h1) * idet) as f32;
-            f[1] = ((g22 * h1 - g12 * h2) * idet) as f32;
+            (f[0], f[1]) = solve_px(
+                g11[x] as f64,
+                g12[x] as f64,
+                g22[x] as f64,
+                h1[x] as f64,
+                h2[x] as f64,
+            );
         }
     }
 }
@@ -115,54 +102,132 @@ fn replicate<T: Copy>(seg: &mut [T], pad: usize, w: usize) {
     seg[pad + w..pad + w + pad].fill(last);
 }
 
+/// The flow of one pixel from its window sums `[g11, g12, g22, h1, h2]` (the 2×2 solve with
+/// 10⁻³ added to det G, in f64 as OpenCV).
+#[inline(always)]
+fn solve_px(g11: f64, g12: f64, g22: f64, h1: f64, h2: f64) -> (f32, f32) {
+    let idet = 1.0 / (g11 * g22 - g12 * g12 + 1e-3);
+    (
+        ((g11 * h2 - g12 * h1) * idet) as f32,
+        ((g22 * h1 - g12 * h2) * idet) as f32,
+    )
+}
+
+/// Lanes of the horizontal running sums in [`box_rows`].
+const LANES: usize = 4;
+
 kernel! {
-    /// Sliding horizontal box sums of the five padded segments `v` (segment c at `c · seg`,
-    /// pixel x at `pad + x`), scaled, into five planes. The row is cut in two halves with their
-    /// own running sums, so that ten independent additions are in flight.
+    /// Horizontal box sums of the five padded segments `v` (segment c at `c · seg`, pixel x at
+    /// `pad + x`), scaled, into five planes (the first `5 w` values of `planes`; the rest is
+    /// scratch for one segment).
+    ///
+    /// The sums slide by four pixels at a time: `quad[i] = v[i] + … + v[i + 3]` (one
+    /// vectorized pass), then lane j of the running sum steps from pixel x − 4 to x by adding
+    /// `quad[pad + x + m − 3]` and dropping `quad[pad + x − m − 4]` ([`slide4`]), so four
+    /// pixels advance together. All in f64: the sums of f32 matrix entries are exact to
+    /// ~10⁻¹⁶ whatever the order, as OpenCV's f64 sums.
     fn box_rows(v: &[f64], w: usize, m: usize, pad: usize, scale: f64, planes: &mut [f64]) {
         let seg = w + 2 * pad;
-        let half = w / 2;
-        let seg_of = |c: usize| &v[c * seg..(c + 1) * seg];
-        let mut acc = [[0f64; C]; 2];
-        for (k, x0) in [0, half].into_iter().enumerate() {
-            for c in 0..C {
-                acc[k][c] = seg_of(c)[pad + x0 - m..pad + x0 + m + 1].iter().sum();
-                planes[c * w + x0] = acc[k][c] * scale;
+        let ql = seg - 3;
+        let (planes, quad) = planes.split_at_mut(C * w);
+        let q = &mut quad[..ql];
+        let head = w.min(LANES);
+        let n = w.saturating_sub(LANES) / LANES * LANES;
+        for (c, out) in planes.chunks_exact_mut(w).enumerate() {
+            let s = &v[c * seg..(c + 1) * seg];
+            {
+                let (s0, s1, s2, s3) = (&s[..ql], &s[1..ql + 1], &s[2..ql + 2], &s[3..ql + 3]);
+                for i in 0..ql {
+                    q[i] = (s0[i] + s1[i]) + (s2[i] + s3[i]);
+                }
+            }
+            let mut acc = [0f64; LANES];
+            for x in 0..head {
+                acc[x] = s[pad + x - m..pad + x + m + 1].iter().sum();
+                out[x] = acc[x] * scale;
+            }
+            slide4(
+                &mut acc,
+                &q[pad + LANES + m - 3..][..n],
+                &q[pad + LANES - m - 4..][..n],
+                scale,
+                &mut out[LANES.min(w)..LANES.min(w) + n],
+            );
+            // The last w mod 4 pixels, lane by lane.
+            for x in (LANES + n).max(head)..w {
+                let j = x % LANES;
+                acc[j] += q[pad + x + m - 3] - q[pad + x - m - 4];
+                out[x] = acc[j] * scale;
             }
         }
-        // Pixel x adds v[x + m] and drops v[x − m − 1]; both halves advance together.
-        let add = |c: usize, x0: usize, n: usize| &seg_of(c)[pad + x0 + m + 1..pad + x0 + m + 1 + n];
-        let sub = |c: usize, x0: usize, n: usize| &seg_of(c)[pad + x0 - m..pad + x0 - m + n];
-        let n = half.saturating_sub(1);
-        let (a0, s0) = ([add(0, 0, n), add(1, 0, n), add(2, 0, n), add(3, 0, n), add(4, 0, n)],
-            [sub(0, 0, n), sub(1, 0, n), sub(2, 0, n), sub(3, 0, n), sub(4, 0, n)]);
-        let (a1, s1) = (
-            [add(0, half, n), add(1, half, n), add(2, half, n), add(3, half, n), add(4, half, n)],
-            [sub(0, half, n), sub(1, half, n), sub(2, half, n), sub(3, half, n), sub(4, half, n)],
-        );
-        let mut out: [&mut [f64]; C] = {
-            let (p0, rest) = planes.split_at_mut(w);
-            let (p1, rest) = rest.split_at_mut(w);
-            let (p2, rest) = rest.split_at_mut(w);
-            let (p3, p4) = rest.split_at_mut(w);
-            [p0, p1, p2, p3, &mut p4[..w]]
-        };
-        for j in 0..n {
-            for c in 0..C {
-                acc[0][c] += a0[c][j] - s0[c][j];
-                acc[1][c] += a1[c][j] - s1[c][j];
-            }
-            for c in 0..C {
-                out[c][1 + j] = acc[0][c] * scale;
-                out[c][half + 1 + j] = acc[1][c] * scale;
-            }
+    }
+}
+
+/// `acc[j] += add[4k + j] − sub[4k + j]; out[4k + j] = acc[j] · scale` for every block k of
+/// `out` (whose length is a multiple of 4; `add` and `sub` as long): four running sums that
+/// advance together. LLVM keeps this recurrence scalar, so it has an AVX2 version with the same
+/// operations in the same order (bit-identical).
+fn slide4(acc: &mut [f64; LANES], add: &[f64], sub: &[f64], scale: f64, out: &mut [f64]) {
+    let n = out.len();
+    assert!(n % LANES == 0 && add.len() == n && sub.len() == n);
+    #[cfg(target_arch = "x86_64")]
+    if super::simd::wide_enabled() {
+        // SAFETY: `wide_enabled()` has checked that the CPU supports AVX2; the lengths that
+        // `slide4_avx2` relies on were asserted just above.
+        unsafe { slide4_avx2(acc, add, sub, scale, out) };
+        return;
+    }
+    for ((o, a), b) in out
+        .chunks_exact_mut(LANES)
+        .zip(add.chunks_exact(LANES))
+        .zip(sub.chunks_exact(LANES))
+    {
+        for j in 0..LANES {
+            acc[j] += a[j] - b[j];
+            o[j] = acc[j] * scale;
         }
-        // The second half may be one pixel longer.
-        for x in half + 1 + n..w {
-            for (c, o) in out.iter_mut().enumerate() {
-                acc[1][c] += seg_of(c)[pad + x + m] - seg_of(c)[pad + x - m - 1];
-                o[x] = acc[1][c] * scale;
-            }
+    }
+}
+
+/// [`slide4`] with 4-lane f64 vectors.
+///
+/// # Safety
+/// The CPU must support AVX2; `add`, `sub` and `out` must have the same length, a multiple of
+/// 4 (every load and store is then one full block inside the slices).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn slide4_avx2(
+    acc: &mut [f64; LANES],
+    add: &[f64],
+    sub: &[f64],
+    scale: f64,
+    out: &mut [f64],
+) {
+    use std::arch::x86_64::*;
+    let n = out.len();
+    let (pa, ps, po) = (add.as_ptr(), sub.as_ptr(), out.as_mut_ptr());
+    let s = _mm256_set1_pd(scale);
+    let mut a = _mm256_loadu_pd(acc.as_ptr());
+    let mut k = 0;
+    while k < n {
+        let d = _mm256_sub_pd(_mm256_loadu_pd(pa.add(k)), _mm256_loadu_pd(ps.add(k)));
+        a = _mm256_add_pd(a, d);
+        _mm256_storeu_pd(po.add(k), _mm256_mul_pd(a, s));
+        k += LANES;
+    }
+    _mm256_storeu_pd(acc.as_mut_ptr(), a);
+}
+
+kernel! {
+    /// Solves `G d = h` for a row of window sums given as five planes `g11 … h2`.
+    fn solve_planes(s: &[f64], w: usize, flow: &mut [f32]) {
+        let (g11, rest) = s.split_at(w);
+        let (g12, rest) = rest.split_at(w);
+        let (g22, rest) = rest.split_at(w);
+        let (h1, h2) = rest.split_at(w);
+        let h2 = &h2[..w];
+        for (x, f) in flow[..2 * w].chunks_exact_mut(2).enumerate() {
+            (f[0], f[1]) = solve_px(g11[x], g12[x], g22[x], h1[x], h2[x]);
         }
     }
 }
@@ -223,8 +288,13 @@ pub(crate) fn box_advance<'a>(
     }
 }
 
+/// The f64 scratch `planes` of [`box_solve`].
+pub(crate) fn planes_len(window: &WindowKernel, w: usize) -> usize {
+    C * w + w + 2 * (window.half() + 1)
+}
+
 /// Box window: the flow row (`2 w` values) from the running vertical sum; `planes` is scratch
-/// of `5 w` f64.
+/// of [`planes_len`] f64.
 pub(crate) fn box_solve(
     vsum: &mut [f64],
     w: usize,
@@ -351,7 +421,7 @@ mod tests {
             panic!()
         };
         let mut vsum = vec![0f64; vsum_len(&win, w)];
-        let mut planes = vec![0f64; C * w];
+        let mut planes = vec![0f64; planes_len(&win, w)];
         box_start(&mut vsum, w, h, m, 0, &get);
         box_solve(&mut vsum, w, m, scale, &mut planes, &mut flow);
         check(&flow);
@@ -365,5 +435,47 @@ mod tests {
         let mut tmp = vec![0f32; gauss_len(&win, w)];
         gauss_solve(k, w, h, 3, &get, &mut tmp, &mut flow);
         check(&flow);
+    }
+
+    /// The sliding horizontal sums (AVX2 and portable, bit for bit) equal the direct window
+    /// sums, for widths that are and are not multiples of 4 and several window sizes.
+    #[test]
+    fn box_rows_match_direct_sums() {
+        let mut seed = 11u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 40) as f64 / (1u64 << 24) as f64) * 2.0 - 1.0
+        };
+        for w in [32usize, 37, 45, 130] {
+            for winsize in [3usize, 15, 21] {
+                let win = WindowKernel::new(winsize, false);
+                let WindowKernel::Box { m, scale } = win else {
+                    panic!()
+                };
+                let pad = m + 1;
+                let seg = w + 2 * pad;
+                let mut v: Vec<f64> = (0..C * seg).map(|_| rnd() * 1e3).collect();
+                for c in 0..C {
+                    replicate(&mut v[c * seg..(c + 1) * seg], pad, w);
+                }
+                let mut wide = vec![0f64; planes_len(&win, w)];
+                box_rows(&v, w, m, pad, scale, &mut wide);
+                super::super::simd::force_portable(true);
+                let mut portable = vec![0f64; planes_len(&win, w)];
+                box_rows(&v, w, m, pad, scale, &mut portable);
+                super::super::simd::force_portable(false);
+                for c in 0..C {
+                    for x in 0..w {
+                        let (a, b) = (wide[c * w + x], portable[c * w + x]);
+                        assert_eq!(a.to_bits(), b.to_bits(), "w {w} m {m} c {c} x {x}");
+                        let s = &v[c * seg + pad + x - m..c * seg + pad + x + m + 1];
+                        let direct: f64 = s.iter().sum::<f64>() * scale;
+                        assert!((a - direct).abs() < 1e-9, "w {w} m {m} x {x}: {a} {direct}");
+                    }
+                }
+            }
+        }
     }
 }
