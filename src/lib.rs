@@ -12,4 +12,5 @@ pub mod paper;
 pub mod report;
 pub mod rng;
 pub mod robot;
+pub mod ros2;
 pub mod sim;

@@ -3,7 +3,9 @@
 mod flow;
 mod inspect;
 mod paper;
+mod ros2;
 mod run;
+mod sim;
 
 use clap::{Parser, Subcommand};
 
@@ -25,6 +27,10 @@ pub enum Command {
     Paper(paper::PaperArgs),
     /// Dense optical flow between two PNG frames (Farnebäck, as OpenCV's calcOpticalFlowFarneback).
     Flow(flow::FlowArgs),
+    /// The stabilizer as a ROS 2 node (joint states, IMU, camera in; head velocity out).
+    Ros2(ros2::Ros2Args),
+    /// The simulator as a ROS 2 robot, in real time (`--ros2`); prints the stabilization index.
+    Sim(sim::SimArgs),
 }
 
 /// Runs one parsed command line. Errors are returned as text, printed once by `main`.
@@ -34,5 +40,7 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Run(a) => run::run(a),
         Command::Paper(a) => paper::run(a),
         Command::Flow(args) => flow::run(args),
+        Command::Ros2(a) => ros2::run(a),
+        Command::Sim(a) => sim::run(a),
     }
 }

@@ -1,0 +1,99 @@
+//! `gazestab sim --ros2`: the simulator as a ROS 2 robot, in real time (see `docs/ros2.md`).
+
+use gazestab::robot::Robot;
+use gazestab::ros2::sim::{self, SimOptions};
+use gazestab::ros2::NodeConfig;
+use gazestab::sim::Scenario;
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+
+/// Arguments of `gazestab sim`.
+#[derive(Debug, clap::Args)]
+pub struct SimArgs {
+    /// Serve the simulated robot over ROS 2 (the only mode; `gazestab run` is in-process).
+    #[arg(long)]
+    pub ros2: bool,
+    /// Built-in scenario or path to a scenario TOML.
+    #[arg(long)]
+    pub scenario: String,
+    /// Simulated (= wall-clock) duration (s); default: the scenario's.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Built-in robot name or path to a head configuration TOML.
+    #[arg(long, default_value = "armar3")]
+    pub robot: String,
+    /// Random seed of the sensors; default: the scenario's.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Node configuration whose domain, topics, QoS and command joints to use.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// DDS domain, overriding the configuration's.
+    #[arg(long)]
+    pub domain_id: Option<u16>,
+    /// Longest wait for the controller's first command (s).
+    #[arg(long, default_value_t = 30.0)]
+    pub wait: f64,
+    /// Write the report as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+/// Runs `gazestab sim`.
+pub fn run(args: SimArgs) -> Result<(), String> {
+    if !args.ros2 {
+        return Err("gazestab sim needs --ros2 (for an in-process run use `gazestab run`)".into());
+    }
+    let robot = Robot::load(&args.robot).map_err(|e| e.to_string())?;
+    let mut scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(format!("--duration {d}: must be a positive number of seconds"));
+        }
+        scenario.duration_s = d;
+    }
+    if let Some(s) = args.seed {
+        scenario.seed = s;
+    }
+    if !(args.wait.is_finite() && args.wait >= 0.0) {
+        return Err(format!("--wait {}: must be a number of seconds ≥ 0", args.wait));
+    }
+    let mut config = match &args.config {
+        Some(p) => NodeConfig::load(p)?,
+        None => NodeConfig::default(),
+    };
+    if let Some(d) = args.domain_id {
+        config.domain_id = d;
+        config.check().map_err(|e| format!("--domain-id: {e}"))?;
+    }
+    let options = SimOptions {
+        domain_id: config.domain_id,
+        topics: config.topics.clone(),
+        qos: config.qos,
+        command_joints: config.command_joints.clone(),
+        wait_s: args.wait,
+        ..SimOptions::default()
+    };
+    eprintln!(
+        "gazestab sim: {} on robot {}, {} s real time, domain {}; waiting for the controller",
+        scenario.name, robot.name, scenario.duration_s, config.domain_id
+    );
+    let r = sim::run(&robot, &scenario, &options, &AtomicBool::new(false))?;
+    println!(
+        "{} (ROS 2, real time): stabilization index {:.3} deg/s over {} frame pairs ({}); {} ticks, {} commands, {} stale-command ticks, {} late ticks (max {:.1} ms)",
+        r.scenario,
+        r.stabilization_index_deg_s,
+        r.frames,
+        r.metric,
+        r.ticks,
+        r.commands_received,
+        r.stale_command_ticks,
+        r.late_ticks,
+        r.max_lateness_ms
+    );
+    if let Some(p) = &args.json {
+        let text = serde_json::to_string_pretty(&r).map_err(|e| e.to_string())?;
+        std::fs::write(p, text + "\n").map_err(|e| format!("{}: cannot write: {e}", p.display()))?;
+    }
+    Ok(())
+}

@@ -1,0 +1,281 @@
+//! ROS 2 message types as serde structs, field for field the ROS 2 IDL (CDR on the wire:
+//! fields in declaration order, `T[]` a sequence, `T[N]` a fixed array). Only the messages
+//! the node and the simulator exchange.
+//!
+//! Wire type names follow the ROS 2 convention `pkg::msg::dds_::Name_`, e.g.
+//! `sensor_msgs::msg::dds_::JointState_`; see [`type_name`].
+
+use serde::{Deserialize, Serialize};
+
+/// The package and name of a message type, e.g. `("sensor_msgs", "JointState")`.
+pub type TypeName = (&'static str, &'static str);
+
+/// The DDS type name ROS 2 uses on the wire for `(package, name)`.
+pub fn type_name(t: TypeName) -> String {
+    format!("{}::msg::dds_::{}_", t.0, t.1)
+}
+
+/// `builtin_interfaces/Time`: seconds and nanoseconds since the Unix epoch (or since the
+/// start of a simulated clock).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Time {
+    /// Whole seconds.
+    pub sec: i32,
+    /// Nanoseconds, 0 ..= 999 999 999.
+    pub nanosec: u32,
+}
+
+impl Time {
+    /// The time `s` seconds after the epoch, rounded to the nanosecond; `None` if not
+    /// representable (negative, non-finite, past 2038).
+    pub fn from_secs(s: f64) -> Option<Time> {
+        if !(s.is_finite() && s >= 0.0 && s < i32::MAX as f64) {
+            return None;
+        }
+        let mut sec = s.floor();
+        let mut nanosec = ((s - sec) * 1e9).round();
+        if nanosec >= 1e9 {
+            sec += 1.0;
+            nanosec -= 1e9;
+        }
+        Some(Time {
+            sec: sec as i32,
+            nanosec: nanosec as u32,
+        })
+    }
+
+    /// Seconds since the epoch; `None` if `nanosec` is out of range.
+    pub fn to_secs(self) -> Option<f64> {
+        (self.nanosec < 1_000_000_000).then(|| self.sec as f64 + self.nanosec as f64 * 1e-9)
+    }
+
+    /// Seconds since `origin_sec` (whole seconds since the epoch), exact to the nanosecond
+    /// for decades: the node's clock. `None` if `nanosec` is out of range.
+    pub fn secs_since(self, origin_sec: i64) -> Option<f64> {
+        (self.nanosec < 1_000_000_000)
+            .then(|| (self.sec as i64 - origin_sec) as f64 + self.nanosec as f64 * 1e-9)
+    }
+}
+
+/// `std_msgs/Header`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Header {
+    /// Acquisition time of the data.
+    pub stamp: Time,
+    /// Coordinate frame of the data.
+    pub frame_id: String,
+}
+
+/// `sensor_msgs/JointState`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct JointState {
+    /// Measurement time and frame.
+    pub header: Header,
+    /// Joint names.
+    pub name: Vec<String>,
+    /// Positions (rad or m), one per name.
+    pub position: Vec<f64>,
+    /// Velocities (rad/s or m/s), one per name, or empty.
+    pub velocity: Vec<f64>,
+    /// Efforts (N·m or N), one per name, or empty.
+    pub effort: Vec<f64>,
+}
+
+impl JointState {
+    /// Type name.
+    pub const TYPE: TypeName = ("sensor_msgs", "JointState");
+}
+
+/// `geometry_msgs/Quaternion`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Quaternion {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+    /// w.
+    pub w: f64,
+}
+
+/// `geometry_msgs/Vector3`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Vector3 {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+}
+
+/// `geometry_msgs/Point` (m).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Point {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+}
+
+impl Point {
+    /// Type name.
+    pub const TYPE: TypeName = ("geometry_msgs", "Point");
+}
+
+/// `sensor_msgs/Imu`. Covariances are row-major 3×3; element 0 = −1 means "not provided".
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Imu {
+    /// Measurement time and the IMU frame.
+    pub header: Header,
+    /// Orientation (unused by the node).
+    pub orientation: Quaternion,
+    /// Orientation covariance.
+    pub orientation_covariance: [f64; 9],
+    /// Angular velocity (rad/s) in the IMU frame: what the VOR uses.
+    pub angular_velocity: Vector3,
+    /// Angular velocity covariance.
+    pub angular_velocity_covariance: [f64; 9],
+    /// Linear acceleration (m/s², unused).
+    pub linear_acceleration: Vector3,
+    /// Linear acceleration covariance.
+    pub linear_acceleration_covariance: [f64; 9],
+}
+
+impl Imu {
+    /// Type name.
+    pub const TYPE: TypeName = ("sensor_msgs", "Imu");
+}
+
+/// `sensor_msgs/Image`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Image {
+    /// Capture time (mid-exposure) and the camera frame.
+    pub header: Header,
+    /// Rows.
+    pub height: u32,
+    /// Columns.
+    pub width: u32,
+    /// Pixel encoding: the node reads `mono8`, `rgb8`, `bgr8`.
+    pub encoding: String,
+    /// 1 if multi-byte values are big-endian.
+    pub is_bigendian: u8,
+    /// Bytes per row.
+    pub step: u32,
+    /// Pixels, `step × height` bytes.
+    pub data: Vec<u8>,
+}
+
+impl Image {
+    /// Type name.
+    pub const TYPE: TypeName = ("sensor_msgs", "Image");
+}
+
+/// `std_msgs/MultiArrayDimension`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct MultiArrayDimension {
+    /// Name of the dimension.
+    pub label: String,
+    /// Number of elements.
+    pub size: u32,
+    /// Stride of the dimension.
+    pub stride: u32,
+}
+
+/// `std_msgs/MultiArrayLayout`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct MultiArrayLayout {
+    /// Dimensions, outermost first.
+    pub dim: Vec<MultiArrayDimension>,
+    /// Padding elements at the front of `data`.
+    pub data_offset: u32,
+}
+
+/// `std_msgs/Float64MultiArray`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Float64MultiArray {
+    /// Layout (the node fills one dimension, labelled).
+    pub layout: MultiArrayLayout,
+    /// The values.
+    pub data: Vec<f64>,
+}
+
+impl Float64MultiArray {
+    /// Type name.
+    pub const TYPE: TypeName = ("std_msgs", "Float64MultiArray");
+
+    /// A one-dimensional array with a labelled dimension.
+    pub fn vector(label: &str, data: Vec<f64>) -> Float64MultiArray {
+        let n = data.len() as u32;
+        Float64MultiArray {
+            layout: MultiArrayLayout {
+                dim: vec![MultiArrayDimension {
+                    label: label.to_string(),
+                    size: n,
+                    stride: n,
+                }],
+                data_offset: 0,
+            },
+            data,
+        }
+    }
+}
+
+/// `std_msgs/String`.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct StringMsg {
+    /// The text.
+    pub data: String,
+}
+
+impl StringMsg {
+    /// Type name.
+    pub const TYPE: TypeName = ("std_msgs", "String");
+}
+
+macro_rules! impl_message {
+    ($($t:ty),*) => { $(impl ros2_client::Message for $t {})* };
+}
+impl_message!(JointState, Imu, Image, Float64MultiArray, StringMsg, Point);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn time_round_trips_and_rejects_bad_nanoseconds() {
+        let t = Time::from_secs(12.25).unwrap();
+        assert_eq!(
+            t,
+            Time {
+                sec: 12,
+                nanosec: 250_000_000
+            }
+        );
+        assert_eq!(t.to_secs(), Some(12.25));
+        assert_eq!(t.secs_since(10), Some(2.25));
+        assert_eq!(Time::from_secs(f64::NAN), None);
+        assert_eq!(Time::from_secs(-1.0), None);
+        let bad = Time {
+            sec: 1,
+            nanosec: 1_000_000_000,
+        };
+        assert_eq!(bad.to_secs(), None);
+        assert_eq!(Time::from_secs(0.9999999999).unwrap().nanosec, 0);
+    }
+
+    #[test]
+    fn wire_type_names_follow_ros2() {
+        assert_eq!(
+            type_name(JointState::TYPE),
+            "sensor_msgs::msg::dds_::JointState_"
+        );
+        assert_eq!(
+            type_name(Float64MultiArray::TYPE),
+            "std_msgs::msg::dds_::Float64MultiArray_"
+        );
+    }
+}
