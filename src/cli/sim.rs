@@ -34,6 +34,9 @@ pub struct SimArgs {
     /// Longest wait for the controller's first command (s).
     #[arg(long, default_value_t = 30.0)]
     pub wait: f64,
+    /// Longest wait for a late command at a tick (s) before the previous one is reused.
+    #[arg(long, default_value_t = 0.002)]
+    pub command_grace: f64,
     /// Write the report as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -58,6 +61,12 @@ pub fn run(args: SimArgs) -> Result<(), String> {
     if !(args.wait.is_finite() && args.wait >= 0.0) {
         return Err(format!("--wait {}: must be a number of seconds ≥ 0", args.wait));
     }
+    if !(args.command_grace.is_finite() && (0.0..0.1).contains(&args.command_grace)) {
+        return Err(format!(
+            "--command-grace {}: must be a number of seconds from 0 to 0.1",
+            args.command_grace
+        ));
+    }
     let mut config = match &args.config {
         Some(p) => NodeConfig::load(p)?,
         None => NodeConfig::default(),
@@ -72,6 +81,7 @@ pub fn run(args: SimArgs) -> Result<(), String> {
         qos: config.qos,
         command_joints: config.command_joints.clone(),
         wait_s: args.wait,
+        command_grace_s: args.command_grace,
         ..SimOptions::default()
     };
     eprintln!(
@@ -80,13 +90,14 @@ pub fn run(args: SimArgs) -> Result<(), String> {
     );
     let r = sim::run(&robot, &scenario, &options, &AtomicBool::new(false))?;
     println!(
-        "{} (ROS 2, real time): stabilization index {:.3} deg/s over {} frame pairs ({}); {} ticks, {} commands, {} stale-command ticks, {} late ticks (max {:.1} ms)",
+        "{} (ROS 2, real time): stabilization index {:.3} deg/s over {} frame pairs ({}); {} ticks, {} commands, {} reused-command ticks, {} stale-command ticks, {} late ticks (max {:.1} ms)",
         r.scenario,
         r.stabilization_index_deg_s,
         r.frames,
         r.metric,
         r.ticks,
         r.commands_received,
+        r.reused_command_ticks,
         r.stale_command_ticks,
         r.late_ticks,
         r.max_lateness_ms

@@ -23,6 +23,9 @@
 //! encoder_s = 0.05
 //! imu_s = 0.04                  # as iCub's iKinGazeCtrl
 //! slip_s = 0.2
+//! [timing]
+//! phase_lock = true             # align the 100 Hz timer's phase to the joint states
+//! phase_offset_s = 0.001
 //! [controller]                  # any key of gazestab::control::ControllerConfig
 //! k_okr = 0.8
 //! [slip]
@@ -116,6 +119,29 @@ pub struct Timeouts {
     pub slip_s: Option<f64>,
 }
 
+/// `[timing]`: the control timer.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Timing {
+    /// Slew the timer's phase (never its rate) so that it fires `phase_offset_s` after the
+    /// joint states arrive: each command then uses the newest joint state, one transport
+    /// delay old, instead of one up to a period older. Without joint states it keeps its
+    /// phase. Default true.
+    pub phase_lock: bool,
+    /// Delay from a joint state's arrival to the tick (s), 0 ≤ offset < period. Default
+    /// 0.001 (the IMU sample of the same instant usually arrives within it).
+    pub phase_offset_s: f64,
+}
+
+impl Default for Timing {
+    fn default() -> Self {
+        Timing {
+            phase_lock: true,
+            phase_offset_s: 0.001,
+        }
+    }
+}
+
 /// `[slip]`: the retinal-slip estimator.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -146,6 +172,8 @@ pub struct NodeConfig {
     pub qos: Qos,
     /// Sensor timeouts.
     pub timeouts: Timeouts,
+    /// The control timer.
+    pub timing: Timing,
     /// Controller parameters.
     pub controller: ControllerConfig,
     /// Slip estimator.
@@ -161,6 +189,7 @@ impl Default for NodeConfig {
             topics: Topics::default(),
             qos: Qos::default(),
             timeouts: Timeouts::default(),
+            timing: Timing::default(),
             controller: ControllerConfig::default(),
             slip: SlipSection::default(),
         }
@@ -222,6 +251,13 @@ impl NodeConfig {
                     return Err(format!("{k} = {v}: must be a finite number of seconds > 0"));
                 }
             }
+        }
+        let o = self.timing.phase_offset_s;
+        if !(o.is_finite() && o >= 0.0 && o < 1.0 / r) {
+            return Err(format!(
+                "timing.phase_offset_s = {o}: must be ≥ 0 and shorter than the control period {} s",
+                1.0 / r
+            ));
         }
         if self.qos.depth == 0 || self.qos.depth > 1000 {
             return Err(format!("qos.depth = {}: must be 1 to 1000", self.qos.depth));

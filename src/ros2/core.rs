@@ -236,6 +236,11 @@ impl NodeCore {
         self.origin_sec
     }
 
+    /// Stamp (s, node clock) of the last accepted joint state.
+    pub fn last_joint_state_t(&self) -> Option<f64> {
+        self.prev_enc.as_ref().map(|p| p.0)
+    }
+
     /// The counters.
     pub fn counters(&self) -> NodeCounters {
         self.counters

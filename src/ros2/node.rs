@@ -43,6 +43,24 @@ pub fn unix_now() -> f64 {
 struct Shared {
     core: NodeCore,
     stats: LatencyStats,
+    joint_state_rx: Option<Instant>,
+}
+
+/// Phase correction (s) of a timer whose next tick is `next`, towards `anchor` + k·period:
+/// the signed distance to the nearest such instant, times `gain`.
+pub fn phase_error(next: Instant, anchor: Instant, period: Duration) -> f64 {
+    let p = period.as_secs_f64();
+    let d = if next >= anchor {
+        (next - anchor).as_secs_f64()
+    } else {
+        -(anchor - next).as_secs_f64()
+    };
+    let e = d.rem_euclid(p);
+    if e > 0.5 * p {
+        e - p
+    } else {
+        e
+    }
 }
 
 fn lock(m: &Mutex<Shared>) -> MutexGuard<'_, Shared> {
@@ -94,6 +112,7 @@ pub fn run(
     let shared = Arc::new(Mutex::new(Shared {
         core,
         stats: LatencyStats::default(),
+        joint_state_rx: None,
     }));
     let pending_image: Arc<(Mutex<Option<(GrayFrame, Instant)>>, Condvar)> =
         Arc::new((Mutex::new(None), Condvar::new()));
@@ -138,6 +157,7 @@ pub fn run(
                                 Some(m) => {
                                     if g.core.on_joint_state(&m) {
                                         g.stats.received(Sensor::JointStates, m.header.stamp);
+                                        g.joint_state_rx = Some(Instant::now());
                                     }
                                 }
                                 None => g.core.on_undecodable(),
@@ -183,7 +203,12 @@ pub fn run(
                             let mut g = lock(&shared);
                             match r {
                                 Some(p) => {
-                                    g.core.on_target(&p);
+                                    if g.core.on_target(&p) {
+                                        eprintln!(
+                                            "gazestab ros2: target ({:.3}, {:.3}, {:.3}) m at {:.3}",
+                                            p.x, p.y, p.z, unix_now()
+                                        );
+                                    }
                                 }
                                 None => g.core.on_undecodable(),
                             }
@@ -235,6 +260,8 @@ pub fn run(
 
         // Control loop on its own timer.
         let period = Duration::from_secs_f64(1.0 / config.control_rate_hz);
+        let period_s = period.as_secs_f64();
+        let offset = Duration::from_secs_f64(config.timing.phase_offset_s);
         let mut next = Instant::now();
         let mut next_stats = options
             .stats_every_s
@@ -253,10 +280,27 @@ pub fn run(
             if Instant::now() > next + period {
                 next = Instant::now() + period; // fell behind: skip, do not burst
             }
+            if config.timing.phase_lock {
+                let rx = lock(&shared).joint_state_rx;
+                if let Some(rx) = rx.filter(|rx| rx.elapsed() < 3 * period) {
+                    let anchor = rx + offset;
+                    let e = phase_error(next, anchor, period);
+                    // Slew by half the error (at most a quarter period) per tick.
+                    let c = (0.5 * e).clamp(-0.25 * period_s, 0.25 * period_s);
+                    next = if c >= 0.0 {
+                        next - Duration::from_secs_f64(c)
+                    } else {
+                        next + Duration::from_secs_f64(-c)
+                    };
+                }
+            }
             let t = unix_now() - origin_sec as f64;
             let (out, cmd) = {
                 let mut g = lock(&shared);
                 let out = g.core.tick(t);
+                if let Some(te) = g.core.last_joint_state_t().filter(|te| t - te < 1.0) {
+                    g.stats.encoder_age(t - te);
+                }
                 let cmd = Float64MultiArray::vector(&command_labels, out.command.clone());
                 (out, cmd)
             };

@@ -52,6 +52,9 @@ pub struct SimOptions {
     pub wait_s: f64,
     /// A command older than this is replaced by zero (s).
     pub command_timeout_s: f64,
+    /// When no new command has arrived by a tick, wait at most this long for one (s): the
+    /// tolerance of a servo loop to a controller answering slightly late.
+    pub command_grace_s: f64,
 }
 
 impl Default for SimOptions {
@@ -63,6 +66,7 @@ impl Default for SimOptions {
             command_joints: None,
             wait_s: 30.0,
             command_timeout_s: 0.1,
+            command_grace_s: 0.002,
         }
     }
 }
@@ -84,6 +88,8 @@ pub struct SimReport {
     pub commands_received: u64,
     /// Commands rejected (wrong length or non-finite).
     pub commands_rejected: u64,
+    /// Ticks that had to reuse the previous command (no new one within the grace).
+    pub reused_command_ticks: u64,
     /// Ticks run under the zero command because the last command was too old (or none yet).
     pub stale_command_ticks: u64,
     /// Ticks that started more than one control period late (real time lost).
@@ -106,7 +112,9 @@ struct RosCamera {
     geo: GeometricCamera,
     tex: TextureCamera,
     best: Option<CameraView>,
-    ready: Vec<(f64, Vec<u8>)>,
+    /// Completed frames `(timestamp, view)` not yet drawn: drawing waits until the tick's
+    /// joint state and IMU samples are out, so it never delays them.
+    ready: Vec<(f64, CameraView)>,
 }
 
 impl SlipSource for RosCamera {
@@ -124,9 +132,7 @@ impl SlipSource for RosCamera {
     fn frame_complete(&mut self, frame: &FrameInfo) -> Option<SlipEstimate> {
         let _ = self.geo.frame_complete(frame);
         if let Some(v) = self.best.take() {
-            let mut img = Vec::new();
-            self.tex.render(&v, &mut img);
-            self.ready.push((frame.t, img));
+            self.ready.push((frame.t, v));
         }
         None
     }
@@ -191,6 +197,7 @@ pub fn run(
         commands_received: 0,
         commands_rejected: 0,
         stale_command_ticks: 0,
+        reused_command_ticks: 0,
         late_ticks: 0,
         max_lateness_ms: 0.0,
         images: 0,
@@ -276,8 +283,16 @@ pub fn run(
                 report.late_ticks += 1;
             }
         }
-        if take_command(&mut command, &mut report) {
+        let mut fresh = take_command(&mut command, &mut report);
+        let grace_end = Instant::now() + Duration::from_secs_f64(options.command_grace_s);
+        while !fresh && Instant::now() < grace_end {
+            std::thread::sleep(Duration::from_micros(100));
+            fresh = take_command(&mut command, &mut report);
+        }
+        if fresh {
             last_command = Some(Instant::now());
+        } else {
+            report.reused_command_ticks += 1;
         }
         if last_command.is_none_or(|c| c.elapsed().as_secs_f64() > options.command_timeout_s) {
             command.fill(0.0);
@@ -304,7 +319,10 @@ pub fn run(
             report.imu_samples += 1;
         }
         let intr = robot.intrinsics;
-        for (tf, data) in backend.source_mut().ready.drain(..) {
+        let cam = backend.source_mut();
+        for (tf, view) in cam.ready.drain(..) {
+            let mut data = Vec::new();
+            cam.tex.render(&view, &mut data);
             let _ = pub_img.publish(Image {
                 header: header(unix0 + tf, "camera"),
                 height: intr.height,

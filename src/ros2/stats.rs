@@ -62,6 +62,7 @@ pub struct LatencyStats {
     pending: [Option<(Instant, f64)>; 3],
     arrival: [Vec<f32>; 3],
     stamp: [Vec<f32>; 3],
+    encoder_age: Vec<f32>,
     /// Commands published.
     pub commands: u64,
     /// Commands the writer refused (e.g. a full reliable window).
@@ -96,6 +97,18 @@ impl LatencyStats {
         }
     }
 
+    /// The age (s) of the joint state a tick at node time `t` used.
+    pub fn encoder_age(&mut self, age_s: f64) {
+        if self.encoder_age.len() < MAX_SAMPLES && age_s.is_finite() {
+            self.encoder_age.push((age_s * 1e3) as f32);
+        }
+    }
+
+    /// Age of the joint state each command was computed from (ms).
+    pub fn encoder_age_summary(&self) -> Summary {
+        Summary::of(&self.encoder_age)
+    }
+
     /// `(sensor, arrival → command, stamp → command)` for each sensor.
     pub fn summaries(&self) -> Vec<(&'static str, Summary, Summary)> {
         (0..3)
@@ -122,6 +135,12 @@ impl LatencyStats {
                 a.mean_ms, a.p50_ms, a.p95_ms, a.max_ms, b.mean_ms, b.p50_ms, b.p95_ms, b.max_ms, a.n
             );
         }
+        let a = self.encoder_age_summary();
+        let _ = writeln!(
+            s,
+            "  joint-state age at the tick (stamp → tick) {:6.2} / {:6.2} / {:6.2} / {:6.2}",
+            a.mean_ms, a.p50_ms, a.p95_ms, a.max_ms
+        );
         let c = &self.counters;
         let _ = write!(
             s,
@@ -140,6 +159,10 @@ impl LatencyStats {
                 serde_json::json!({"arrival_to_command": a, "stamp_to_command": b}),
             );
         }
-        serde_json::json!({"commands": self.commands, "latency_ms": m})
+        serde_json::json!({
+            "commands": self.commands,
+            "latency_ms": m,
+            "joint_state_age_at_tick_ms": self.encoder_age_summary(),
+        })
     }
 }
