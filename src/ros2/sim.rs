@@ -102,6 +102,8 @@ pub struct SimReport {
     pub imu_samples: u64,
     /// What the metric is.
     pub metric: String,
+    /// `(t, φ_rmse)` of every frame pair (s, deg/s).
+    pub frame_phi: Vec<(f64, f64)>,
     /// What drew the camera images.
     pub images_from: String,
 }
@@ -203,6 +205,7 @@ pub fn run(
         images: 0,
         imu_samples: 0,
         metric,
+        frame_phi: Vec::new(),
         images_from: "gazestab::ros2::TextureCamera (procedural texture on the TV plane)".into(),
     };
     let mut command = vec![0.0; nq];
@@ -243,7 +246,15 @@ pub fn run(
     let mut target = backend.world().gaze_target();
     publish_target(target);
     let wait_end = Instant::now() + Duration::from_secs_f64(options.wait_s.max(0.0));
-    loop {
+    let period = backend.control_period_s();
+    // The waiting ticks lie on the grid of the real-time ticks that follow, so a controller
+    // whose timer locks onto the joint states stays locked at the start; the run starts
+    // `SETTLE_TICKS` ticks after the first command.
+    const SETTLE_TICKS: u64 = 30;
+    let grid0 = Instant::now();
+    let mut n: u64 = 0;
+    let mut answered: Option<u64> = None;
+    let start = loop {
         if stop.load(Ordering::Relaxed) {
             return Err("stopped before the controller answered".into());
         }
@@ -253,19 +264,25 @@ pub fn run(
                 t.command, options.wait_s, options.domain_id
             ));
         }
-        publish_js(&backend, unix_now());
-        std::thread::sleep(Duration::from_millis(10));
-        if take_command(&mut command, &mut report) {
-            break;
+        let tick = grid0 + Duration::from_secs_f64(n as f64 * period);
+        if let Some(d) = tick.checked_duration_since(Instant::now()) {
+            std::thread::sleep(d);
         }
-    }
+        publish_js(&backend, unix_now());
+        if answered.is_none() && take_command(&mut command, &mut report) {
+            answered = Some(n);
+        }
+        if answered.is_some_and(|a| n >= a + SETTLE_TICKS) {
+            break tick;
+        }
+        n += 1;
+    };
+    while take_command(&mut command, &mut report) {}
     command.fill(0.0);
     last_command = last_command.or(Some(Instant::now()));
 
     // Real time.
-    let period = backend.control_period_s();
-    let start = Instant::now();
-    let unix0 = unix_now() - backend.time();
+    let unix0 = unix_now() - start.elapsed().as_secs_f64() - backend.time();
     let mut frames: Vec<(f64, f64)> = Vec::new();
     let mut phi_sum = 0.0;
     let mut gyro = Vec::with_capacity(16);
@@ -335,7 +352,8 @@ pub fn run(
             report.images += 1;
         }
         backend.source_mut().geo.drain_frame_metrics(&mut frames);
-        for (_, phi) in frames.drain(..) {
+        for (tf, phi) in frames.drain(..) {
+            report.frame_phi.push((tf, phi));
             phi_sum += phi;
             report.frames += 1;
         }
