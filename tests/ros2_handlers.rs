@@ -1,0 +1,291 @@
+//! The node's message handlers fed directly (no DDS): late, duplicated, out-of-order and
+//! malformed messages, missing joints, unsupported encodings, stale sensors stopping only
+//! their pathway, run-time method and target changes, and configuration errors.
+
+use gazestab::robot::Robot;
+use gazestab::ros2::msg::{Header, Image, Imu, JointState, Point, Time, Vector3};
+use gazestab::ros2::{NodeConfig, NodeCore, NodeFaults, SlipTracker, TextureCamera};
+
+fn h(t: f64) -> Header {
+    Header {
+        stamp: Time::from_secs(t).unwrap(),
+        frame_id: String::new(),
+    }
+}
+
+fn setup() -> (Robot, NodeCore) {
+    let robot = Robot::load("armar3").unwrap();
+    let core = NodeCore::new(
+        &robot,
+        "reafference".parse().unwrap(),
+        &NodeConfig::default(),
+        0,
+    )
+    .unwrap();
+    (robot, core)
+}
+
+fn joints(robot: &Robot, t: f64, qd_neck: f64) -> JointState {
+    let n = robot.nq();
+    let mut velocity = vec![0.0; n];
+    velocity[robot.joint_index_of("Hip_Yaw")] = qd_neck;
+    JointState {
+        header: h(t),
+        name: (0..n).map(|i| robot.joint_name(i).to_string()).collect(),
+        position: vec![0.0; n],
+        velocity,
+        effort: vec![],
+    }
+}
+
+trait Idx {
+    fn joint_index_of(&self, name: &str) -> usize;
+}
+impl Idx for Robot {
+    fn joint_index_of(&self, name: &str) -> usize {
+        (0..self.nq()).find(|&i| self.joint_name(i) == name).unwrap()
+    }
+}
+
+fn imu(t: f64, z: f64) -> Imu {
+    Imu {
+        header: h(t),
+        angular_velocity: Vector3 { x: 0.0, y: 0.0, z },
+        ..Imu::default()
+    }
+}
+
+#[test]
+fn out_of_order_duplicates_and_malformed_messages_are_dropped_not_fatal() {
+    let (robot, mut core) = setup();
+    assert!(core.on_joint_state(&joints(&robot, 10.00, 0.3)));
+    assert!(!core.on_joint_state(&joints(&robot, 10.00, 0.3)), "duplicate");
+    assert!(!core.on_joint_state(&joints(&robot, 9.99, 0.3)), "out of order");
+    let mut bad = joints(&robot, 10.01, 0.3);
+    bad.position.pop();
+    assert!(!core.on_joint_state(&bad), "lengths disagree");
+    let mut bad = joints(&robot, 10.01, 0.3);
+    bad.header.stamp.nanosec = 2_000_000_000;
+    assert!(!core.on_joint_state(&bad), "bad stamp");
+    assert!(core.on_imu(&imu(10.0, 0.1)));
+    assert!(!core.on_imu(&imu(10.0, 0.1)));
+    assert!(!core.on_imu(&imu(9.9, 0.1)));
+    core.on_undecodable();
+    let out = core.tick(10.005);
+    for f in ["out_of_order", "joint_state_malformed", "undecodable"] {
+        assert!(out.faults.contains(f), "{}", out.faults);
+    }
+    assert!(!out.faults.contains("encoder_stale"), "{}", out.faults);
+    assert!(out.command.iter().any(|v| *v != 0.0), "the IK still compensates the hip");
+    let c = core.counters();
+    assert_eq!((c.joint_states, c.imu, c.out_of_order, c.malformed), (1, 1, 4, 3));
+    // Per-tick faults are cleared at the next tick.
+    assert!(core.on_joint_state(&joints(&robot, 10.01, 0.3)));
+    assert!(core.on_imu(&imu(10.01, 0.1)));
+    let out = core.tick(10.012);
+    assert!(!out.faults.contains("out_of_order"), "{}", out.faults);
+}
+
+#[test]
+fn missing_joint_is_a_fault_and_unknown_names_are_ignored() {
+    let (robot, mut core) = setup();
+    let mut m = joints(&robot, 1.0, 0.0);
+    m.name.push("Not_A_Joint".into());
+    m.position.push(1.0);
+    m.velocity.push(1.0);
+    assert!(core.on_joint_state(&m), "unknown names are ignored");
+    let k = robot.joint_index_of("Eye_Left");
+    let mut m = joints(&robot, 1.01, 0.0);
+    m.name.remove(k);
+    m.position.remove(k);
+    m.velocity.remove(k);
+    assert!(!core.on_joint_state(&m));
+    let out = core.tick(1.015);
+    assert!(out.faults.contains("joint_missing"), "{}", out.faults);
+    // The condition is held until a complete joint state.
+    let out = core.tick(1.02);
+    assert!(out.faults.contains("joint_missing"), "{}", out.faults);
+    // Stale encoders stop everything: zero command.
+    let out = core.tick(1.2);
+    assert!(out.faults.contains("encoder_stale"), "{}", out.faults);
+    assert!(out.command.iter().all(|v| *v == 0.0));
+    assert!(core.on_joint_state(&joints(&robot, 1.21, 0.0)));
+    let out = core.tick(1.215);
+    assert!(!out.faults.contains("joint_missing"), "{}", out.faults);
+    assert!(!out.faults.contains("encoder_stale"), "{}", out.faults);
+}
+
+#[test]
+fn platform_joint_may_be_absent_and_velocities_may_be_estimated() {
+    let (robot, mut core) = setup();
+    let p = robot.joint_index_of("Platform_Yaw");
+    let hip = robot.joint_index_of("Hip_Yaw");
+    let mut m = joints(&robot, 2.0, 0.0);
+    m.name.remove(p);
+    m.position.remove(p);
+    m.velocity.clear();
+    assert!(core.on_joint_state(&m), "the unknown perturbation is not needed");
+    let mut m2 = m.clone();
+    m2.header = h(2.01);
+    let hip_k = if hip > p { hip - 1 } else { hip };
+    m2.position[hip_k] = 0.003; // 0.3 rad/s by difference
+    assert!(core.on_joint_state(&m2));
+    let out = core.tick(2.012);
+    assert!(!out.faults.contains("encoder"), "{}", out.faults);
+    assert!(out.command.iter().any(|v| v.abs() > 0.1), "{:?}", out.command);
+}
+
+#[test]
+fn a_stale_imu_stops_only_the_vor() {
+    let (robot, mut core) = setup();
+    for k in 0..10 {
+        let t = 5.0 + 0.01 * k as f64;
+        core.on_joint_state(&joints(&robot, t, 0.2));
+        core.on_imu(&imu(t, 0.25));
+        core.tick(t + 0.002);
+    }
+    let fresh = core.tick(5.095);
+    assert!(!fresh.faults.contains("gyro_stale"), "{}", fresh.faults);
+    // Joint states go on, the IMU stops: 40 ms later the VOR is off, the IK still runs.
+    for k in 10..20 {
+        let t = 5.0 + 0.01 * k as f64;
+        core.on_joint_state(&joints(&robot, t, 0.2));
+    }
+    let stale = core.tick(5.195);
+    assert!(stale.faults.contains("gyro_stale"), "{}", stale.faults);
+    assert!(!stale.faults.contains("encoder_stale"), "{}", stale.faults);
+    assert!(stale.command.iter().any(|v| v.abs() > 0.05));
+    assert_eq!(&stale.diagnostics[1..10], &[0.0; 9], "no gyro afferences");
+    // The IMU restarts: the VOR is back.
+    core.on_imu(&imu(5.19, 0.25));
+    let back = core.tick(5.196);
+    assert!(!back.faults.contains("gyro_stale"), "{}", back.faults);
+    assert_eq!(back.diagnostics[3], 0.25, "gyro afference z");
+}
+
+#[test]
+fn imu_timeout_comes_from_node_toml() {
+    let robot = Robot::load("armar3").unwrap();
+    let config = NodeConfig::parse("[timeouts]\nimu_s = 0.2").unwrap();
+    let mut core = NodeCore::new(&robot, "reafference".parse().unwrap(), &config, 0).unwrap();
+    core.on_joint_state(&joints(&robot, 1.0, 0.0));
+    core.on_imu(&imu(1.0, 0.0));
+    core.on_joint_state(&joints(&robot, 1.1, 0.0));
+    let out = core.tick(1.1);
+    assert!(!out.faults.contains("gyro_stale"), "100 ms < 200 ms: {}", out.faults);
+}
+
+#[test]
+fn images_bad_encodings_and_sizes_are_faults_and_good_ones_give_slip() {
+    let (robot, mut core) = setup();
+    let k = robot.intrinsics;
+    let img = |t: f64, enc: &str, ch: u32, data: Vec<u8>| Image {
+        header: h(t),
+        height: k.height,
+        width: k.width,
+        encoding: enc.into(),
+        is_bigendian: 0,
+        step: k.width * ch,
+        data,
+    };
+    let n = (k.width * k.height) as usize;
+    assert!(core.on_image(&img(1.0, "yuv422", 2, vec![0; 2 * n])).is_none());
+    assert!(core.faults().contains(NodeFaults::IMAGE_ENCODING));
+    assert!(core.on_image(&img(1.0, "mono8", 1, vec![0; n - 1])).is_none());
+    assert!(core.faults().contains(NodeFaults::IMAGE_MALFORMED));
+    let out = core.tick(1.0);
+    assert!(out.faults.contains("image_encoding"), "{}", out.faults);
+    // rgb8 and bgr8 reduce to the same gray as mono8.
+    let rgb: Vec<u8> = (0..n).flat_map(|i| [(i % 251) as u8, 0, 0]).collect();
+    let bgr: Vec<u8> = (0..n).flat_map(|i| [0, 0, (i % 251) as u8]).collect();
+    let a = core.on_image(&img(2.0, "rgb8", 3, rgb)).unwrap();
+    let b = core.on_image(&img(2.1, "bgr8", 3, bgr)).unwrap();
+    assert_eq!(a.pixels, b.pixels);
+    assert!(!core.faults().contains(NodeFaults::IMAGE_ENCODING));
+    assert!(core.on_image(&img(2.1, "mono8", 1, vec![0; n])).is_none(), "duplicate");
+
+    // Slip between two drawn frames of a camera turning at 5 deg/s.
+    let tex = TextureCamera::new(k, 3);
+    let mut tracker = SlipTracker::new(&robot, 2).unwrap();
+    let tv = gazestab::sim::TvPlane::facing(
+        nalgebra::Point3::new(2.0, 0.0, 0.0),
+        nalgebra::Point3::origin(),
+    )
+    .unwrap();
+    let base = nalgebra::UnitQuaternion::from_matrix(&nalgebra::Matrix3::new(
+        0.0, 0.0, 1.0, -1.0, 0.0, 0.0, 0.0, -1.0, 0.0,
+    ));
+    let view = |t: f64| gazestab::sim::CameraView {
+        t,
+        world_from_camera: nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::identity(),
+            nalgebra::UnitQuaternion::from_axis_angle(
+                &nalgebra::Vector3::z_axis(),
+                5f64.to_radians() * t,
+            ) * base,
+        ),
+        target_displacement: [0.0; 2],
+        target_offset_m: [0.0; 2],
+        target_centre: tv.centre,
+        tv,
+    };
+    let mut samples = vec![];
+    for (i, t) in [3.0, 3.0 + 1.0 / 30.0].into_iter().enumerate() {
+        let mut data = Vec::new();
+        tex.render(&view(t - 3.0), &mut data);
+        let f = core.on_image(&img(t, "mono8", 1, data)).unwrap();
+        let s = tracker.process(f).unwrap();
+        assert_eq!(s.is_some(), i == 1);
+        samples.extend(s);
+    }
+    let s = samples[0];
+    assert!((s.t_next - s.t_prev - 1.0 / 30.0).abs() < 1e-9);
+    assert!((s.rate[0] - 5f64.to_radians()).abs() < 0.05 * 5f64.to_radians(), "{:?}", s.rate);
+}
+
+#[test]
+fn method_and_target_change_at_run_time() {
+    let (robot, mut core) = setup();
+    assert_eq!(core.on_method("vor").unwrap().to_string(), "vor");
+    assert_eq!(core.controller().method().to_string(), "vor");
+    assert!(core.on_method("nonsense").is_err());
+    assert_eq!(core.controller().method().to_string(), "vor", "kept");
+    assert!(core.on_target(&Point {
+        x: 2.0,
+        y: 0.1,
+        z: 1.5
+    }));
+    assert!(!core.on_target(&Point {
+        x: f64::NAN,
+        y: 0.0,
+        z: 0.0
+    }));
+    core.on_joint_state(&joints(&robot, 1.0, 0.0));
+    let out = core.tick(1.0);
+    assert!(out.faults.contains("bad_method") && out.faults.contains("bad_target"));
+    let t = core.controller().target().unwrap();
+    assert_eq!((t.x, t.y, t.z), (2.0, 0.1, 1.5));
+}
+
+#[test]
+fn bad_configurations_are_clear_errors() {
+    let robot = Robot::load("armar3").unwrap();
+    let c = NodeConfig::parse("command_joints = [\"Eye_Left\", \"Nope\"]").unwrap();
+    let e = NodeCore::new(&robot, "ik".parse().unwrap(), &c, 0).unwrap_err();
+    assert!(e.contains("command_joints") && e.contains("Nope"), "{e}");
+    let c = NodeConfig::parse("command_joints = [\"Eye_Right\", \"Eye_Left\"]").unwrap();
+    let core = NodeCore::new(&robot, "ik".parse().unwrap(), &c, 0).unwrap();
+    assert_eq!(core.command_joint_names(), ["Eye_Right", "Eye_Left"]);
+    let dir = std::env::temp_dir().join(format!("gazestab-node-toml-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("node.toml");
+    std::fs::write(&p, "[timeouts]\nimu_s = 0\n").unwrap();
+    let e = NodeConfig::load(&p).unwrap_err();
+    assert!(e.contains("node.toml") && e.contains("timeouts.imu_s"), "{e}");
+    std::fs::write(&p, "[topics]\nimu_data = \"/imu\"\n").unwrap();
+    let e = NodeConfig::load(&p).unwrap_err();
+    assert!(e.contains("node.toml") && e.contains("imu_data"), "{e}");
+    let e = NodeConfig::load(&dir.join("missing.toml")).unwrap_err();
+    assert!(e.contains("missing.toml"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
