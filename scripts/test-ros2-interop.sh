@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Interoperability of gazestab's ROS 2 node (RustDDS via ros2-client) with a foreign DDS
+# implementation: a Python Eclipse Cyclone DDS peer (PyPI `cyclonedds`, installed into a
+# temporary virtualenv) publishes JointState and Imu and receives the velocity command.
+# Runs in a fresh network namespace with only loopback when permitted (else plain loopback
+# on a private DDS domain); every step is bounded in time. Prints one final line
+#   ros2-interop: PASS | FAIL (<reason>) | SKIP (<reason>)
+# and exits 0 on PASS or SKIP, 1 on FAIL. Needs network access to PyPI for the install.
+set -u
+ROOT="$(cd "$(dirname "$0")/.." && pwd)"
+WORK="$(mktemp -d /tmp/gazestab-interop.XXXXXX)"
+trap 'rm -rf "$WORK"' EXIT
+result() { echo "ros2-interop: $1"; [ "${1%% *}" = FAIL ] && exit 1; exit 0; }
+
+command -v python3 >/dev/null || result "SKIP (no python3)"
+if ! timeout 300 bash -c "python3 -m venv '$WORK/venv' && '$WORK/venv/bin/pip' install -q 'cyclonedds>=0.10'" \
+    >"$WORK/pip.log" 2>&1; then
+  tail -5 "$WORK/pip.log"
+  result "SKIP (could not install cyclonedds from PyPI)"
+fi
+(cd "$ROOT" && timeout 900 cargo build --release --quiet) || result "FAIL (cargo build)"
+BIN="$ROOT/target/release/gazestab"
+NAMES="$("$BIN" inspect --robot armar3 --json | "$WORK/venv/bin/python" -c \
+  'import json,sys; print(",".join(j["name"] for j in json.load(sys.stdin)["joints"]))')" \
+  || result "FAIL (gazestab inspect)"
+NCMD="$("$BIN" inspect --robot armar3 --json | "$WORK/venv/bin/python" -c \
+  'import json,sys; print(sum(1 for j in json.load(sys.stdin)["joints"] if j["controlled"]))')"
+DOMAIN=$((100 + $$ % 100))
+RUN="'$BIN' ros2 --domain-id $DOMAIN --duration 12 > '$WORK/node.log' 2>&1 &
+NODE=\$!
+sleep 0.5
+timeout 30 '$WORK/venv/bin/python' '$ROOT/scripts/ros2_interop_peer.py' $DOMAIN '$NAMES' $NCMD 6
+RC=\$?
+kill \$NODE 2>/dev/null; wait \$NODE 2>/dev/null
+exit \$RC"
+LO='ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo'
+if unshare -n bash -c "$LO" >/dev/null 2>&1; then
+  echo "ros2-interop: in a fresh network namespace (loopback only), domain $DOMAIN"
+  timeout -k 5 60 unshare -n bash -c "$LO && { $RUN; }"
+else
+  echo "ros2-interop: unshare -n not permitted; plain loopback, domain $DOMAIN"
+  timeout -k 5 60 bash -c "$RUN"
+fi
+RC=$?
+echo "--- node log"; tail -5 "$WORK/node.log"
+[ $RC -eq 0 ] && result "PASS"
+result "FAIL (peer exit $RC)"
