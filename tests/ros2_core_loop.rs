@@ -4,8 +4,8 @@
 use gazestab::control::{ControllerConfig, Method};
 use gazestab::experiment::{self, EvaluationCamera, GeometricCamera};
 use gazestab::robot::Robot;
-use gazestab::ros2::msg::{Header, Imu, JointState, Point, Time, Vector3};
 use gazestab::ros2::msg::Image;
+use gazestab::ros2::msg::{Header, Imu, JointState, Point, Time, Vector3};
 use gazestab::ros2::{NodeConfig, NodeCore, SlipTracker, TextureCamera};
 use gazestab::sim::sensors::{CaptureRequest, FrameInfo, SlipEstimate, SlipSource};
 use gazestab::sim::world::CameraView;
@@ -21,7 +21,10 @@ struct Cam {
 impl SlipSource for Cam {
     fn capture(&mut self, r: &CaptureRequest, v: &CameraView) {
         self.geo.capture(r, v);
-        if self.best.is_none_or(|b| (v.t - r.frame_t).abs() < (b.t - r.frame_t).abs()) {
+        if self
+            .best
+            .is_none_or(|b| (v.t - r.frame_t).abs() < (b.t - r.frame_t).abs())
+        {
             self.best = Some(*v);
         }
     }
@@ -71,7 +74,9 @@ fn core_index(
     let mut tracker = SlipTracker::new(robot, 2).unwrap();
     let mut slips = std::collections::VecDeque::new();
     let mut slip = Vec::new();
-    let names: Vec<String> = (0..robot.nq()).map(|i| robot.joint_name(i).to_string()).collect();
+    let names: Vec<String> = (0..robot.nq())
+        .map(|i| robot.joint_name(i).to_string())
+        .collect();
     let mut gyro = Vec::new();
     let mut metrics = Vec::new();
     let mut phi = Vec::new();
@@ -177,7 +182,10 @@ fn node_core_in_the_loop_matches_the_in_process_run() {
     println!(
         "{method}: in-process {reference:.4}, node core {ours:.4}, node core one tick late {delayed:.4}"
     );
-    assert!((ours - reference).abs() < 1e-6 * reference.max(1.0), "{ours} vs {reference}");
+    assert!(
+        (ours - reference).abs() < 1e-6 * reference.max(1.0),
+        "{ours} vs {reference}"
+    );
     let _: ControllerConfig = scenario.controller;
 }
 

@@ -43,7 +43,9 @@ trait Idx {
 }
 impl Idx for Robot {
     fn joint_index_of(&self, name: &str) -> usize {
-        (0..self.nq()).find(|&i| self.joint_name(i) == name).unwrap()
+        (0..self.nq())
+            .find(|&i| self.joint_name(i) == name)
+            .unwrap()
     }
 }
 
@@ -59,8 +61,14 @@ fn imu(t: f64, z: f64) -> Imu {
 fn out_of_order_duplicates_and_malformed_messages_are_dropped_not_fatal() {
     let (robot, mut core) = setup();
     assert!(core.on_joint_state(&joints(&robot, 10.00, 0.3)));
-    assert!(!core.on_joint_state(&joints(&robot, 10.00, 0.3)), "duplicate");
-    assert!(!core.on_joint_state(&joints(&robot, 9.99, 0.3)), "out of order");
+    assert!(
+        !core.on_joint_state(&joints(&robot, 10.00, 0.3)),
+        "duplicate"
+    );
+    assert!(
+        !core.on_joint_state(&joints(&robot, 9.99, 0.3)),
+        "out of order"
+    );
     let mut bad = joints(&robot, 10.01, 0.3);
     bad.position.pop();
     assert!(!core.on_joint_state(&bad), "lengths disagree");
@@ -76,9 +84,15 @@ fn out_of_order_duplicates_and_malformed_messages_are_dropped_not_fatal() {
         assert!(out.faults.contains(f), "{}", out.faults);
     }
     assert!(!out.faults.contains("encoder_stale"), "{}", out.faults);
-    assert!(out.command.iter().any(|v| *v != 0.0), "the IK still compensates the hip");
+    assert!(
+        out.command.iter().any(|v| *v != 0.0),
+        "the IK still compensates the hip"
+    );
     let c = core.counters();
-    assert_eq!((c.joint_states, c.imu, c.out_of_order, c.malformed), (1, 1, 4, 3));
+    assert_eq!(
+        (c.joint_states, c.imu, c.out_of_order, c.malformed),
+        (1, 1, 4, 3)
+    );
     // Per-tick faults are cleared at the next tick.
     assert!(core.on_joint_state(&joints(&robot, 10.01, 0.3)));
     assert!(core.on_imu(&imu(10.01, 0.1)));
@@ -124,7 +138,10 @@ fn platform_joint_may_be_absent_and_velocities_may_be_estimated() {
     m.name.remove(p);
     m.position.remove(p);
     m.velocity.clear();
-    assert!(core.on_joint_state(&m), "the unknown perturbation is not needed");
+    assert!(
+        core.on_joint_state(&m),
+        "the unknown perturbation is not needed"
+    );
     let mut m2 = m.clone();
     m2.header = h(2.01);
     let hip_k = if hip > p { hip - 1 } else { hip };
@@ -132,7 +149,11 @@ fn platform_joint_may_be_absent_and_velocities_may_be_estimated() {
     assert!(core.on_joint_state(&m2));
     let out = core.tick(2.012);
     assert!(!out.faults.contains("encoder"), "{}", out.faults);
-    assert!(out.command.iter().any(|v| v.abs() > 0.1), "{:?}", out.command);
+    assert!(
+        out.command.iter().any(|v| v.abs() > 0.1),
+        "{:?}",
+        out.command
+    );
 }
 
 #[test]
@@ -172,7 +193,11 @@ fn imu_timeout_comes_from_node_toml() {
     core.on_imu(&imu(1.0, 0.0));
     core.on_joint_state(&joints(&robot, 1.1, 0.0));
     let out = core.tick(1.1);
-    assert!(!out.faults.contains("gyro_stale"), "100 ms < 200 ms: {}", out.faults);
+    assert!(
+        !out.faults.contains("gyro_stale"),
+        "100 ms < 200 ms: {}",
+        out.faults
+    );
 }
 
 #[test]
@@ -189,9 +214,13 @@ fn images_bad_encodings_and_sizes_are_faults_and_good_ones_give_slip() {
         data,
     };
     let n = (k.width * k.height) as usize;
-    assert!(core.on_image(&img(1.0, "yuv422", 2, vec![0; 2 * n])).is_none());
+    assert!(core
+        .on_image(&img(1.0, "yuv422", 2, vec![0; 2 * n]))
+        .is_none());
     assert!(core.faults().contains(NodeFaults::IMAGE_ENCODING));
-    assert!(core.on_image(&img(1.0, "mono8", 1, vec![0; n - 1])).is_none());
+    assert!(core
+        .on_image(&img(1.0, "mono8", 1, vec![0; n - 1]))
+        .is_none());
     assert!(core.faults().contains(NodeFaults::IMAGE_MALFORMED));
     let out = core.tick(1.0);
     assert!(out.faults.contains("image_encoding"), "{}", out.faults);
@@ -202,7 +231,10 @@ fn images_bad_encodings_and_sizes_are_faults_and_good_ones_give_slip() {
     let b = core.on_image(&img(2.1, "bgr8", 3, bgr)).unwrap();
     assert_eq!(a.pixels, b.pixels);
     assert!(!core.faults().contains(NodeFaults::IMAGE_ENCODING));
-    assert!(core.on_image(&img(2.1, "mono8", 1, vec![0; n])).is_none(), "duplicate");
+    assert!(
+        core.on_image(&img(2.1, "mono8", 1, vec![0; n])).is_none(),
+        "duplicate"
+    );
 
     // Slip between two drawn frames of a camera turning at 5 deg/s.
     let tex = TextureCamera::new(k, 3);
@@ -240,7 +272,11 @@ fn images_bad_encodings_and_sizes_are_faults_and_good_ones_give_slip() {
     }
     let s = samples[0];
     assert!((s.t_next - s.t_prev - 1.0 / 30.0).abs() < 1e-9);
-    assert!((s.rate[0] - 5f64.to_radians()).abs() < 0.05 * 5f64.to_radians(), "{:?}", s.rate);
+    assert!(
+        (s.rate[0] - 5f64.to_radians()).abs() < 0.05 * 5f64.to_radians(),
+        "{:?}",
+        s.rate
+    );
 }
 
 #[test]
@@ -281,7 +317,10 @@ fn bad_configurations_are_clear_errors() {
     let p = dir.join("node.toml");
     std::fs::write(&p, "[timeouts]\nimu_s = 0\n").unwrap();
     let e = NodeConfig::load(&p).unwrap_err();
-    assert!(e.contains("node.toml") && e.contains("timeouts.imu_s"), "{e}");
+    assert!(
+        e.contains("node.toml") && e.contains("timeouts.imu_s"),
+        "{e}"
+    );
     std::fs::write(&p, "[topics]\nimu_data = \"/imu\"\n").unwrap();
     let e = NodeConfig::load(&p).unwrap_err();
     assert!(e.contains("node.toml") && e.contains("imu_data"), "{e}");

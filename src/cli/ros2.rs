@@ -49,7 +49,9 @@ pub fn run(args: Ros2Args) -> Result<(), String> {
     }
     if let Some(d) = args.duration {
         if !(d.is_finite() && d > 0.0) {
-            return Err(format!("--duration {d}: must be a positive number of seconds"));
+            return Err(format!(
+                "--duration {d}: must be a positive number of seconds"
+            ));
         }
     }
     let options = RunOptions {
@@ -64,16 +66,27 @@ pub fn run(args: Ros2Args) -> Result<(), String> {
         config
             .command_joints
             .clone()
-            .unwrap_or_else(|| robot.controlled.iter().map(|&i| robot.joint_name(i).to_string()).collect())
+            .unwrap_or_else(|| robot
+                .controlled
+                .iter()
+                .map(|&i| robot.joint_name(i).to_string())
+                .collect())
             .join(", ")
     );
-    let stats = node::run(&robot, method, &config, &options, Arc::new(AtomicBool::new(false)))?;
+    let stats = node::run(
+        &robot,
+        method,
+        &config,
+        &options,
+        Arc::new(AtomicBool::new(false)),
+    )?;
     if args.stats {
         println!("{}", stats.report());
     }
     if let Some(p) = &args.stats_json {
         let text = serde_json::to_string_pretty(&stats.to_json()).map_err(|e| e.to_string())?;
-        std::fs::write(p, text + "\n").map_err(|e| format!("{}: cannot write: {e}", p.display()))?;
+        std::fs::write(p, text + "\n")
+            .map_err(|e| format!("{}: cannot write: {e}", p.display()))?;
     }
     Ok(())
 }

@@ -51,7 +51,9 @@ pub fn run(args: SimArgs) -> Result<(), String> {
     let mut scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
     if let Some(d) = args.duration {
         if !(d.is_finite() && d > 0.0) {
-            return Err(format!("--duration {d}: must be a positive number of seconds"));
+            return Err(format!(
+                "--duration {d}: must be a positive number of seconds"
+            ));
         }
         scenario.duration_s = d;
     }
@@ -59,7 +61,10 @@ pub fn run(args: SimArgs) -> Result<(), String> {
         scenario.seed = s;
     }
     if !(args.wait.is_finite() && args.wait >= 0.0) {
-        return Err(format!("--wait {}: must be a number of seconds ≥ 0", args.wait));
+        return Err(format!(
+            "--wait {}: must be a number of seconds ≥ 0",
+            args.wait
+        ));
     }
     if !(args.command_grace.is_finite() && (0.0..0.1).contains(&args.command_grace)) {
         return Err(format!(
@@ -104,7 +109,8 @@ pub fn run(args: SimArgs) -> Result<(), String> {
     );
     if let Some(p) = &args.json {
         let text = serde_json::to_string_pretty(&r).map_err(|e| e.to_string())?;
-        std::fs::write(p, text + "\n").map_err(|e| format!("{}: cannot write: {e}", p.display()))?;
+        std::fs::write(p, text + "\n")
+            .map_err(|e| format!("{}: cannot write: {e}", p.display()))?;
     }
     Ok(())
 }

@@ -305,8 +305,7 @@ pub fn split_topic(name: &str) -> Result<(String, String), String> {
     let parts: Vec<&str> = name[1..].split('/').collect();
     if !parts.iter().all(|p| ok(p)) {
         return Err(
-            "each part must be non-empty letters, digits and '_', not starting with a digit"
-                .into(),
+            "each part must be non-empty letters, digits and '_', not starting with a digit".into(),
         );
     }
     let (base, ns) = parts.split_last().ok_or("empty name")?;
@@ -322,8 +321,8 @@ mod tests {
         let c = NodeConfig::parse("").unwrap();
         assert_eq!(c, NodeConfig::default());
         assert_eq!(c.controller_config().gyro_timeout, 0.04);
-        let c = NodeConfig::parse("[timeouts]\nimu_s = 0.08\n[qos]\nsensors = \"reliable\"")
-            .unwrap();
+        let c =
+            NodeConfig::parse("[timeouts]\nimu_s = 0.08\n[qos]\nsensors = \"reliable\"").unwrap();
         assert_eq!(c.controller_config().gyro_timeout, 0.08);
         assert_eq!(c.qos.sensors, Reliability::Reliable);
     }

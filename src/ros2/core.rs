@@ -192,15 +192,14 @@ impl NodeCore {
                 .iter()
                 .map(|n| {
                     joint_index.get(n).copied().ok_or_else(|| {
-                        format!(
-                            "command_joints: no joint '{n}' in robot '{}'",
-                            robot.name
-                        )
+                        format!("command_joints: no joint '{n}' in robot '{}'", robot.name)
                     })
                 })
                 .collect::<Result<Vec<_>, _>>()?,
         };
-        let required = (0..nq).filter(|&i| robot.joints[i].role.is_known()).collect();
+        let required = (0..nq)
+            .filter(|&i| robot.joints[i].role.is_known())
+            .collect();
         Ok(NodeCore {
             ctl,
             joint_index,
@@ -295,8 +294,8 @@ impl NodeCore {
             match &self.prev_enc {
                 Some((tp, qp)) => {
                     let dt = t - tp;
-                    for i in 0..self.q.len() {
-                        self.qd[i] = (self.q[i] - qp[i]) / dt;
+                    for ((v, q), q0) in self.qd.iter_mut().zip(&self.q).zip(qp) {
+                        *v = (q - q0) / dt;
                     }
                 }
                 None => self.qd.fill(0.0),

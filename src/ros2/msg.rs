@@ -46,7 +46,7 @@ impl Time {
 
     /// Seconds since the epoch; `None` if `nanosec` is out of range.
     pub fn to_secs(self) -> Option<f64> {
-        (self.nanosec < 1_000_000_000).then(|| self.sec as f64 + self.nanosec as f64 * 1e-9)
+        (self.nanosec < 1_000_000_000).then_some(self.sec as f64 + self.nanosec as f64 * 1e-9)
     }
 
     /// Seconds since `origin_sec` (whole seconds since the epoch), exact to the nanosecond

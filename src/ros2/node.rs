@@ -40,6 +40,9 @@ pub fn unix_now() -> f64 {
         .unwrap_or(0.0)
 }
 
+/// The newest image not yet taken by the slip thread, with its arrival instant.
+type PendingImage = Arc<(Mutex<Option<(GrayFrame, Instant)>>, Condvar)>;
+
 struct Shared {
     core: NodeCore,
     stats: LatencyStats,
@@ -106,16 +109,14 @@ pub fn run(
         Float64MultiArray::TYPE,
         &cmd_qos,
     )?;
-    let pub_faults =
-        dds::publisher::<StringMsg>(&mut node, &t.faults, StringMsg::TYPE, &cmd_qos)?;
+    let pub_faults = dds::publisher::<StringMsg>(&mut node, &t.faults, StringMsg::TYPE, &cmd_qos)?;
 
     let shared = Arc::new(Mutex::new(Shared {
         core,
         stats: LatencyStats::default(),
         joint_state_rx: None,
     }));
-    let pending_image: Arc<(Mutex<Option<(GrayFrame, Instant)>>, Condvar)> =
-        Arc::new((Mutex::new(None), Condvar::new()));
+    let pending_image: PendingImage = Arc::new((Mutex::new(None), Condvar::new()));
     let start = Instant::now();
     let end = options
         .duration_s

@@ -168,9 +168,9 @@ pub fn run(
         Some(names) => names
             .iter()
             .map(|n| {
-                (0..nq)
-                    .find(|&i| robot.joint_name(i) == n)
-                    .ok_or_else(|| format!("command_joints: no joint '{n}' in robot '{}'", robot.name))
+                (0..nq).find(|&i| robot.joint_name(i) == n).ok_or_else(|| {
+                    format!("command_joints: no joint '{n}' in robot '{}'", robot.name)
+                })
             })
             .collect::<Result<_, _>>()?,
     };
@@ -179,10 +179,21 @@ pub fn run(
     let mut node = dds::node(options.domain_id, "gazestab_sim")?;
     let (t, q) = (&options.topics, &options.qos);
     let sensor_qos = dds::qos(q.sensors, q.depth, false);
-    let pub_js = dds::publisher::<JointState>(&mut node, &t.joint_states, JointState::TYPE, &sensor_qos)?;
+    let pub_js =
+        dds::publisher::<JointState>(&mut node, &t.joint_states, JointState::TYPE, &sensor_qos)?;
     let pub_imu = dds::publisher::<Imu>(&mut node, &t.imu, Imu::TYPE, &sensor_qos)?;
-    let pub_img = dds::publisher::<Image>(&mut node, &t.image, Image::TYPE, &dds::qos(q.sensors, 2, false))?;
-    let pub_target = dds::publisher::<Point>(&mut node, &t.target, Point::TYPE, &dds::qos(q.commands, 1, true))?;
+    let pub_img = dds::publisher::<Image>(
+        &mut node,
+        &t.image,
+        Image::TYPE,
+        &dds::qos(q.sensors, 2, false),
+    )?;
+    let pub_target = dds::publisher::<Point>(
+        &mut node,
+        &t.target,
+        Point::TYPE,
+        &dds::qos(q.commands, 1, true),
+    )?;
     let sub_cmd = dds::subscription::<Float64MultiArray>(
         &mut node,
         &t.command,
@@ -239,7 +250,11 @@ pub fn run(
         });
     };
     let publish_target = |p: nalgebra::Point3<f64>| {
-        let _ = pub_target.publish(Point { x: p.x, y: p.y, z: p.z });
+        let _ = pub_target.publish(Point {
+            x: p.x,
+            y: p.y,
+            z: p.z,
+        });
     };
 
     // Wait for the controller.

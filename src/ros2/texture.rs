@@ -10,8 +10,8 @@
 //! (≈ 1.1 px at 2 m with ARMAR-III's 457 px focal length), bilinearly sampled, repeating
 //! every 2.56 m. Rays that miss the plane see mid grey.
 
-use crate::robot::Intrinsics;
 use crate::rng::Rng;
+use crate::robot::Intrinsics;
 use crate::sim::world::CameraView;
 use nalgebra::Vector3;
 
@@ -37,7 +37,9 @@ impl TextureCamera {
         }
         let (lo, hi) = a
             .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+                (l.min(v), h.max(v))
+            });
         let span = (hi - lo).max(1e-12);
         let tile = a
             .iter()
@@ -75,9 +77,8 @@ impl TextureCamera {
         let r = view.world_from_camera.rotation.to_rotation_matrix();
         let origin = view.world_from_camera.translation.vector;
         // Content origin on the plane: the TV centre moved by the target offset.
-        let centre = tv.centre.coords
-            + tv.right * view.target_offset_m[0]
-            + tv.up * view.target_offset_m[1];
+        let centre =
+            tv.centre.coords + tv.right * view.target_offset_m[0] + tv.up * view.target_offset_m[1];
         let dist = (tv.centre.coords - origin).dot(&tv.normal);
         let rel = origin - centre;
         for j in 0..h {

@@ -122,14 +122,19 @@ pub fn in_netns(name: &str, timeout: Duration) -> Place {
     let exe = std::env::current_exe().expect("test binary");
     let mut cmd = Command::new("unshare");
     cmd.args(["-n", "bash", "-c"])
-        .arg(format!("{LO_SETUP} && exec \"$0\" \"$1\" --exact --nocapture --test-threads 1"))
+        .arg(format!(
+            "{LO_SETUP} && exec \"$0\" \"$1\" --exact --nocapture --test-threads 1"
+        ))
         .arg(exe)
         .arg(name)
         .env(IN_NETNS, "1");
     let f = run_bounded(cmd, timeout);
     print!("{}", f.stdout);
     eprint!("{}", f.stderr);
-    assert!(!f.timed_out, "{name}: timed out after {timeout:?} in its network namespace");
+    assert!(
+        !f.timed_out,
+        "{name}: timed out after {timeout:?} in its network namespace"
+    );
     assert!(f.success, "{name}: failed in its network namespace");
     assert!(
         f.stdout.contains("1 passed"),

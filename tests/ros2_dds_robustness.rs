@@ -1,0 +1,177 @@
+//! The DDS node keeps running when its sensor publishers stop and restart, when a sensor
+//! goes stale (only its pathway stops), and when undecodable or out-of-order messages
+//! arrive. The node runs in a thread of this test, the sensors are published from it; the
+//! test re-runs itself in a fresh network namespace when permitted (hard timeout).
+
+mod ros2_util;
+
+use gazestab::robot::Robot;
+use gazestab::ros2::dds;
+use gazestab::ros2::msg::{Float64MultiArray, Header, Imu, JointState, StringMsg, Time, Vector3};
+use gazestab::ros2::node::{self, unix_now, RunOptions};
+use gazestab::ros2::NodeConfig;
+use ros2_client::dds::{Node, Publisher};
+use ros2_util::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+const NAME: &str = "node_survives_stopping_restarting_stale_and_garbage_publishers";
+
+struct Sensors {
+    js: Publisher<JointState>,
+    imu: Publisher<Imu>,
+}
+
+fn sensors(node: &mut Node, config: &NodeConfig) -> Sensors {
+    let q = dds::qos(config.qos.sensors, config.qos.depth, false);
+    Sensors {
+        js: dds::publisher(node, &config.topics.joint_states, JointState::TYPE, &q).unwrap(),
+        imu: dds::publisher(node, &config.topics.imu, Imu::TYPE, &q).unwrap(),
+    }
+}
+
+fn header(t: f64) -> Header {
+    Header {
+        stamp: Time::from_secs(t).unwrap(),
+        frame_id: String::new(),
+    }
+}
+
+#[derive(serde::Serialize)]
+struct Garbage {
+    x: u8,
+}
+
+#[test]
+fn node_survives_stopping_restarting_stale_and_garbage_publishers() {
+    if let Place::Done = in_netns(NAME, Duration::from_secs(45)) {
+        return;
+    }
+    let robot = Robot::load("armar3").unwrap();
+    let names: Vec<String> = (0..robot.nq())
+        .map(|i| robot.joint_name(i).to_string())
+        .collect();
+    let config = NodeConfig {
+        domain_id: private_domain(),
+        ..NodeConfig::default()
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    let handle = std::thread::spawn({
+        let (robot, config, stop) = (robot.clone(), config.clone(), stop.clone());
+        move || {
+            node::run(
+                &robot,
+                "reafference".parse().unwrap(),
+                &config,
+                &RunOptions {
+                    duration_s: Some(30.0),
+                    stats_every_s: None,
+                },
+                stop,
+            )
+        }
+    });
+    let mut me = dds::node(config.domain_id, "robustness_test").unwrap();
+    let rel = dds::qos(config.qos.commands, config.qos.depth, false);
+    let faults_sub =
+        dds::subscription::<StringMsg>(&mut me, &config.topics.faults, StringMsg::TYPE, &rel)
+            .unwrap();
+    let cmd_sub = dds::subscription::<Float64MultiArray>(
+        &mut me,
+        &config.topics.command,
+        Float64MultiArray::TYPE,
+        &rel,
+    )
+    .unwrap();
+    // Publishes for `secs` (joint states, and the IMU if `imu`), returns the fault strings
+    // and the number of commands received in the last half of the phase.
+    let phase = |s: Option<&Sensors>, imu: bool, secs: f64| -> (Vec<String>, usize) {
+        let end = Instant::now() + Duration::from_secs_f64(secs);
+        let half = Instant::now() + Duration::from_secs_f64(secs / 2.0);
+        let (mut faults, mut commands) = (Vec::new(), 0);
+        while Instant::now() < end {
+            let t = unix_now();
+            if let Some(s) = s {
+                let _ = s.js.publish(JointState {
+                    header: header(t),
+                    name: names.clone(),
+                    position: vec![0.0; names.len()],
+                    velocity: vec![0.0; names.len()],
+                    effort: vec![],
+                });
+                if imu {
+                    let _ = s.imu.publish(Imu {
+                        header: header(t),
+                        angular_velocity: Vector3 {
+                            x: 0.0,
+                            y: 0.0,
+                            z: 0.05,
+                        },
+                        ..Imu::default()
+                    });
+                }
+            }
+            std::thread::sleep(Duration::from_millis(10));
+            while let Ok(Some((m, _))) = faults_sub.take() {
+                if Instant::now() > half {
+                    faults.push(m.data);
+                }
+            }
+            while let Ok(Some(_)) = cmd_sub.take() {
+                if Instant::now() > half {
+                    commands += 1;
+                }
+            }
+        }
+        (faults, commands)
+    };
+    let has = |f: &[String], what: &str| f.iter().any(|s| s.contains(what));
+    let all = |f: &[String], what: &str| !f.is_empty() && f.iter().all(|s| s.contains(what));
+
+    // A: both sensors: no stale fault once discovered.
+    let s = sensors(&mut me, &config);
+    let (f, c) = phase(Some(&s), true, 3.0);
+    assert!(c > 20, "commands arrive: {c}");
+    assert!(!has(&f, "encoder_stale") && !has(&f, "gyro_stale"), "{f:?}");
+    // B: the IMU stops: only the VOR's pathway is stale, commands go on.
+    let (f, c) = phase(Some(&s), false, 1.0);
+    assert!(c > 20, "{c}");
+    assert!(all(&f, "gyro_stale") && !has(&f, "encoder_stale"), "{f:?}");
+    // C: the publishers disappear: encoders stale, the node keeps publishing.
+    drop(s);
+    let (f, c) = phase(None, false, 1.0);
+    assert!(c > 20, "{c}");
+    assert!(all(&f, "encoder_stale"), "{f:?}");
+    // D: undecodable messages on the joint-state topic, and stale (old-stamped) ones.
+    {
+        let q = dds::qos(config.qos.sensors, config.qos.depth, false);
+        let garbage: Publisher<Garbage> =
+            dds::publisher(&mut me, &config.topics.joint_states, JointState::TYPE, &q).unwrap();
+        let s = sensors(&mut me, &config);
+        for k in 0..100 {
+            let _ = garbage.publish(Garbage { x: k as u8 });
+            let _ = s.js.publish(JointState {
+                header: header(unix_now() - 100.0 + k as f64 * 0.001),
+                name: names.clone(),
+                position: vec![0.0; names.len()],
+                velocity: vec![],
+                effort: vec![],
+            });
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+    // E: publishers restart: the node recovers.
+    let s = sensors(&mut me, &config);
+    let (f, c) = phase(Some(&s), true, 3.0);
+    assert!(c > 20, "{c}");
+    assert!(!has(&f, "encoder_stale") && !has(&f, "gyro_stale"), "{f:?}");
+    stop.store(true, Ordering::Relaxed);
+    let stats = handle.join().unwrap().unwrap();
+    println!("{}", stats.report());
+    let n = stats.counters;
+    assert!(
+        n.malformed + n.out_of_order > 0,
+        "the garbage was seen: {n:?}"
+    );
+}
