@@ -5,10 +5,12 @@
 
 pub mod control;
 pub mod experiment;
+pub mod fault_matrix;
 pub mod flow;
 pub mod kinematics;
 pub mod model;
 pub mod paper;
+pub mod render;
 pub mod report;
 pub mod rng;
 pub mod robot;

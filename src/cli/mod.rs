@@ -1,5 +1,6 @@
 //! Argument parsing and dispatch; each subcommand lives in its own module.
 
+mod faults;
 mod flow;
 mod inspect;
 mod paper;
@@ -25,6 +26,8 @@ pub enum Command {
     Run(run::RunArgs),
     /// Reproduce the paper's experiment (Fig. 5–8): every method in every scenario, a report.
     Paper(paper::PaperArgs),
+    /// The fault matrix: every sensor fault in every scenario under Reafference.
+    Faults(faults::FaultsArgs),
     /// Dense optical flow between two PNG frames (Farnebäck, as OpenCV's calcOpticalFlowFarneback).
     Flow(flow::FlowArgs),
     /// The stabilizer as a ROS 2 node (joint states, IMU, camera in; head velocity out).
@@ -39,6 +42,7 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Inspect(a) => inspect::run(a),
         Command::Run(a) => run::run(a),
         Command::Paper(a) => paper::run(a),
+        Command::Faults(a) => faults::run(a),
         Command::Flow(args) => flow::run(args),
         Command::Ros2(a) => ros2::run(a),
         Command::Sim(a) => sim::run(a),

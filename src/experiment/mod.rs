@@ -4,13 +4,16 @@
 
 mod geometric;
 mod log;
+mod rendered;
 
 pub use geometric::GeometricCamera;
 pub use log::{RunLog, RunSummary, TickRow};
+pub use rendered::{FrameRecorder, RenderedCamera};
 
-use crate::control::{Controller, ControllerConfig, GyroSample, Method, SlipSample};
+use crate::control::{Controller, ControllerConfig, EncoderSample, GyroSample, Method, SlipSample};
 use crate::robot::Robot;
 use crate::sim::backend::{Backend, SimBackend};
+use crate::sim::faults::FaultInjector;
 use crate::sim::scenario::Scenario;
 use crate::sim::sensors::SlipSource;
 use nalgebra::Vector3;
@@ -22,6 +25,15 @@ pub trait EvaluationCamera: SlipSource {
     fn drain_frame_metrics(&mut self, out: &mut Vec<(f64, f64)>);
     /// What this camera computes the metric with, for the report.
     fn metric_name(&self) -> &'static str;
+}
+
+impl<C: EvaluationCamera + ?Sized> EvaluationCamera for &mut C {
+    fn drain_frame_metrics(&mut self, out: &mut Vec<(f64, f64)>) {
+        (**self).drain_frame_metrics(out)
+    }
+    fn metric_name(&self) -> &'static str {
+        (**self).metric_name()
+    }
 }
 
 /// Runs `method` in `scenario` on `robot` to the scenario's end and returns the time series
@@ -43,6 +55,10 @@ pub fn run<C: EvaluationCamera>(
     let mut log = RunLog::new(robot, scenario, method, config, metric_name);
     let mut cmd = vec![0.0; robot.nq()];
     let mut last_target: Option<Vector3<f64>> = None;
+    let mut faults = FaultInjector::new(&scenario.faults);
+    let mut enc_q = vec![0.0; robot.nq()];
+    let mut enc_qd = vec![0.0; robot.nq()];
+    let mut delivered: Vec<SlipSample> = Vec::with_capacity(16);
     while !backend.is_finished() {
         let t = backend.time();
         let target = backend.world().gaze_target().coords;
@@ -50,13 +66,25 @@ pub fn run<C: EvaluationCamera>(
             ctl.set_target(target);
             last_target = Some(target);
         }
-        ctl.set_encoders(backend.encoders());
+        let enc = backend.encoders();
+        let mut enc_t = enc.t;
+        enc_q.copy_from_slice(enc.q);
+        enc_qd.copy_from_slice(enc.qd);
+        faults.encoders(&mut enc_t, &mut enc_q, robot.eye_pan);
+        ctl.set_encoders(EncoderSample {
+            t: enc_t,
+            q: &enc_q,
+            qd: &enc_qd,
+        });
         backend.drain_gyro(&mut gyro);
         for g in gyro.drain(..) {
-            ctl.push_gyro(g);
+            if let Some(g) = faults.gyro(t, g) {
+                ctl.push_gyro(g);
+            }
         }
         backend.drain_slip(&mut slip);
-        for s in slip.drain(..) {
+        faults.slip(t, slip.drain(..), &mut delivered);
+        for s in delivered.drain(..) {
             ctl.push_slip(s);
         }
         cmd.copy_from_slice(ctl.step(t));
@@ -68,6 +96,7 @@ pub fn run<C: EvaluationCamera>(
         }
         on_tick(t, scenario.duration_s);
     }
+    log.fault_events.extend(ctl.fault_log().iter().copied());
     log.finish();
     Ok(log)
 }
