@@ -37,6 +37,10 @@ pub struct SimArgs {
     /// Longest wait for a late command at a tick (s) before the previous one is reused.
     #[arg(long, default_value_t = 0.002)]
     pub command_grace: f64,
+    /// Camera images: rendered (gazestab::render, the kitchen) or texture (procedural
+    /// texture on the TV plane, cheaper).
+    #[arg(long, default_value = "rendered")]
+    pub images: String,
     /// Write the report as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -87,6 +91,7 @@ pub fn run(args: SimArgs) -> Result<(), String> {
         command_joints: config.command_joints.clone(),
         wait_s: args.wait,
         command_grace_s: args.command_grace,
+        images: args.images.parse()?,
         ..SimOptions::default()
     };
     eprintln!(
@@ -94,6 +99,7 @@ pub fn run(args: SimArgs) -> Result<(), String> {
         scenario.name, robot.name, scenario.duration_s, config.domain_id
     );
     let r = sim::run(&robot, &scenario, &options, &AtomicBool::new(false))?;
+    eprintln!("gazestab sim: images from {}", r.images_from);
     println!(
         "{} (ROS 2, real time): stabilization index {:.3} deg/s over {} frame pairs ({}); {} ticks, {} commands, {} reused-command ticks, {} stale-command ticks, {} late ticks (max {:.1} ms)",
         r.scenario,

@@ -7,8 +7,10 @@
 //! * `/imu/data` at the gyro rate: each gyro sample once it is delivered (after the gyro's
 //!   delay), stamped with its measurement time;
 //! * `/camera/image_raw` at the camera rate (30 Hz): mono8 images drawn by
-//!   [`TextureCamera`] (a procedural texture on the TV plane), published at the first tick
-//!   after the exposure ends, stamped mid-exposure;
+//!   `gazestab::render` (the kitchen with the TV chessboard, [`Images::Rendered`], default)
+//!   or by [`TextureCamera`] (a procedural texture on the TV plane, [`Images::Texture`]) at
+//!   the capture instant nearest mid-exposure, published at the first tick after the
+//!   exposure ends, stamped mid-exposure;
 //! * `/gazestab/target` (latched): the scenario's gaze target, at start and on every change;
 //! * `/head_velocity_controller/commands` in: joint velocities in the configured order.
 //!
@@ -37,6 +39,98 @@ use crate::sim::Scenario;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+/// What draws the camera images.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Images {
+    /// `gazestab::render`: the kitchen scene with the TV chessboard, ray cast.
+    Rendered,
+    /// [`TextureCamera`]: a procedural texture on the TV plane (cheaper).
+    Texture,
+}
+
+impl std::str::FromStr for Images {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Images, String> {
+        match s {
+            "rendered" => Ok(Images::Rendered),
+            "texture" => Ok(Images::Texture),
+            _ => Err(format!(
+                "unknown image source '{s}'; valid: rendered, texture"
+            )),
+        }
+    }
+}
+
+/// The image source, ready to draw.
+enum Drawer {
+    Rendered {
+        scene: crate::render::Scene,
+        renderer: crate::render::Renderer,
+        camera: crate::render::PinholeCamera,
+    },
+    Texture(TextureCamera),
+}
+
+impl Drawer {
+    fn new(kind: Images, robot: &Robot, seed: u64) -> Result<Drawer, String> {
+        let k = robot.intrinsics;
+        Ok(match kind {
+            Images::Texture => Drawer::Texture(TextureCamera::new(k, seed)),
+            Images::Rendered => {
+                let camera = crate::render::PinholeCamera {
+                    width: k.width as usize,
+                    height: k.height as usize,
+                    fx: k.fx,
+                    fy: k.fy,
+                    cx: k.cx,
+                    cy: k.cy,
+                };
+                camera.validate().map_err(|e| e.to_string())?;
+                Drawer::Rendered {
+                    scene: crate::render::Scene::kitchen(),
+                    renderer: crate::render::Renderer::new(),
+                    camera,
+                }
+            }
+        })
+    }
+
+    fn draw(&mut self, view: &CameraView, out: &mut Vec<u8>) {
+        match self {
+            Drawer::Texture(t) => t.render(view, out),
+            Drawer::Rendered {
+                scene,
+                renderer,
+                camera,
+            } => {
+                out.resize(camera.width * camera.height, 0);
+                // As experiment::RenderedCamera: the simulator's target displacement is + to
+                // the right, the renderer's azimuth + to the robot's left.
+                let state = crate::render::SceneState {
+                    tv_azimuth_rad: -view.target_displacement[0],
+                    tv_elevation_rad: view.target_displacement[1],
+                    tv_roll_rad: 0.0,
+                };
+                if renderer
+                    .render(scene, &state, camera, &view.world_from_camera, out)
+                    .is_err()
+                {
+                    out.fill(128);
+                }
+            }
+        }
+    }
+
+    fn describe(&self) -> &'static str {
+        match self {
+            Drawer::Rendered { .. } => "gazestab::render (kitchen scene, TV chessboard)",
+            Drawer::Texture(_) => {
+                "gazestab::ros2::TextureCamera (procedural texture on the TV plane)"
+            }
+        }
+    }
+}
+
 /// Options of [`run`].
 #[derive(Debug, Clone)]
 pub struct SimOptions {
@@ -55,6 +149,8 @@ pub struct SimOptions {
     /// When no new command has arrived by a tick, wait at most this long for one (s): the
     /// tolerance of a servo loop to a controller answering slightly late.
     pub command_grace_s: f64,
+    /// What draws the camera images.
+    pub images: Images,
 }
 
 impl Default for SimOptions {
@@ -67,6 +163,7 @@ impl Default for SimOptions {
             wait_s: 30.0,
             command_timeout_s: 0.1,
             command_grace_s: 0.002,
+            images: Images::Rendered,
         }
     }
 }
@@ -112,7 +209,7 @@ pub struct SimReport {
 /// frame drawn by [`TextureCamera`] at the capture instant nearest the frame's timestamp.
 struct RosCamera {
     geo: GeometricCamera,
-    tex: TextureCamera,
+    tex: Drawer,
     best: Option<CameraView>,
     /// Completed frames `(timestamp, view)` not yet drawn: drawing waits until the tick's
     /// joint state and IMU samples are out, so it never delays them.
@@ -156,11 +253,12 @@ pub fn run(
 ) -> Result<SimReport, String> {
     let camera = RosCamera {
         geo: GeometricCamera::new(robot.intrinsics),
-        tex: TextureCamera::new(robot.intrinsics, scenario.seed ^ 0x7e57),
+        tex: Drawer::new(options.images, robot, scenario.seed ^ 0x7e57)?,
         best: None,
         ready: Vec::new(),
     };
     let metric = camera.geo.metric_name().to_string();
+    let images_from = camera.tex.describe().to_string();
     let mut backend = SimBackend::new(robot, scenario, camera).map_err(|e| e.to_string())?;
     let nq = robot.nq();
     let command_joints: Vec<usize> = match &options.command_joints {
@@ -217,7 +315,7 @@ pub fn run(
         imu_samples: 0,
         metric,
         frame_phi: Vec::new(),
-        images_from: "gazestab::ros2::TextureCamera (procedural texture on the TV plane)".into(),
+        images_from,
     };
     let mut command = vec![0.0; nq];
     let mut last_command: Option<Instant> = None;
@@ -354,7 +452,7 @@ pub fn run(
         let cam = backend.source_mut();
         for (tf, view) in cam.ready.drain(..) {
             let mut data = Vec::new();
-            cam.tex.render(&view, &mut data);
+            cam.tex.draw(&view, &mut data);
             let _ = pub_img.publish(Image {
                 header: header(unix0 + tf, "camera"),
                 height: intr.height,
