@@ -63,12 +63,15 @@ impl std::str::FromStr for Images {
 
 /// The image source, ready to draw.
 enum Drawer {
-    Rendered {
-        scene: crate::render::Scene,
-        renderer: crate::render::Renderer,
-        camera: crate::render::PinholeCamera,
-    },
+    Rendered(Box<RenderedDrawer>),
     Texture(TextureCamera),
+}
+
+/// The renderer's scene, renderer and camera.
+struct RenderedDrawer {
+    scene: crate::render::Scene,
+    renderer: crate::render::Renderer,
+    camera: crate::render::PinholeCamera,
 }
 
 impl Drawer {
@@ -86,11 +89,11 @@ impl Drawer {
                     cy: k.cy,
                 };
                 camera.validate().map_err(|e| e.to_string())?;
-                Drawer::Rendered {
+                Drawer::Rendered(Box::new(RenderedDrawer {
                     scene: crate::render::Scene::kitchen(),
                     renderer: crate::render::Renderer::new(),
                     camera,
-                }
+                }))
             }
         })
     }
@@ -98,11 +101,12 @@ impl Drawer {
     fn draw(&mut self, view: &CameraView, out: &mut Vec<u8>) {
         match self {
             Drawer::Texture(t) => t.render(view, out),
-            Drawer::Rendered {
-                scene,
-                renderer,
-                camera,
-            } => {
+            Drawer::Rendered(r) => {
+                let RenderedDrawer {
+                    scene,
+                    renderer,
+                    camera,
+                } = &mut **r;
                 out.resize(camera.width * camera.height, 0);
                 // As experiment::RenderedCamera: the simulator's target displacement is + to
                 // the right, the renderer's azimuth + to the robot's left.
@@ -123,7 +127,7 @@ impl Drawer {
 
     fn describe(&self) -> &'static str {
         match self {
-            Drawer::Rendered { .. } => "gazestab::render (kitchen scene, TV chessboard)",
+            Drawer::Rendered(_) => "gazestab::render (kitchen scene, TV chessboard)",
             Drawer::Texture(_) => {
                 "gazestab::ros2::TextureCamera (procedural texture on the TV plane)"
             }
