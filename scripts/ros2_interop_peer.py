@@ -131,6 +131,7 @@ def main():
         dp, Topic(dp, "rt/gazestab/diagnostics", Float64MultiArray), qos=reliable
     )
     omega_z = 0.123
+    k = 0
     commands, bad_commands, faults, diag = 0, 0, [], []
     end = time.time() + seconds
     while time.time() < end:
@@ -150,7 +151,8 @@ def main():
                 header=Header(stamp=stamp, frame_id="imu"),
                 orientation=Quaternion(0.0, 0.0, 0.0, 1.0),
                 orientation_covariance=[-1.0] + [0.0] * 8,
-                angular_velocity=Vector3(0.0, 0.0, omega_z),
+                # A real gyro is never constant (the node flags a frozen one).
+                angular_velocity=Vector3(0.0, 0.0, omega_z + 1e-5 * (k % 7)),
                 angular_velocity_covariance=[0.0] * 9,
                 linear_acceleration=Vector3(0.0, 0.0, 0.0),
                 linear_acceleration_covariance=[-1.0] + [0.0] * 8,
@@ -163,6 +165,7 @@ def main():
                 bad_commands += 1
         faults += [m.data for m in r_faults.take(N=100)]
         diag += [list(m.data) for m in r_diag.take(N=100)]
+        k += 1
         time.sleep(0.01)
     print(f"peer: {commands} good commands, {bad_commands} bad, {len(faults)} fault messages")
     print(f"peer: last faults: {faults[-1] if faults else None}")
@@ -174,7 +177,7 @@ def main():
     if not recent or any("encoder_stale" in f or "gyro_stale" in f for f in recent):
         print("peer: the node did not accept our JointState/Imu (stale faults)")
         ok = False
-    if not diag or abs(diag[-1][3] - omega_z) > 1e-9:
+    if not diag or abs(diag[-1][3] - omega_z) > 1e-4:
         print(f"peer: diagnostics do not echo our gyro z = {omega_z}: {diag[-1] if diag else None}")
         ok = False
     print("PEER OK" if ok else "PEER FAILED")

@@ -106,7 +106,7 @@ fn node_survives_stopping_restarting_stale_and_garbage_publishers() {
                         angular_velocity: Vector3 {
                             x: 0.0,
                             y: 0.0,
-                            z: 0.05,
+                            z: 0.05 + 1e-4 * (t * 100.0).sin(), // never constant
                         },
                         ..Imu::default()
                     });

@@ -162,7 +162,7 @@ fn a_stale_imu_stops_only_the_vor() {
     for k in 0..10 {
         let t = 5.0 + 0.01 * k as f64;
         core.on_joint_state(&joints(&robot, t, 0.2));
-        core.on_imu(&imu(t, 0.25));
+        core.on_imu(&imu(t, 0.25 + 1e-4 * k as f64)); // a real gyro is never constant
         core.tick(t + 0.002);
     }
     let fresh = core.tick(5.095);
@@ -177,11 +177,21 @@ fn a_stale_imu_stops_only_the_vor() {
     assert!(!stale.faults.contains("encoder_stale"), "{}", stale.faults);
     assert!(stale.command.iter().any(|v| v.abs() > 0.05));
     assert_eq!(&stale.diagnostics[1..10], &[0.0; 9], "no gyro afferences");
-    // The IMU restarts: the VOR is back.
-    core.on_imu(&imu(5.19, 0.25));
-    let back = core.tick(5.196);
+    // The IMU restarts: the VOR is back after the controller's recovery time (0.2 s).
+    let mut back = None;
+    for k in 20..60 {
+        let t = 5.0 + 0.01 * k as f64;
+        core.on_joint_state(&joints(&robot, t, 0.2));
+        core.on_imu(&imu(t, 0.25 + 1e-4 * k as f64));
+        back = Some(core.tick(t + 0.002));
+    }
+    let back = back.unwrap();
     assert!(!back.faults.contains("gyro_stale"), "{}", back.faults);
-    assert_eq!(back.diagnostics[3], 0.25, "gyro afference z");
+    assert!(
+        (back.diagnostics[3] - (0.25 + 59e-4)).abs() < 1e-12,
+        "gyro afference z: {:?}",
+        &back.diagnostics[1..4]
+    );
 }
 
 #[test]
