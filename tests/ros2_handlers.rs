@@ -338,3 +338,25 @@ fn bad_configurations_are_clear_errors() {
     assert!(e.contains("missing.toml"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_clock_jumping_back_restarts_the_controller_but_isolated_old_samples_are_dropped() {
+    let (robot, mut core) = setup();
+    // One bogus stamp far in the future is accepted...
+    assert!(core.on_joint_state(&joints(&robot, 1000.0, 0.0)));
+    // ... the real ones behind it are dropped, a few times...
+    let ordered = gazestab::ros2::core::RESET_COUNT as usize - 1;
+    for k in 0..ordered {
+        assert!(!core.on_joint_state(&joints(&robot, 10.0 + 0.01 * k as f64, 0.0)));
+    }
+    // ... until the run says the clock jumped: the controller restarts and accepts them.
+    assert!(core.on_joint_state(&joints(&robot, 10.2, 0.0)));
+    let out = core.tick(10.205);
+    assert!(out.faults.contains("clock_reset"), "{}", out.faults);
+    assert!(!out.faults.contains("encoder_stale"), "{}", out.faults);
+    // An isolated old sample is only dropped.
+    assert!(!core.on_joint_state(&joints(&robot, 5.0, 0.0)));
+    assert!(core.on_joint_state(&joints(&robot, 10.21, 0.0)));
+    let out = core.tick(10.215);
+    assert!(!out.faults.contains("clock_reset"), "{}", out.faults);
+}

@@ -40,8 +40,10 @@ impl NodeFaults {
     pub const UNDECODABLE: NodeFaults = NodeFaults(1 << 8);
     /// The optical flow failed on a frame pair (since the last tick).
     pub const FLOW_FAILED: NodeFaults = NodeFaults(1 << 9);
+    /// A publisher's clock jumped back: the controller was restarted (since the last tick).
+    pub const CLOCK_RESET: NodeFaults = NodeFaults(1 << 10);
 
-    const NAMES: [(NodeFaults, &'static str); 10] = [
+    const NAMES: [(NodeFaults, &'static str); 11] = [
         (NodeFaults::JOINT_MISSING, "joint_missing"),
         (NodeFaults::JOINT_STATE_MALFORMED, "joint_state_malformed"),
         (NodeFaults::IMU_MALFORMED, "imu_malformed"),
@@ -52,6 +54,7 @@ impl NodeFaults {
         (NodeFaults::BAD_TARGET, "bad_target"),
         (NodeFaults::UNDECODABLE, "undecodable"),
         (NodeFaults::FLOW_FAILED, "flow_failed"),
+        (NodeFaults::CLOCK_RESET, "clock_reset"),
     ];
 
     /// Flags that describe a condition, held until a good message clears them.
@@ -98,6 +101,53 @@ pub struct NodeCounters {
     pub malformed: u64,
     /// Control ticks run.
     pub ticks: u64,
+}
+
+/// A sensor's samples this many seconds older than its newest accepted one, `RESET_COUNT`
+/// times in a row, mean that its clock jumped back (a restarted publisher, a corrected clock,
+/// or one bogus future stamp accepted before): the node then restarts the controller instead
+/// of dropping that sensor for ever. Isolated old samples are only dropped.
+pub const CLOCK_RESET_S: f64 = 1.0;
+
+/// See [`CLOCK_RESET_S`].
+pub const RESET_COUNT: u32 = 10;
+
+/// Per-sensor order check: the newest accepted stamp and the run of samples far behind it.
+#[derive(Debug, Clone, Copy)]
+struct Order {
+    last: f64,
+    behind: u32,
+}
+
+#[derive(Debug, PartialEq)]
+enum Verdict {
+    Accept,
+    Drop,
+    Reset,
+}
+
+impl Order {
+    const NEW: Order = Order {
+        last: f64::NEG_INFINITY,
+        behind: 0,
+    };
+
+    fn check(&mut self, t: f64) -> Verdict {
+        if t > self.last {
+            self.last = t;
+            self.behind = 0;
+            return Verdict::Accept;
+        }
+        if t < self.last - CLOCK_RESET_S {
+            self.behind += 1;
+            if self.behind >= RESET_COUNT {
+                return Verdict::Reset;
+            }
+        } else {
+            self.behind = 0;
+        }
+        Verdict::Drop
+    }
 }
 
 /// The layout of the diagnostics array (`/gazestab/diagnostics`), index by index: node time
@@ -161,8 +211,9 @@ pub struct NodeCore {
     qd: Vec<f64>,
     seen: Vec<bool>,
     prev_enc: Option<(f64, Vec<f64>)>,
-    last_gyro_t: f64,
-    last_image_t: f64,
+    enc_order: Order,
+    gyro_order: Order,
+    image_order: Order,
     faults: NodeFaults,
     counters: NodeCounters,
 }
@@ -210,8 +261,9 @@ impl NodeCore {
             qd: vec![0.0; nq],
             seen: vec![false; nq],
             prev_enc: None,
-            last_gyro_t: f64::NEG_INFINITY,
-            last_image_t: f64::NEG_INFINITY,
+            enc_order: Order::NEW,
+            gyro_order: Order::NEW,
+            image_order: Order::NEW,
             faults: NodeFaults::default(),
             counters: NodeCounters::default(),
         })
@@ -268,8 +320,13 @@ impl NodeCore {
         if m.position.len() != n || !(m.velocity.is_empty() || m.velocity.len() == n) {
             return self.malformed(NodeFaults::JOINT_STATE_MALFORMED);
         }
-        if self.prev_enc.as_ref().is_some_and(|(tp, _)| t <= *tp) {
-            return self.out_of_order();
+        match self.enc_order.check(t) {
+            Verdict::Accept => {}
+            Verdict::Drop => return self.out_of_order(),
+            Verdict::Reset => {
+                self.reset_clock();
+                self.enc_order.check(t);
+            }
         }
         self.seen.fill(false);
         for (k, name) in m.name.iter().enumerate() {
@@ -323,10 +380,14 @@ impl NodeCore {
         let Some(t) = stamp(m.header.stamp, self.origin_sec) else {
             return self.malformed(NodeFaults::IMU_MALFORMED);
         };
-        if t <= self.last_gyro_t {
-            return self.out_of_order();
+        match self.gyro_order.check(t) {
+            Verdict::Accept => {}
+            Verdict::Drop => return self.out_of_order(),
+            Verdict::Reset => {
+                self.reset_clock();
+                self.gyro_order.check(t);
+            }
         }
-        self.last_gyro_t = t;
         let w = &m.angular_velocity;
         self.ctl.push_gyro(GyroSample {
             t,
@@ -357,12 +418,18 @@ impl NodeCore {
             self.malformed(NodeFaults::IMAGE_MALFORMED);
             return None;
         }
-        if t <= self.last_image_t {
-            self.out_of_order();
-            return None;
+        match self.image_order.check(t) {
+            Verdict::Accept => {}
+            Verdict::Drop => {
+                self.out_of_order();
+                return None;
+            }
+            Verdict::Reset => {
+                self.reset_clock();
+                self.image_order.check(t);
+            }
         }
         self.faults.remove(NodeFaults::IMAGE_ENCODING);
-        self.last_image_t = t;
         let mut pixels = Vec::with_capacity(w * h);
         for y in 0..h {
             let row = &m.data[y * step..y * step + w * channels];
@@ -451,6 +518,24 @@ impl NodeCore {
     /// The command as the ros2_control message.
     pub fn command_message(&self, out: &TickOutput) -> Float64MultiArray {
         Float64MultiArray::vector("joints", out.command.clone())
+    }
+
+    /// Restarts the controller (same robot, parameters, method and target) and forgets every
+    /// sensor's order, after a publisher's clock jumped back.
+    fn reset_clock(&mut self) {
+        let robot = self.ctl.robot().clone();
+        let (config, method, target) = (*self.ctl.config(), self.ctl.method(), self.ctl.target());
+        if let Ok(mut c) = Controller::new(&robot, config, method) {
+            if let Some(t) = target {
+                c.set_target(t);
+            }
+            self.ctl = c;
+        }
+        self.prev_enc = None;
+        self.enc_order = Order::NEW;
+        self.gyro_order = Order::NEW;
+        self.image_order = Order::NEW;
+        self.faults.insert(NodeFaults::CLOCK_RESET);
     }
 
     fn malformed(&mut self, f: NodeFaults) -> bool {
