@@ -19,7 +19,8 @@ if ! timeout 300 bash -c "python3 -m venv '$WORK/venv' && '$WORK/venv/bin/pip' i
   result "SKIP (could not install cyclonedds from PyPI)"
 fi
 (cd "$ROOT" && timeout 900 cargo build --release --quiet) || result "FAIL (cargo build)"
-BIN="$ROOT/target/release/gazestab"
+BIN="${CARGO_TARGET_DIR:-$ROOT/target}/release/gazestab"
+[ -x "$BIN" ] || result "FAIL (no binary at $BIN)"
 NAMES="$("$BIN" inspect --robot armar3 --json | "$WORK/venv/bin/python" -c \
   'import json,sys; print(",".join(j["name"] for j in json.load(sys.stdin)["joints"]))')" \
   || result "FAIL (gazestab inspect)"
