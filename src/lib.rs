@@ -14,4 +14,5 @@ pub mod render;
 pub mod report;
 pub mod rng;
 pub mod robot;
+pub mod ros2;
 pub mod sim;
