@@ -56,9 +56,13 @@ fn texture(w: usize, h: usize, dx: f64, dy: f64) -> Vec<u8> {
         .collect()
 }
 
-/// Allocations made by `f`, called `n` times after one untimed warm-up call.
+/// Allocations made by `f`, called `n` times after untimed warm-up calls.
 fn allocations_per_run(n: usize, mut f: impl FnMut()) -> usize {
-    f();
+    // Several warm-up calls: rayon's work-stealing deques grow to their working size on the
+    // first calls, depending on which worker stole what; after that nothing allocates.
+    for _ in 0..8 {
+        f();
+    }
     ALLOCS.store(0, Ordering::SeqCst);
     COUNTING.store(true, Ordering::SeqCst);
     for _ in 0..n {
