@@ -417,9 +417,9 @@ impl Robot {
                 ));
             }
         }
-        positive_rate(&err, "camera.rate_hz", c.rate_hz)?;
+        positive(&err, "camera.rate_hz", "rate (Hz)", c.rate_hz)?;
         let imu_link = find_link("imu.link", &file.imu.link)?;
-        positive_rate(&err, "imu.rate_hz", file.imu.rate_hz)?;
+        positive(&err, "imu.rate_hz", "rate (Hz)", file.imu.rate_hz)?;
         for (qi, role) in roles.iter().enumerate() {
             if matches!(
                 role,
@@ -438,9 +438,10 @@ impl Robot {
         }
 
         let lim = &file.limits;
-        positive_limit(
+        positive(
             &err,
             "limits.acceleration_default",
+            "limit",
             lim.acceleration_default,
         )?;
         let mut joints: Vec<JointInfo> = (0..nq)
@@ -454,13 +455,13 @@ impl Robot {
         for (name, &a) in &lim.acceleration {
             let key = format!("limits.acceleration.{name}");
             let qi = find_joint(&key, name, false)?;
-            positive_limit(&err, &key, a)?;
+            positive(&err, &key, "limit", a)?;
             joints[qi].acceleration_limit = a;
         }
         for (name, &v) in &lim.velocity {
             let key = format!("limits.velocity.{name}");
             let qi = find_joint(&key, name, false)?;
-            positive_limit(&err, &key, v)?;
+            positive(&err, &key, "limit", v)?;
             joints[qi].velocity_limit = v;
         }
         for &qi in &controlled {
@@ -508,27 +509,17 @@ fn parse_head(text: &str, source: &str) -> Result<HeadFile, RobotError> {
         .map_err(|e| RobotError::Config(format!("{source}: {}", e.to_string().trim_end())))
 }
 
-fn positive_rate(
+/// `Ok` if `v` is positive and finite; else an error naming `key` and what `v` is (`what`).
+fn positive(
     err: &dyn Fn(&str, String) -> RobotError,
     key: &str,
+    what: &str,
     v: f64,
 ) -> Result<(), RobotError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(err(key, format!("rate {v} Hz must be positive and finite")))
-    }
-}
-
-fn positive_limit(
-    err: &dyn Fn(&str, String) -> RobotError,
-    key: &str,
-    v: f64,
-) -> Result<(), RobotError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(err(key, format!("limit {v} must be positive and finite")))
+        Err(err(key, format!("{what} {v} must be positive and finite")))
     }
 }
 
