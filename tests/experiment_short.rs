@@ -111,3 +111,42 @@ fn run_command_writes_csv_and_json() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--duration"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn rendered_camera_runs_end_to_end() {
+    use gazestab::experiment::RenderedCamera;
+    let robot = Robot::load("armar3").unwrap();
+    let mut sc = Scenario::load("self-robot").unwrap();
+    sc.duration_s = 1.0;
+    let camera = RenderedCamera::new(robot.intrinsics, robot.camera_rate_hz).unwrap();
+    let log = experiment::run(
+        &robot,
+        &sc,
+        Method::Reafference,
+        sc.controller,
+        camera,
+        |_, _| {},
+    )
+    .unwrap();
+    let geometric = run("self-robot", Method::Reafference, 1.0);
+    let (r, g) = (
+        log.summary.stabilization_index_deg_s,
+        geometric.summary.stabilization_index_deg_s,
+    );
+    eprintln!(
+        "1 s of self-robot/reafference: rendered + Farnebäck {r:.3} deg/s, geometric {g:.3} deg/s"
+    );
+    assert!(
+        log.summary.frames >= 28,
+        "{} frame pairs",
+        log.summary.frames
+    );
+    assert!(r.is_finite() && r < 3.0, "rendered index {r}");
+    // The OKR saw rendered slip: the slip pathway was active for most ticks.
+    let slip_seen = log.ticks.iter().filter(|t| t.slip[0] != [0.0, 0.0]).count();
+    assert!(
+        slip_seen > log.ticks.len() / 2,
+        "slip in {slip_seen} of {} ticks",
+        log.ticks.len()
+    );
+}
