@@ -48,3 +48,25 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Sim(a) => sim::run(a),
     }
 }
+
+/// Loads a scenario by name or path and applies the `--duration` and `--seed` overrides that
+/// `run` and `sim` share.
+pub(crate) fn load_scenario(
+    name_or_path: &str,
+    duration: Option<f64>,
+    seed: Option<u64>,
+) -> Result<gazestab::sim::Scenario, String> {
+    let mut scenario = gazestab::sim::Scenario::load(name_or_path).map_err(|e| e.to_string())?;
+    if let Some(d) = duration {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(format!(
+                "--duration {d}: must be a positive number of seconds"
+            ));
+        }
+        scenario.duration_s = d;
+    }
+    if let Some(s) = seed {
+        scenario.seed = s;
+    }
+    Ok(scenario)
+}

@@ -4,7 +4,6 @@
 use gazestab::control::Method;
 use gazestab::experiment::{self, GeometricCamera, RenderedCamera};
 use gazestab::robot::Robot;
-use gazestab::sim::Scenario;
 use std::path::PathBuf;
 
 /// Arguments of `gazestab run`.
@@ -40,18 +39,7 @@ pub struct RunArgs {
 pub fn run(args: RunArgs) -> Result<(), String> {
     let method: Method = args.method.parse()?;
     let robot = Robot::load(&args.robot).map_err(|e| e.to_string())?;
-    let mut scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
-    if let Some(d) = args.duration {
-        if !(d.is_finite() && d > 0.0) {
-            return Err(format!(
-                "--duration {d}: must be a positive number of seconds"
-            ));
-        }
-        scenario.duration_s = d;
-    }
-    if let Some(s) = args.seed {
-        scenario.seed = s;
-    }
+    let scenario = super::load_scenario(&args.scenario, args.duration, args.seed)?;
     let bar = indicatif::ProgressBar::new(1000);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {percent}% {elapsed}")

@@ -3,7 +3,6 @@
 use gazestab::robot::Robot;
 use gazestab::ros2::sim::{self, SimOptions};
 use gazestab::ros2::NodeConfig;
-use gazestab::sim::Scenario;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
@@ -52,18 +51,7 @@ pub fn run(args: SimArgs) -> Result<(), String> {
         return Err("gazestab sim needs --ros2 (for an in-process run use `gazestab run`)".into());
     }
     let robot = Robot::load(&args.robot).map_err(|e| e.to_string())?;
-    let mut scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
-    if let Some(d) = args.duration {
-        if !(d.is_finite() && d > 0.0) {
-            return Err(format!(
-                "--duration {d}: must be a positive number of seconds"
-            ));
-        }
-        scenario.duration_s = d;
-    }
-    if let Some(s) = args.seed {
-        scenario.seed = s;
-    }
+    let scenario = super::load_scenario(&args.scenario, args.duration, args.seed)?;
     if !(args.wait.is_finite() && args.wait >= 0.0) {
         return Err(format!(
             "--wait {}: must be a number of seconds ≥ 0",
