@@ -102,8 +102,9 @@ fn main() {
         })
         .expect("valid parameters");
         let mut flow = FlowField::default();
-        let t = std::time::Instant::now();
+        let mut times = Vec::with_capacity(repeat);
         for i in 0..repeat {
+            let t = std::time::Instant::now();
             // "stream": alternate the frames, so that every call's first frame is the last
             // call's second one (as in a video stream).
             let (p, q) = if stream && i % 2 == 1 {
@@ -112,12 +113,18 @@ fn main() {
                 (&a, &b)
             };
             fb.calc(p.view(), q.view(), &mut flow).expect("flow");
+            times.push(t.elapsed().as_secs_f64() * 1e3);
         }
-        let dt = t.elapsed().as_secs_f64() * 1e3 / repeat as f64;
+        let mean = times.iter().sum::<f64>() / repeat.max(1) as f64;
+        times.sort_by(f64::total_cmp);
+        let (min, median) = (times[0], times[times.len() / 2]);
         let c = flow.get(a.width / 2, a.height / 2).expect("centre");
         println!(
-            "{}x{} {mode}: {dt:.2} ms/call, centre flow {c:?}",
-            a.width, a.height
+            "{}x{} {mode} ({}, {} threads): min {min:.2} / median {median:.2} / mean {mean:.2} ms per call, centre flow {c:?}",
+            a.width,
+            a.height,
+            gazestab::flow::simd_level(),
+            rayon::current_num_threads()
         );
     });
 }

@@ -534,6 +534,7 @@ mod tests {
 
     #[test]
     fn simd_paths_are_bit_identical() {
+        use super::super::simd;
         let (w, h) = (130, 97);
         let a = texture(w, h, 0.0, 0.0);
         let b = texture(w, h, 2.2, 1.1);
@@ -546,15 +547,25 @@ mod tests {
                 window,
                 ..FarnebackParams::PAPER
             };
-            let wide = Farneback::new(p).unwrap().compute(va, vb).unwrap();
-            super::super::simd::force_portable(true);
-            let portable = Farneback::new(p).unwrap().compute(va, vb).unwrap();
-            super::super::simd::force_portable(false);
-            assert!(wide
-                .data()
-                .iter()
-                .zip(portable.data())
-                .all(|(x, y)| x.to_bits() == y.to_bits()));
+            let _guard = simd::FORCE_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+            let builds: Vec<(u8, FlowField)> = simd::available()
+                .into_iter()
+                .map(|l| {
+                    simd::force(l);
+                    (l, Farneback::new(p).unwrap().compute(va, vb).unwrap())
+                })
+                .collect();
+            simd::force(0);
+            let portable = &builds[0].1;
+            for (l, wide) in &builds[1..] {
+                assert!(
+                    wide.data()
+                        .iter()
+                        .zip(portable.data())
+                        .all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "{window:?}: level {l} differs from the portable build"
+                );
+            }
         }
     }
 

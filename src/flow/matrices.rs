@@ -47,6 +47,14 @@ pub(crate) struct RowInputs<'a> {
 /// Matrix entries of one row into `m` (row-planar, `5 w` values).
 pub(crate) fn update_row(inp: &RowInputs<'_>, m: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
+    if super::simd::level() >= super::simd::AVX512 && avx2::fits(inp) {
+        // SAFETY: `level()` has checked that the CPU supports AVX-512 F/VL/BW/DQ (and AVX2);
+        // `fits` has checked the buffer sizes that `avx512::update_row` relies on.
+        let done = unsafe { avx512::update_row(inp, m) };
+        update_scalar(inp, done, m);
+        return;
+    }
+    #[cfg(target_arch = "x86_64")]
     if super::simd::wide_enabled() && avx2::fits(inp) {
         // SAFETY: `wide_enabled()` has checked that the CPU supports AVX2; `fits` has checked
         // the buffer sizes that `avx2::update_row` relies on (see its documentation).
@@ -317,6 +325,137 @@ pub(crate) mod avx2 {
     }
 }
 
+/// The AVX-512 update, 16 pixels at a time with masked hardware gathers (one per channel and
+/// corner), the arithmetic in the order of [`update_scalar`].
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod avx512 {
+    use super::{RowInputs, CHANNELS, M_CHANNELS};
+    use std::arch::x86_64::*;
+
+    /// Updates pixels `0..16⌊w/16⌋` of the row into `m` (row-planar, `5 w` values) and
+    /// returns how many were done; the caller finishes the row with the portable code.
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512 F/VL/BW/DQ and [`super::avx2::fits`] must hold for `inp`;
+    /// `m` must hold `5 w` values (checked). Gathers are masked to the lanes whose bilinear
+    /// cell lies inside the frame (`0 ≤ x₁ < w − 1`, `0 ≤ y₁ < h − 1`), so every value read
+    /// from `r1` is one of the four corners' five channels, inside `r1`. All other accesses
+    /// are loads and stores within the checked lengths.
+    #[target_feature(enable = "avx2,fma,avx512f,avx512vl,avx512bw,avx512dq")]
+    pub unsafe fn update_row(inp: &RowInputs<'_>, m: &mut [f32]) -> usize {
+        let (w, h) = (inp.w, inp.h);
+        assert!(m.len() >= M_CHANNELS * w);
+        let n16 = w / 16 * 16;
+        let step = (CHANNELS * w) as i32;
+        let r1 = inp.r1.as_ptr();
+        let r0 = inp.r0.as_ptr();
+        let flow = inp.flow.as_ptr();
+        let out = m.as_mut_ptr();
+        let xmax = _mm512_set1_ps((w - 1) as f32);
+        let ymax = _mm512_set1_ps((h - 1) as f32);
+        let zero = _mm512_setzero_ps();
+        let one = _mm512_set1_ps(1.0);
+        let half = _mm512_set1_ps(0.5);
+        let quarter = _mm512_set1_ps(0.25);
+        let yv = _mm512_set1_ps(inp.y as f32);
+        let lane = _mm512_setr_ps(
+            0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0, 13.0, 14.0, 15.0,
+        );
+        let by = _mm512_set1_ps(inp.border_y);
+        let stepv = _mm512_set1_epi32(step);
+        let five = _mm512_set1_epi32(CHANNELS as i32);
+        // (u, v) pairs of 16 pixels → u of all, v of all.
+        let even = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
+        let odd = _mm512_setr_epi32(1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31);
+        let mut x = 0;
+        while x < n16 {
+            let fa = _mm512_loadu_ps(flow.add(2 * x));
+            let fb = _mm512_loadu_ps(flow.add(2 * x + 16));
+            let dx = _mm512_permutex2var_ps(fa, even, fb);
+            let dy = _mm512_permutex2var_ps(fa, odd, fb);
+            let fx = _mm512_add_ps(_mm512_add_ps(_mm512_set1_ps(x as f32), lane), dx);
+            let fy = _mm512_add_ps(yv, dy);
+            let x1 = _mm512_roundscale_ps::<{ _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC }>(fx);
+            let y1 = _mm512_roundscale_ps::<{ _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC }>(fy);
+            let inside = _mm512_cmp_ps_mask::<_CMP_GE_OQ>(x1, zero)
+                & _mm512_cmp_ps_mask::<_CMP_LT_OQ>(x1, xmax)
+                & _mm512_cmp_ps_mask::<_CMP_GE_OQ>(y1, zero)
+                & _mm512_cmp_ps_mask::<_CMP_LT_OQ>(y1, ymax);
+            let ax = _mm512_sub_ps(fx, x1);
+            let ay = _mm512_sub_ps(fy, y1);
+            let bx = _mm512_sub_ps(one, ax);
+            let byy = _mm512_sub_ps(one, ay);
+            let a00 = _mm512_mul_ps(bx, byy);
+            let a01 = _mm512_mul_ps(ax, byy);
+            let a10 = _mm512_mul_ps(bx, ay);
+            let a11 = _mm512_mul_ps(ax, ay);
+            let xi = _mm512_maskz_cvttps_epi32(inside, x1);
+            let yi = _mm512_maskz_cvttps_epi32(inside, y1);
+            let idx = _mm512_add_epi32(_mm512_mullo_epi32(yi, stepv), _mm512_mullo_epi32(xi, five));
+            // Channel c, bilinearly sampled, in the scalar code's order of operations;
+            // lanes outside the frame read nothing and are zero.
+            let sample = |c: usize| {
+                let g = |off: usize| {
+                    _mm512_mask_i32gather_ps::<4>(zero, inside, idx, r1.add(off + c).cast())
+                };
+                let t = _mm512_add_ps(_mm512_mul_ps(a00, g(0)), _mm512_mul_ps(a01, g(CHANNELS)));
+                let t = _mm512_add_ps(t, _mm512_mul_ps(a10, g(step as usize)));
+                _mm512_add_ps(t, _mm512_mul_ps(a11, g(step as usize + CHANNELS)))
+            };
+            let p = |c: usize| _mm512_loadu_ps(r0.add(c * w + x));
+            let (p0, p1, p2, p3, p4) = (p(0), p(1), p(2), p(3), p(4));
+            // Zeroed outside (the weights may be NaN or infinite there).
+            let s0 = _mm512_maskz_mov_ps(inside, sample(0));
+            let s1 = _mm512_maskz_mov_ps(inside, sample(1));
+            let r4 = _mm512_mask_mul_ps(p2, inside, _mm512_add_ps(p2, sample(2)), half);
+            let r5 = _mm512_mask_mul_ps(p3, inside, _mm512_add_ps(p3, sample(3)), half);
+            let r6 = _mm512_mask_mul_ps(
+                _mm512_mul_ps(p4, half),
+                inside,
+                _mm512_add_ps(p4, sample(4)),
+                quarter,
+            );
+            let r2 = _mm512_mul_ps(_mm512_sub_ps(p0, s0), half);
+            let r3 = _mm512_mul_ps(_mm512_sub_ps(p1, s1), half);
+            let r2 = _mm512_add_ps(
+                r2,
+                _mm512_add_ps(_mm512_mul_ps(r4, dy), _mm512_mul_ps(r6, dx)),
+            );
+            let r3 = _mm512_add_ps(
+                r3,
+                _mm512_add_ps(_mm512_mul_ps(r6, dy), _mm512_mul_ps(r5, dx)),
+            );
+            let scale = _mm512_mul_ps(_mm512_loadu_ps(inp.border_x.as_ptr().add(x)), by);
+            let (r2, r3) = (_mm512_mul_ps(r2, scale), _mm512_mul_ps(r3, scale));
+            let (r4, r5, r6) = (
+                _mm512_mul_ps(r4, scale),
+                _mm512_mul_ps(r5, scale),
+                _mm512_mul_ps(r6, scale),
+            );
+            let store = |c: usize, v: __m512| _mm512_storeu_ps(out.add(c * w + x), v);
+            store(
+                0,
+                _mm512_add_ps(_mm512_mul_ps(r4, r4), _mm512_mul_ps(r6, r6)),
+            );
+            store(1, _mm512_mul_ps(_mm512_add_ps(r4, r5), r6));
+            store(
+                2,
+                _mm512_add_ps(_mm512_mul_ps(r5, r5), _mm512_mul_ps(r6, r6)),
+            );
+            store(
+                3,
+                _mm512_add_ps(_mm512_mul_ps(r4, r2), _mm512_mul_ps(r6, r3)),
+            );
+            store(
+                4,
+                _mm512_add_ps(_mm512_mul_ps(r6, r2), _mm512_mul_ps(r5, r3)),
+            );
+            x += 16;
+        }
+        n16
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -332,11 +471,11 @@ mod tests {
         }
     }
 
-    /// The AVX2 and portable updates agree bit for bit, including displaced samples outside the
+    /// The AVX-512, AVX2 and portable updates agree bit for bit, including displaced samples outside the
     /// frame, NaN flow and a row width that is not a multiple of 8.
     #[test]
     fn avx2_matches_portable_bit_for_bit() {
-        let (w, h) = (45usize, 33usize);
+        let (w, h) = (53usize, 33usize);
         let mut rnd = noise(7);
         let r1: Vec<f32> = (0..CHANNELS * w * h + R1_TAIL)
             .map(|_| rnd() * 50.0)
@@ -350,6 +489,8 @@ mod tests {
             flow[4] = f32::NAN;
             flow[11] = 1e9;
             flow[20] = -40.0;
+            flow[35] = f32::INFINITY;
+            flow[40] = -1e-30;
             let inp = RowInputs {
                 y,
                 w,
@@ -362,11 +503,22 @@ mod tests {
             };
             let mut portable = vec![0f32; M_CHANNELS * w];
             update_scalar(&inp, 0, &mut portable);
-            let mut fast = vec![0f32; M_CHANNELS * w];
-            update_row(&inp, &mut fast);
-            for (i, (a, b)) in portable.iter().zip(&fast).enumerate() {
-                assert_eq!(a.to_bits(), b.to_bits(), "row {y} value {i}: {a} vs {b}");
+            let _guard = super::super::simd::FORCE_LOCK
+                .lock()
+                .unwrap_or_else(|e| e.into_inner());
+            for level in super::super::simd::available() {
+                super::super::simd::force(level);
+                let mut fast = vec![0f32; M_CHANNELS * w];
+                update_row(&inp, &mut fast);
+                for (i, (a, b)) in portable.iter().zip(&fast).enumerate() {
+                    assert_eq!(
+                        a.to_bits(),
+                        b.to_bits(),
+                        "level {level} row {y} value {i}: {a} vs {b}"
+                    );
+                }
             }
+            super::super::simd::force(0);
         }
     }
 }

@@ -27,4 +27,5 @@ pub use field::FlowField;
 pub use flo::{encode_flo, parse_flo, read_flo, write_flo, FLO_MAGIC, FLO_MAX_SIDE};
 pub use gray::{rgb_to_gray, GrayImage, GrayView};
 pub use index::{central_window, rms_central, stabilization_index, StabilizationIndex};
+pub use simd::level_name as simd_level;
 pub use slip::{SlipConfig, SlipEstimate, SlipEstimator};

@@ -441,6 +441,7 @@ mod tests {
     /// sums, for widths that are and are not multiples of 4 and several window sizes.
     #[test]
     fn box_rows_match_direct_sums() {
+        use super::super::simd;
         let mut seed = 11u64;
         let mut rnd = move || {
             seed = seed
@@ -460,14 +461,23 @@ mod tests {
                 for c in 0..C {
                     replicate(&mut v[c * seg..(c + 1) * seg], pad, w);
                 }
-                let mut wide = vec![0f64; planes_len(&win, w)];
-                box_rows(&v, w, m, pad, scale, &mut wide);
-                super::super::simd::force_portable(true);
-                let mut portable = vec![0f64; planes_len(&win, w)];
-                box_rows(&v, w, m, pad, scale, &mut portable);
-                super::super::simd::force_portable(false);
+                let _guard = simd::FORCE_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+                let builds: Vec<Vec<f64>> = simd::available()
+                    .into_iter()
+                    .map(|l| {
+                        simd::force(l);
+                        let mut out = vec![0f64; planes_len(&win, w)];
+                        box_rows(&v, w, m, pad, scale, &mut out);
+                        out
+                    })
+                    .collect();
+                simd::force(0);
+                let (portable, wide) = (&builds[0], &builds[builds.len() - 1]);
                 for c in 0..C {
                     for x in 0..w {
+                        for b in &builds[1..] {
+                            assert_eq!(b[c * w + x].to_bits(), portable[c * w + x].to_bits());
+                        }
                         let (a, b) = (wide[c * w + x], portable[c * w + x]);
                         assert_eq!(a.to_bits(), b.to_bits(), "w {w} m {m} c {c} x {x}");
                         let s = &v[c * seg + pad + x - m..c * seg + pad + x + m + 1];
