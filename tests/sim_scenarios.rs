@@ -128,7 +128,7 @@ fn gaze_shift_moves_the_fixation_target_on_the_tv() {
     let mut seen = Vec::new();
     while !w.is_finished() {
         w.step(&zeros).unwrap();
-        if w.step_count() % 1000 == 0 {
+        if w.step_count().is_multiple_of(1000) {
             seen.push(w.gaze_target());
         }
     }

@@ -196,7 +196,7 @@ impl Harness {
     ) {
         let steps = (seconds * 1000.0).round() as u64;
         for _ in 0..steps {
-            if self.k % 10 == 0 {
+            if self.k.is_multiple_of(10) {
                 if let Some(g) = self.gyro_delayed.take() {
                     self.ctl.push_gyro(g);
                 }
@@ -223,7 +223,7 @@ impl Harness {
                 self.cmd.copy_from_slice(self.ctl.step(now));
                 each(&self.plant, self.ctl.diagnostics());
             }
-            if self.k % 100 == 0 || self.k % 100 == 33 || self.k % 100 == 67 {
+            if self.k.is_multiple_of(100) || self.k % 100 == 33 || self.k % 100 == 67 {
                 self.capture();
             }
             self.plant.step(&self.cmd, 0.001, driven);

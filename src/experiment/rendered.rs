@@ -115,7 +115,7 @@ impl SlipSource for RenderedCamera {
         }
         if let Some(rec) = self.recorder.as_mut() {
             let k = rec.downscale.max(1);
-            if rec.every > 0 && frame.frame % rec.every == 0 && frame.t <= rec.until_s {
+            if rec.every > 0 && frame.frame.is_multiple_of(rec.every) && frame.t <= rec.until_s {
                 let (w, h) = (self.camera.width / k, self.camera.height / k);
                 let mut small = Vec::with_capacity(w * h);
                 for y in 0..h {

@@ -169,7 +169,7 @@ kernel! {
 /// operations in the same order (bit-identical).
 fn slide4(acc: &mut [f64; LANES], add: &[f64], sub: &[f64], scale: f64, out: &mut [f64]) {
     let n = out.len();
-    assert!(n % LANES == 0 && add.len() == n && sub.len() == n);
+    assert!(n.is_multiple_of(LANES) && add.len() == n && sub.len() == n);
     #[cfg(target_arch = "x86_64")]
     if super::simd::wide_enabled() {
         // SAFETY: `wide_enabled()` has checked that the CPU supports AVX2; the lengths that

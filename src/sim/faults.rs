@@ -192,8 +192,8 @@ impl FaultInjector {
         if self.active(FaultKind::GyroNan, t) {
             g.omega.x = f64::NAN;
         }
-        if self.active(FaultKind::GyroSpikes, t) && self.gyro_count % 2 == 0 {
-            g.omega.z += if self.gyro_count % 4 == 0 {
+        if self.active(FaultKind::GyroSpikes, t) && self.gyro_count.is_multiple_of(2) {
+            g.omega.z += if self.gyro_count.is_multiple_of(4) {
                 50.0
             } else {
                 -50.0
@@ -236,12 +236,12 @@ impl FaultInjector {
     pub fn encoders(&mut self, t: &mut f64, q: &mut [f64], eye_pan: usize) {
         self.encoder_count += 1;
         let now = *t;
-        if self.active(FaultKind::EncoderJump, now) && self.encoder_count % 10 == 0 {
+        if self.active(FaultKind::EncoderJump, now) && self.encoder_count.is_multiple_of(10) {
             if let Some(x) = q.get_mut(eye_pan) {
                 *x += 0.5;
             }
         }
-        if self.active(FaultKind::TimeBackwards, now) && self.encoder_count % 2 == 0 {
+        if self.active(FaultKind::TimeBackwards, now) && self.encoder_count.is_multiple_of(2) {
             *t -= 0.05;
         }
     }

@@ -177,7 +177,7 @@ impl Gyro {
     /// the IMU frame (rad/s); measures when `step` is a sample instant. Allocates nothing
     /// while fewer than ~64 samples wait undelivered.
     pub fn update(&mut self, step: u64, omega_imu: &Vector3<f64>) {
-        if step % self.period_steps != 0 {
+        if !step.is_multiple_of(self.period_steps) {
             return;
         }
         let r = self.params.range;
