@@ -125,7 +125,12 @@ kernel! {
             &src[yy * w..(yy + 1) * w]
         };
         // Column pass: Σ g f, Σ k g f, Σ k² g f over rows y−n ..= y+n.
-        {
+        let fast = match n {
+            5 => col_pass::<5>(&row, y, basis, &mut v0[n..n + w], &mut v1[n..n + w], &mut v2[n..n + w]),
+            7 => col_pass::<7>(&row, y, basis, &mut v0[n..n + w], &mut v1[n..n + w], &mut v2[n..n + w]),
+            _ => false,
+        };
+        if !fast {
             let (c0, c1, c2) = (&mut v0[n..n + w], &mut v1[n..n + w], &mut v2[n..n + w]);
             let g0 = basis.g[0];
             for (((a, b), c), &s) in c0.iter_mut().zip(c1.iter_mut()).zip(c2.iter_mut()).zip(row(y as i64)) {
@@ -159,9 +164,14 @@ kernel! {
         // Row pass: the six moments, 8 pixels at a time with the sums kept in registers
         // (same operations in the same order per pixel as the plain loop of the tail).
         let g0 = basis.g[0];
-        let w8 = w / 8 * 8;
+        let done = match n {
+            5 => row_pass::<5>(v0, v1, v2, w, basis, [&mut *b1, &mut *b2, &mut *b3, &mut *b4, &mut *b5, &mut *b6]),
+            7 => row_pass::<7>(v0, v1, v2, w, basis, [&mut *b1, &mut *b2, &mut *b3, &mut *b4, &mut *b5, &mut *b6]),
+            _ => 0,
+        };
+        let w8 = if done > 0 { done } else { w / 8 * 8 };
         let lane = |v: &[f32], at: usize| -> [f32; 8] { v[at..at + 8].try_into().expect("8") };
-        for xb in (0..w8).step_by(8) {
+        for xb in (0..if done > 0 { 0 } else { w8 }).step_by(8) {
             let (c0, c1, c2) = (lane(v0, n + xb), lane(v1, n + xb), lane(v2, n + xb));
             let mut s1 = [0f32; 8];
             let mut s3 = [0f32; 8];
@@ -242,6 +252,163 @@ kernel! {
     }
 }
 
+/// Pixels per block of the specialised passes: 16 lanes fill one AVX-512 register (two AVX2
+/// ones); the sums of a block stay in registers.
+const BLOCK: usize = 16;
+
+/// The column pass for a compile-time half-width `N` (every offset constant, no bounds checks
+/// in the loop), in blocks of [`BLOCK`] pixels with the three sums in registers; the same
+/// operations in the same order per pixel as the generic loop. Returns `false` (nothing done)
+/// when `basis.n != N`.
+#[inline(always)]
+fn col_pass<'a, const N: usize>(
+    row: &dyn Fn(i64) -> &'a [f32],
+    y: usize,
+    basis: &PolyBasis,
+    c0: &mut [f32],
+    c1: &mut [f32],
+    c2: &mut [f32],
+) -> bool {
+    if basis.n != N || basis.g.len() <= N || basis.xg.len() <= N || basis.xxg.len() <= N {
+        return false;
+    }
+    let w = c0.len();
+    let mut g = [0f32; N];
+    let mut xg = [0f32; N];
+    let mut xxg = [0f32; N];
+    for k in 0..N {
+        g[k] = basis.g[k + 1];
+        xg[k] = basis.xg[k + 1];
+        xxg[k] = basis.xxg[k + 1];
+    }
+    let g0 = basis.g[0];
+    let mid = &row(y as i64)[..w];
+    let lo: [&[f32]; N] = std::array::from_fn(|k| &row(y as i64 - k as i64 - 1)[..w]);
+    let hi: [&[f32]; N] = std::array::from_fn(|k| &row(y as i64 + k as i64 + 1)[..w]);
+    let (c1, c2) = (&mut c1[..w], &mut c2[..w]);
+    let wb = w / BLOCK * BLOCK;
+    let mut xb = 0;
+    while xb < wb {
+        let r = xb..xb + BLOCK;
+        let m: &[f32; BLOCK] = mid[r.clone()].try_into().expect("block");
+        let mut a = [0f32; BLOCK];
+        let mut b = [0f32; BLOCK];
+        let mut c = [0f32; BLOCK];
+        for j in 0..BLOCK {
+            a[j] = m[j] * g0;
+        }
+        for k in 0..N {
+            let l: &[f32; BLOCK] = lo[k][r.clone()].try_into().expect("block");
+            let u: &[f32; BLOCK] = hi[k][r.clone()].try_into().expect("block");
+            for j in 0..BLOCK {
+                let p = l[j] + u[j];
+                a[j] += g[k] * p;
+                b[j] += xg[k] * (u[j] - l[j]);
+                c[j] += xxg[k] * p;
+            }
+        }
+        c0[r.clone()].copy_from_slice(&a);
+        c1[r.clone()].copy_from_slice(&b);
+        c2[r].copy_from_slice(&c);
+        xb += BLOCK;
+    }
+    for x in wb..w {
+        let mut a = mid[x] * g0;
+        let (mut b, mut c) = (0.0f32, 0.0f32);
+        for k in 0..N {
+            let (l, u) = (lo[k][x], hi[k][x]);
+            let p = l + u;
+            a += g[k] * p;
+            b += xg[k] * (u - l);
+            c += xxg[k] * p;
+        }
+        c0[x] = a;
+        c1[x] = b;
+        c2[x] = c;
+    }
+    true
+}
+
+/// The row pass for a compile-time half-width `N`: the six moments of pixels
+/// `0..BLOCK⌊w/BLOCK⌋` from the padded column sums `v0, v1, v2` (`w + 2N` values) into
+/// `b = [b1, …, b6]`, with the operations of the generic loop in the same order per pixel.
+/// Returns how many pixels were done (0 when `basis.n != N`).
+#[inline(always)]
+fn row_pass<const N: usize>(
+    v0: &[f32],
+    v1: &[f32],
+    v2: &[f32],
+    w: usize,
+    basis: &PolyBasis,
+    b: [&mut [f32]; 6],
+) -> usize {
+    if basis.n != N || basis.g.len() <= N || basis.xg.len() <= N || basis.xxg.len() <= N {
+        return 0;
+    }
+    let g0 = basis.g[0];
+    let mut g = [0f32; N];
+    let mut xg = [0f32; N];
+    let mut xxg = [0f32; N];
+    for k in 0..N {
+        g[k] = basis.g[k + 1];
+        xg[k] = basis.xg[k + 1];
+        xxg[k] = basis.xxg[k + 1];
+    }
+    let [b1, b2, b3, b4, b5, b6] = b;
+    let wb = w / BLOCK * BLOCK;
+    let mut xb = 0;
+    while xb < wb {
+        // The block and N columns either side, as fixed-size windows: constant offsets.
+        let span = xb..xb + BLOCK + 2 * N;
+        let (w0, w1, w2) = (&v0[span.clone()], &v1[span.clone()], &v2[span]);
+        let mut s1 = [0f32; BLOCK];
+        let mut s2 = [0f32; BLOCK];
+        let mut s3 = [0f32; BLOCK];
+        let mut s4 = [0f32; BLOCK];
+        let mut s5 = [0f32; BLOCK];
+        let mut s6 = [0f32; BLOCK];
+        {
+            let c0: &[f32; BLOCK] = w0[N..N + BLOCK].try_into().expect("block");
+            let c1: &[f32; BLOCK] = w1[N..N + BLOCK].try_into().expect("block");
+            let c2: &[f32; BLOCK] = w2[N..N + BLOCK].try_into().expect("block");
+            for j in 0..BLOCK {
+                s1[j] = c0[j] * g0;
+                s3[j] = c1[j] * g0;
+                s5[j] = c2[j] * g0;
+            }
+        }
+        for k in 0..N {
+            let (gk, xgk, xxgk) = (g[k], xg[k], xxg[k]);
+            let t = N - k - 1;
+            let u = N + k + 1;
+            let l0: &[f32; BLOCK] = w0[t..t + BLOCK].try_into().expect("block");
+            let u0: &[f32; BLOCK] = w0[u..u + BLOCK].try_into().expect("block");
+            let l1: &[f32; BLOCK] = w1[t..t + BLOCK].try_into().expect("block");
+            let u1: &[f32; BLOCK] = w1[u..u + BLOCK].try_into().expect("block");
+            let l2: &[f32; BLOCK] = w2[t..t + BLOCK].try_into().expect("block");
+            let u2: &[f32; BLOCK] = w2[u..u + BLOCK].try_into().expect("block");
+            for j in 0..BLOCK {
+                let t = u0[j] + l0[j];
+                s1[j] += t * gk;
+                s4[j] += t * xxgk;
+                s2[j] += (u0[j] - l0[j]) * xgk;
+                s3[j] += (u1[j] + l1[j]) * gk;
+                s6[j] += (u1[j] - l1[j]) * xgk;
+                s5[j] += (u2[j] + l2[j]) * gk;
+            }
+        }
+        let r = xb..xb + BLOCK;
+        b1[r.clone()].copy_from_slice(&s1);
+        b2[r.clone()].copy_from_slice(&s2);
+        b3[r.clone()].copy_from_slice(&s3);
+        b4[r.clone()].copy_from_slice(&s4);
+        b5[r.clone()].copy_from_slice(&s5);
+        b6[r].copy_from_slice(&s6);
+        xb += BLOCK;
+    }
+    wb
+}
+
 /// Expands the `w × h` image `src` into `dst` (`layout.row_len(w) · h` values), row-parallel.
 pub(crate) fn expand(
     src: &[f32],
@@ -317,6 +484,86 @@ mod tests {
             let b = inter[CHANNELS * (18 * w + 20) + c];
             assert_eq!(a, b);
             assert!((a as f64 - want[c]).abs() < 1e-3, "channel {c}: {a}");
+        }
+    }
+
+    /// The expansion written plainly per pixel, with the operations of the kernels in the
+    /// same order: the specialised (n = 5, 7) and generic passes must match it bit for bit.
+    fn naive(src: &[f32], w: usize, h: usize, b: &PolyBasis) -> Vec<f32> {
+        let n = b.n as i64;
+        let at = |x: i64, y: i64| {
+            src[y.clamp(0, h as i64 - 1) as usize * w + x.clamp(0, w as i64 - 1) as usize]
+        };
+        let col = |x: i64, y: i64| {
+            let (mut a, mut p1, mut p2) = (at(x, y) * b.g[0], 0f32, 0f32);
+            for k in 1..=n {
+                let (l, u) = (at(x, y - k), at(x, y + k));
+                let p = l + u;
+                a += b.g[k as usize] * p;
+                p1 += b.xg[k as usize] * (u - l);
+                p2 += b.xxg[k as usize] * p;
+            }
+            [a, p1, p2]
+        };
+        let mut out = vec![0f32; CHANNELS * w * h];
+        for y in 0..h as i64 {
+            for x in 0..w as i64 {
+                let c = col(x, y);
+                let (mut s1, mut s3, mut s5) = (c[0] * b.g[0], c[1] * b.g[0], c[2] * b.g[0]);
+                let (mut s2, mut s4, mut s6) = (0f32, 0f32, 0f32);
+                for k in 1..=n {
+                    let (l, u) = (col(x - k, y), col(x + k, y));
+                    let (gk, xgk, xxgk) = (b.g[k as usize], b.xg[k as usize], b.xxg[k as usize]);
+                    let t = u[0] + l[0];
+                    s1 += t * gk;
+                    s4 += t * xxgk;
+                    s2 += (u[0] - l[0]) * xgk;
+                    s3 += (u[1] + l[1]) * gk;
+                    s6 += (u[1] - l[1]) * xgk;
+                    s5 += (u[2] + l[2]) * gk;
+                }
+                let [ig11, ig03, ig33, ig55] = b.ig;
+                let o = &mut out[CHANNELS * (y as usize * w + x as usize)..][..CHANNELS];
+                o[0] = s3 * ig11;
+                o[1] = s2 * ig11;
+                o[2] = s1 * ig03 + s5 * ig33;
+                o[3] = s1 * ig03 + s4 * ig33;
+                o[4] = s6 * ig55;
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn every_pass_matches_the_plain_expansion_bit_for_bit() {
+        let (w, h) = (53usize, 29usize);
+        let mut s = 5u64;
+        let img: Vec<f32> = (0..w * h)
+            .map(|_| {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (s >> 56) as f32
+            })
+            .collect();
+        let _guard = super::super::simd::FORCE_LOCK
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
+        for (n, sigma) in [(2usize, 0.6), (5, 1.2), (6, 1.3), (7, 1.5)] {
+            let basis = PolyBasis::new(n, sigma).unwrap();
+            let want = naive(&img, w, h, &basis);
+            let mut pool: Vec<Scratch> = (0..2)
+                .map(|_| Scratch::new(basis.scratch_len(w), 0, 0))
+                .collect();
+            for level in super::super::simd::available() {
+                super::super::simd::force(level);
+                let mut got = vec![0f32; CHANNELS * w * h];
+                expand(&img, w, h, &basis, Layout::Interleaved, &mut got, &mut pool);
+                for (i, (a, b)) in got.iter().zip(&want).enumerate() {
+                    assert_eq!(a.to_bits(), b.to_bits(), "n {n} level {level} value {i}");
+                }
+            }
+            super::super::simd::force(0);
         }
     }
 
