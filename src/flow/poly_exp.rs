@@ -276,11 +276,9 @@ fn col_pass<'a, const N: usize>(
     let mut g = [0f32; N];
     let mut xg = [0f32; N];
     let mut xxg = [0f32; N];
-    for k in 0..N {
-        g[k] = basis.g[k + 1];
-        xg[k] = basis.xg[k + 1];
-        xxg[k] = basis.xxg[k + 1];
-    }
+    g.copy_from_slice(&basis.g[1..=N]);
+    xg.copy_from_slice(&basis.xg[1..=N]);
+    xxg.copy_from_slice(&basis.xxg[1..=N]);
     let g0 = basis.g[0];
     let mid = &row(y as i64)[..w];
     let lo: [&[f32]; N] = std::array::from_fn(|k| &row(y as i64 - k as i64 - 1)[..w]);
@@ -349,11 +347,9 @@ fn row_pass<const N: usize>(
     let mut g = [0f32; N];
     let mut xg = [0f32; N];
     let mut xxg = [0f32; N];
-    for k in 0..N {
-        g[k] = basis.g[k + 1];
-        xg[k] = basis.xg[k + 1];
-        xxg[k] = basis.xxg[k + 1];
-    }
+    g.copy_from_slice(&basis.g[1..=N]);
+    xg.copy_from_slice(&basis.xg[1..=N]);
+    xxg.copy_from_slice(&basis.xxg[1..=N]);
     let [b1, b2, b3, b4, b5, b6] = b;
     let wb = w / BLOCK * BLOCK;
     let mut xb = 0;
