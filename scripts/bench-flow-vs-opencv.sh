@@ -5,8 +5,9 @@
 # fields agree. One run: creates a temporary virtualenv with opencv-python-headless (PyPI),
 # builds the release binary, makes the frame pairs, prints medians and ratios.
 #
-# Usage: scripts/bench-flow-vs-opencv.sh            (REPEAT=20 calls per measurement)
-#        REPEAT=50 scripts/bench-flow-vs-opencv.sh
+# Usage: scripts/bench-flow-vs-opencv.sh            (ROUNDS=5 rounds of REPEAT=20 calls each)
+#        REPEAT=50 ROUNDS=9 scripts/bench-flow-vs-opencv.sh
+#        GAZESTAB_SIMD=avx2 scripts/bench-flow-vs-opencv.sh   (cap our SIMD level: portable|avx2)
 set -euo pipefail
 
 repo="$(cd "$(dirname "$0")/.." && pwd)"
@@ -44,27 +45,37 @@ for (w, h) in [(640, 480), (320, 240)]:
 print(f"frames from the {src}, 640x480 by 2x bilinear enlargement")
 PY
 
-echo "== timing (median of $repeat calls each; ours over $((repeat + 1)) calls, the first of which sizes the workspace)"
-printf '%-9s %12s %12s %8s %14s %14s\n' size ours_ms opencv_ms ratio mean_diff_px max_diff_px
+rounds="${ROUNDS:-5}"
+echo "== timing: $rounds rounds, each ours then OpenCV, median of $repeat calls each (ours over $((repeat + 1)), the first of which sizes the workspace)"
+echo "   (alternating rounds expose both to the same machine load; the ratio is the median of the rounds' ratios)"
+printf '%-9s %12s %12s %8s %12s %14s %14s %8s\n' size ours_ms opencv_ms ratio ratio_range mean_diff_px max_diff_px simd
 for size in 640x480 320x240; do
   p="$work/f0_$size.png"; n="$work/f1_$size.png"
-  ours="$("$bin" flow "$p" "$n" --repeat "$((repeat + 1))" --json --out "$work/ours_$size.flo")"
-  ours_ms="$(printf '%s' "$ours" | "$work/venv/bin/python" -c 'import json,sys; print(json.load(sys.stdin)["elapsed_ms"])')"
-  "$work/venv/bin/python" - "$p" "$n" "$repeat" "$work/ours_$size.flo" "$ours_ms" "$size" <<'PY'
-import sys, time, cv2, numpy as np
-p, n, repeat, flo, ours_ms, size = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4], float(sys.argv[5]), sys.argv[6]
+  : > "$work/ours_$size.txt"
+  "$work/venv/bin/python" - "$p" "$n" "$repeat" "$work/ours_$size.flo" "$size" "$rounds" "$bin" <<'PY'
+import json, subprocess, sys, time, cv2, numpy as np
+p, n, repeat, flo, size, rounds, binary = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4], sys.argv[5], int(sys.argv[6]), sys.argv[7]
 a, b = (cv2.imread(f, cv2.IMREAD_GRAYSCALE) for f in (p, n))
 args = (None, 0.5, 3, 15, 3, 5, 1.2, 0)
 ref = cv2.calcOpticalFlowFarneback(a, b, *args)
-ts = []
-for _ in range(repeat):
-    t = time.perf_counter(); cv2.calcOpticalFlowFarneback(a, b, *args); ts.append(time.perf_counter() - t)
-cv_ms = float(np.median(ts)) * 1e3
+ours_r, cv_r = [], []
+for _ in range(rounds):
+    out = subprocess.run([binary, "flow", p, n, "--repeat", str(repeat + 1), "--json", "--out", flo],
+                         check=True, capture_output=True, text=True).stdout
+    j = json.loads(out)
+    ours_r.append(j["elapsed_ms"])
+    simd = j.get("simd", "?")
+    ts = []
+    for _ in range(repeat):
+        t = time.perf_counter(); cv2.calcOpticalFlowFarneback(a, b, *args); ts.append(time.perf_counter() - t)
+    cv_r.append(float(np.median(ts)) * 1e3)
+ratios = [c / o for c, o in zip(cv_r, ours_r)]
 raw = np.fromfile(flo, dtype="<f4")
 w, h = raw[1:3].view("<i4")
 ours = raw[3:].reshape(h, w, 2)
 d = np.abs(ours.astype(np.float64) - ref)
-print(f"{size:<9} {ours_ms:12.2f} {cv_ms:12.2f} {cv_ms / ours_ms:7.2f}x {d.mean():14.2e} {d.max():14.2e}")
+rng = f"{min(ratios):.1f}-{max(ratios):.1f}"
+print(f"{size:<9} {np.median(ours_r):12.2f} {np.median(cv_r):12.2f} {np.median(ratios):7.2f}x {rng:>12} {d.mean():14.2e} {d.max():14.2e} {simd:>8}")
 PY
 done
-echo "(ratio = OpenCV time / our time; OpenCV $("$work/venv/bin/python" -c 'import cv2; print(cv2.__version__)'), $(nproc) cores, load average $(cut -d' ' -f1-3 /proc/loadavg))"
+echo "(ours_ms, opencv_ms: medians over the rounds; ratio = OpenCV time / our time; OpenCV $("$work/venv/bin/python" -c 'import cv2; print(cv2.__version__)'), $(nproc) cores, load average $(cut -d' ' -f1-3 /proc/loadavg))"

@@ -92,6 +92,8 @@ pub fn run(args: FlowArgs) -> Result<(), String> {
             "rms_central_px": rms,
             "elapsed_ms": elapsed_ms,
             "elapsed_first_ms": first_ms,
+            "simd": gazestab::flow::simd_level(),
+            "threads": rayon::current_num_threads(),
             "repeat": args.repeat,
             "out": args.out.as_ref().map(|p| p.display().to_string()),
             "params": {
@@ -108,7 +110,7 @@ pub fn run(args: FlowArgs) -> Result<(), String> {
     } else {
         println!(
             "flow {}×{}: mean ({:.4}, {:.4}) px/frame, RMS over the central window {:.4} px/frame, \
-             {:.2} ms{}",
+             {:.2} ms{} [{} kernels, {} threads]",
             flow.width(),
             flow.height(),
             mean[0],
@@ -119,7 +121,9 @@ pub fn run(args: FlowArgs) -> Result<(), String> {
                 format!(" (median of {}; first {first_ms:.2} ms)", args.repeat)
             } else {
                 String::new()
-            }
+            },
+            gazestab::flow::simd_level(),
+            rayon::current_num_threads()
         );
         if let Some(out) = &args.out {
             println!("wrote {}", out.display());

@@ -232,15 +232,15 @@ impl Farneback {
             ));
         }
         let ws = self.ws.as_mut().expect("workspace was just created");
-        run(
-            &self.params,
-            &self.basis,
-            &self.window,
-            ws,
-            prev,
-            next,
-            flow,
-        );
+        let (params, basis, window) = (&self.params, &self.basis, &self.window);
+        if rayon::current_thread_index().is_some() {
+            run(params, basis, window, ws, prev, next, flow);
+        } else {
+            // Called from outside rayon's pool: hand the whole computation to the pool once,
+            // so that its ~40 parallel stages are forked from a worker (cheap) instead of each
+            // being injected from outside and waited for (tens of µs apiece).
+            rayon::scope(|_| run(params, basis, window, ws, prev, next, flow));
+        }
         Ok(())
     }
 
