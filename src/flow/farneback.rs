@@ -11,10 +11,9 @@
 //!
 //! Every stage is row-parallel (rayon) over bands with preallocated scratch.
 
-use super::bands::{par_rows, Scratch};
+use super::bands::Scratch;
 use super::error::invalid;
-use super::matrices::R1_TAIL;
-use super::poly_exp::{expand, Layout, PolyBasis, CHANNELS};
+use super::poly_exp::{expand, PolyBasis, CHANNELS};
 use super::pyramid::{
     area_resize_flow, area_taps, build_level, plan_levels, upsample_flow, AreaTap, Level, MIN_SIDE,
 };
@@ -147,11 +146,11 @@ struct Workspace {
     height: usize,
     levels: Vec<Level>,
     img: [Vec<f32>; 2],
-    /// Expansion of the first frame at the current level (row-planar).
-    r0: Vec<f32>,
-    /// Expansion of the second frame at every level (interleaved, with [`R1_TAIL`]); kept
-    /// after the call so that the next call, when its first frame is this call's second one
-    /// (a video stream), takes the first frame's expansions from here instead of recomputing
+    /// Expansion of the first frame at every level (row-planar).
+    r0: Vec<Vec<f32>>,
+    /// Expansion of the second frame at every level (row-planar); kept after the call so
+    /// that the next call, when its first frame is this call's second one (a video stream),
+    /// takes the first frame's expansions from here (a buffer swap) instead of recomputing
     /// them.
     r1: Vec<Vec<f32>>,
     /// The second frame of the last call (`width × height`), valid when `cached`.
@@ -281,10 +280,13 @@ impl Workspace {
             width: w,
             height: h,
             img: [vec![0.0; n], vec![0.0; n]],
-            r0: vec![0.0; CHANNELS * n],
+            r0: levels
+                .iter()
+                .map(|l| vec![0.0; CHANNELS * l.width * l.height])
+                .collect(),
             r1: levels
                 .iter()
-                .map(|l| vec![0.0; CHANNELS * l.width * l.height + R1_TAIL])
+                .map(|l| vec![0.0; CHANNELS * l.width * l.height])
                 .collect(),
             last_next: vec![0; n],
             cached: false,
@@ -363,34 +365,18 @@ fn run(
         }
         let len = CHANNELS * n;
         if reuse {
-            deinterleave(&r1[k][..len], lw, lh, &mut r0[..len], scratch);
+            std::mem::swap(&mut r0[k], &mut r1[k]);
         } else {
             build_level(prev, level, hbuf, vbuf, &mut img[0][..n], scratch);
-            expand(
-                &img[0][..n],
-                lw,
-                lh,
-                basis,
-                Layout::RowPlanar,
-                &mut r0[..len],
-                scratch,
-            );
+            expand(&img[0][..n], lw, lh, basis, &mut r0[k][..len], scratch);
         }
         build_level(next, level, hbuf, vbuf, &mut img[1][..n], scratch);
-        expand(
-            &img[1][..n],
-            lw,
-            lh,
-            basis,
-            Layout::Interleaved,
-            &mut r1[k][..len],
-            scratch,
-        );
+        expand(&img[1][..n], lw, lh, basis, &mut r1[k][..len], scratch);
         let inputs = LevelInputs {
             w: lw,
             h: lh,
-            r0: &r0[..len],
-            r1: &r1[k][..len + R1_TAIL],
+            r0: &r0[k][..len],
+            r1: &r1[k][..len],
             border_x: &level.border_x,
         };
         let dst = if k == 0 {
@@ -404,22 +390,6 @@ fn run(
         last_next[y * *width..(y + 1) * *width].copy_from_slice(next.row(y));
     }
     *cached = true;
-}
-
-/// The row-planar copy `dst` of the interleaved expansion `src` (`w × h` pixels).
-fn deinterleave(src: &[f32], w: usize, h: usize, dst: &mut [f32], scratch: &mut [Scratch]) {
-    let len = CHANNELS * w;
-    par_rows(dst, len, h, scratch, 8, |rows, out, _| {
-        for (i, y) in rows.enumerate() {
-            let s = &src[y * len..(y + 1) * len];
-            let o = &mut out[i * len..(i + 1) * len];
-            for (x, px) in s.chunks_exact(CHANNELS).enumerate() {
-                for (c, &v) in px.iter().enumerate() {
-                    o[c * w + x] = v;
-                }
-            }
-        }
-    });
 }
 
 #[cfg(test)]

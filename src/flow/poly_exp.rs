@@ -6,9 +6,9 @@
 //! and y²·f over the 2n + 1 rows (rows clamped at the edges), then a row pass combines them
 //! into the six moments, which the inverse of the 6×6 Gram matrix turns into coefficients.
 //! Five values per pixel are stored (r₁ is never needed), in OpenCV's order:
-//! `[r₃ (y), r₂ (x), r₅ (y²), r₄ (x²), r₆ (xy)]`, in one of two layouts ([`Layout`]): row-planar
-//! (each image row holds five consecutive channel rows, for the vectorized per-row passes) or
-//! interleaved (five values per pixel, for the bilinear gather in the second frame).
+//! `[r₃ (y), r₂ (x), r₅ (y²), r₄ (x²), r₆ (xy)]`, row-planar: each image row holds five
+//! consecutive channel rows (row y, channel c, column x at `(5y + c)·w + x`), for the
+//! vectorized per-row passes and the contiguous loads of the matrix update.
 
 use super::bands::{par_rows, Scratch};
 use super::error::invalid;
@@ -17,22 +17,6 @@ use super::FlowError;
 
 /// Values stored per pixel by the expansion.
 pub(crate) const CHANNELS: usize = 5;
-
-/// Memory layout of an expansion.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Layout {
-    /// Row y, channel c, column x at `(5 y + c) w + x`.
-    RowPlanar,
-    /// Pixel (x, y), channel c at `5 (y w + x) + c`.
-    Interleaved,
-}
-
-impl Layout {
-    /// Values per image row.
-    pub fn row_len(self, w: usize) -> usize {
-        CHANNELS * w
-    }
-}
 
 /// The applicability (Gaussian weights) and the needed entries of the inverse Gram matrix.
 #[derive(Clone, Debug)]
@@ -107,8 +91,8 @@ impl PolyBasis {
 }
 
 kernel! {
-    /// Expansion of row `y` of `src` (`w × h`) into the row `dst` in `layout`.
-    fn expand_row(src: &[f32], w: usize, h: usize, y: usize, basis: &PolyBasis, layout: Layout, scratch: &mut [f32], dst: &mut [f32]) {
+    /// Expansion of row `y` of `src` (`w × h`) into the row-planar row `dst`.
+    fn expand_row(src: &[f32], w: usize, h: usize, y: usize, basis: &PolyBasis, scratch: &mut [f32], dst: &mut [f32]) {
         let n = basis.n;
         let wp = w + 2 * n;
         let (v0, rest) = scratch.split_at_mut(wp);
@@ -225,29 +209,16 @@ kernel! {
             }
         }
         let [ig11, ig03, ig33, ig55] = basis.ig;
-        match layout {
-            Layout::RowPlanar => {
-                let (d0, rest) = dst[..CHANNELS * w].split_at_mut(w);
-                let (d1, rest) = rest.split_at_mut(w);
-                let (d2, rest) = rest.split_at_mut(w);
-                let (d3, d4) = rest.split_at_mut(w);
-                for x in 0..w {
-                    d0[x] = b3[x] * ig11;
-                    d1[x] = b2[x] * ig11;
-                    d2[x] = b1[x] * ig03 + b5[x] * ig33;
-                    d3[x] = b1[x] * ig03 + b4[x] * ig33;
-                    d4[x] = b6[x] * ig55;
-                }
-            }
-            Layout::Interleaved => {
-                for (x, d) in dst[..CHANNELS * w].chunks_exact_mut(CHANNELS).enumerate() {
-                    d[0] = b3[x] * ig11;
-                    d[1] = b2[x] * ig11;
-                    d[2] = b1[x] * ig03 + b5[x] * ig33;
-                    d[3] = b1[x] * ig03 + b4[x] * ig33;
-                    d[4] = b6[x] * ig55;
-                }
-            }
+        let (d0, rest) = dst[..CHANNELS * w].split_at_mut(w);
+        let (d1, rest) = rest.split_at_mut(w);
+        let (d2, rest) = rest.split_at_mut(w);
+        let (d3, d4) = rest.split_at_mut(w);
+        for x in 0..w {
+            d0[x] = b3[x] * ig11;
+            d1[x] = b2[x] * ig11;
+            d2[x] = b1[x] * ig03 + b5[x] * ig33;
+            d3[x] = b1[x] * ig03 + b4[x] * ig33;
+            d4[x] = b6[x] * ig55;
         }
     }
 }
@@ -405,17 +376,16 @@ fn row_pass<const N: usize>(
     wb
 }
 
-/// Expands the `w × h` image `src` into `dst` (`layout.row_len(w) · h` values), row-parallel.
+/// Expands the `w × h` image `src` into `dst` (`5 w h` values, row-planar), row-parallel.
 pub(crate) fn expand(
     src: &[f32],
     w: usize,
     h: usize,
     basis: &PolyBasis,
-    layout: Layout,
     dst: &mut [f32],
     scratch: &mut [Scratch],
 ) {
-    let len = layout.row_len(w);
+    let len = CHANNELS * w;
     par_rows(dst, len, h, scratch, 8, |rows, out, s| {
         for (i, y) in rows.enumerate() {
             expand_row(
@@ -424,7 +394,6 @@ pub(crate) fn expand(
                 h,
                 y,
                 basis,
-                layout,
                 &mut s.f,
                 &mut out[i * len..(i + 1) * len],
             );
@@ -456,29 +425,9 @@ mod tests {
             .collect();
         let want = [r3, r2, r5, r4, r6];
         let mut planar = vec![0f32; CHANNELS * w * h];
-        expand(
-            &img,
-            w,
-            h,
-            &basis,
-            Layout::RowPlanar,
-            &mut planar,
-            &mut pool,
-        );
-        let mut inter = vec![0f32; CHANNELS * w * h];
-        expand(
-            &img,
-            w,
-            h,
-            &basis,
-            Layout::Interleaved,
-            &mut inter,
-            &mut pool,
-        );
+        expand(&img, w, h, &basis, &mut planar, &mut pool);
         for c in 0..CHANNELS {
             let a = planar[(CHANNELS * 18 + c) * w + 20];
-            let b = inter[CHANNELS * (18 * w + 20) + c];
-            assert_eq!(a, b);
             assert!((a as f64 - want[c]).abs() < 1e-3, "channel {c}: {a}");
         }
     }
@@ -519,12 +468,12 @@ mod tests {
                     s5 += (u[2] + l[2]) * gk;
                 }
                 let [ig11, ig03, ig33, ig55] = b.ig;
-                let o = &mut out[CHANNELS * (y as usize * w + x as usize)..][..CHANNELS];
-                o[0] = s3 * ig11;
-                o[1] = s2 * ig11;
-                o[2] = s1 * ig03 + s5 * ig33;
-                o[3] = s1 * ig03 + s4 * ig33;
-                o[4] = s6 * ig55;
+                let at = |c: usize| (CHANNELS * y as usize + c) * w + x as usize;
+                out[at(0)] = s3 * ig11;
+                out[at(1)] = s2 * ig11;
+                out[at(2)] = s1 * ig03 + s5 * ig33;
+                out[at(3)] = s1 * ig03 + s4 * ig33;
+                out[at(4)] = s6 * ig55;
             }
         }
         out
@@ -554,7 +503,7 @@ mod tests {
             for level in super::super::simd::available() {
                 super::super::simd::force(level);
                 let mut got = vec![0f32; CHANNELS * w * h];
-                expand(&img, w, h, &basis, Layout::Interleaved, &mut got, &mut pool);
+                expand(&img, w, h, &basis, &mut got, &mut pool);
                 for (i, (a, b)) in got.iter().zip(&want).enumerate() {
                     assert_eq!(a.to_bits(), b.to_bits(), "n {n} level {level} value {i}");
                 }

@@ -274,8 +274,7 @@ mod tests {
         let (w, h) = (37usize, 70usize);
         let mut rnd = noise(3);
         let r0: Vec<f32> = (0..CHANNELS * w * h).map(|_| rnd() * 20.0).collect();
-        let mut r1: Vec<f32> = r0.iter().map(|v| v + rnd()).collect();
-        r1.extend([0.0; crate::flow::matrices::R1_TAIL]);
+        let r1: Vec<f32> = r0.iter().map(|v| v + rnd()).collect();
         let border_x: Vec<f32> = (0..w).map(|x| border_weight(x, w)).collect();
         let inp = LevelInputs {
             w,
