@@ -159,7 +159,6 @@ struct Workspace {
     init: Vec<f32>,
     coarse: Vec<f32>,
     hbuf: Vec<f32>,
-    vbuf: Vec<f32>,
     scratch: Vec<Scratch>,
     area_x: Vec<AreaTap>,
     area_y: Vec<AreaTap>,
@@ -293,7 +292,6 @@ impl Workspace {
             init: vec![0.0; 2 * n],
             coarse: vec![0.0; 2 * n],
             hbuf: vec![0.0; n],
-            vbuf: vec![0.0; n],
             scratch: (0..bands).map(|_| Scratch::new(nf, wd, nr)).collect(),
             levels,
             area_x,
@@ -322,7 +320,6 @@ fn run(
         init,
         coarse,
         hbuf,
-        vbuf,
         scratch,
         area_x,
         area_y,
@@ -367,10 +364,10 @@ fn run(
         if reuse {
             std::mem::swap(&mut r0[k], &mut r1[k]);
         } else {
-            build_level(prev, level, hbuf, vbuf, &mut img[0][..n], scratch);
+            build_level(prev, level, hbuf, &mut img[0][..n], scratch);
             expand(&img[0][..n], lw, lh, basis, &mut r0[k][..len], scratch);
         }
-        build_level(next, level, hbuf, vbuf, &mut img[1][..n], scratch);
+        build_level(next, level, hbuf, &mut img[1][..n], scratch);
         expand(&img[1][..n], lw, lh, basis, &mut r1[k][..len], scratch);
         let inputs = LevelInputs {
             w: lw,

@@ -7,9 +7,9 @@
 //! resize to `round(W s) × round(H s)` (OpenCV's `INTER_LINEAR` sample positions
 //! `(d + ½)·W/w − ½`, clamped at the edges).
 //!
-//! The blur is separable (rows first, as OpenCV's `sepFilter2D`), and only the rows and
-//! columns that the bilinear resize reads are computed in the column pass: at scale ⅛ that is
-//! a quarter of the rows. The values computed are the same as those of a full blur.
+//! The blur is separable (rows first, as OpenCV's `sepFilter2D`), and only the rows that the
+//! bilinear resize reads are computed in the column pass (at scale ⅛ a quarter of them), each
+//! resized as soon as it is filtered. The values computed are the same as those of a full blur.
 
 use std::ops::Range;
 
@@ -112,8 +112,7 @@ pub(crate) struct Level {
     pub down_y: Vec<Tap>,
     /// Full-resolution rows the row pass must filter.
     pub row_pass: Vec<bool>,
-    /// Full-resolution rows the column pass must filter (the rows the resize reads).
-    pub col_pass: Vec<bool>,
+
     /// Per-column weight of the matrix update's border attenuation (1 inside).
     pub border_x: Vec<f32>,
     /// Taps that upsample the next coarser level's flow to this one (empty at the coarsest).
@@ -191,7 +190,6 @@ pub(crate) fn plan_levels(width: usize, height: usize, pyr_scale: f64, levels: u
             down_x,
             down_y,
             row_pass,
-            col_pass,
             border_x: (0..w).map(|x| border_weight(x, w)).collect(),
             up_x: Vec::new(),
             up_y: Vec::new(),
@@ -332,13 +330,13 @@ fn resize_rows<'a>(
 }
 
 /// Builds level `level` of `src` into `out` (`level.width × level.height` values), using the
-/// full-resolution buffers `hbuf` (row pass) and `vbuf` (column pass). At level 0 the column
-/// pass writes `out` directly.
+/// full-resolution buffer `hbuf` for the row pass. At level 0 the column pass writes `out`
+/// directly; at the other levels each source row the resize reads is column-filtered into
+/// band scratch and resized at once (no full-resolution column-pass buffer).
 pub(crate) fn build_level(
     src: GrayView<'_>,
     level: &Level,
     hbuf: &mut [f32],
-    vbuf: &mut [f32],
     out: &mut [f32],
     scratch: &mut [Scratch],
 ) {
@@ -352,32 +350,43 @@ pub(crate) fn build_level(
         }
     });
     let hbuf = &*hbuf;
-    let col_pass = |rows: Range<usize>, dst: &mut [f32], _s: &mut Scratch| {
-        for (i, y) in rows.enumerate() {
-            if level.col_pass[y] {
+    if level.width == w && level.height == h {
+        par_rows(out, w, h, scratch, 8, |rows, dst, _| {
+            for (i, y) in rows.enumerate() {
                 blur_col(hbuf, w, h, y, k, &mut dst[i * w..(i + 1) * w]);
             }
-        }
-    };
-    if level.width == w && level.height == h {
-        par_rows(out, w, h, scratch, 8, col_pass);
+        });
         return;
     }
-    par_rows(vbuf, w, h, scratch, 8, col_pass);
-    let vbuf = &*vbuf;
     let lw = level.width;
     par_rows(out, lw, level.height, scratch, 8, |rows, dst, s| {
-        let src_row = |r: usize| &vbuf[r * w..(r + 1) * w];
-        resize_rows(
-            &src_row,
-            &level.down_x,
-            &level.down_y,
-            1,
-            1.0,
-            rows,
-            &mut s.f,
-            dst,
-        );
+        let (col, rest) = s.f.split_at_mut(w);
+        let (ca, rest) = rest.split_at_mut(lw);
+        let cb = &mut rest[..lw];
+        let mut slots = [(usize::MAX, ca), (usize::MAX, cb)];
+        for (i, y) in rows.enumerate() {
+            let t = level.down_y[y];
+            for want in [t.i0 as usize, t.i1 as usize] {
+                if slots[0].0 != want && slots[1].0 != want {
+                    // Replace the slot not holding the other row this output needs.
+                    let other = if want == t.i0 as usize { t.i1 } else { t.i0 } as usize;
+                    let j = usize::from(slots[0].0 == other);
+                    blur_col(hbuf, w, h, want, k, col);
+                    hresize(col, &level.down_x, 1, slots[j].1);
+                    slots[j].0 = want;
+                }
+            }
+            let pick = |r: usize| usize::from(slots[0].0 != r);
+            let (ka, kb) = (pick(t.i0 as usize), pick(t.i1 as usize));
+            vresize(
+                slots[ka].1,
+                slots[kb].1,
+                t.w0,
+                t.w1,
+                1.0,
+                &mut dst[i * lw..(i + 1) * lw],
+            );
+        }
     });
 }
 
