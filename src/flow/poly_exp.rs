@@ -153,44 +153,8 @@ kernel! {
             7 => row_pass::<7>(v0, v1, v2, w, basis, [&mut *b1, &mut *b2, &mut *b3, &mut *b4, &mut *b5, &mut *b6]),
             _ => 0,
         };
-        let w8 = if done > 0 { done } else { w / 8 * 8 };
-        let lane = |v: &[f32], at: usize| -> [f32; 8] { v[at..at + 8].try_into().expect("8") };
-        for xb in (0..if done > 0 { 0 } else { w8 }).step_by(8) {
-            let (c0, c1, c2) = (lane(v0, n + xb), lane(v1, n + xb), lane(v2, n + xb));
-            let mut s1 = [0f32; 8];
-            let mut s3 = [0f32; 8];
-            let mut s5 = [0f32; 8];
-            let mut s2 = [0f32; 8];
-            let mut s4 = [0f32; 8];
-            let mut s6 = [0f32; 8];
-            for j in 0..8 {
-                s1[j] = c0[j] * g0;
-                s3[j] = c1[j] * g0;
-                s5[j] = c2[j] * g0;
-            }
-            for k in 1..=n {
-                let (gk, xgk, xxgk) = (basis.g[k], basis.xg[k], basis.xxg[k]);
-                let (l0, u0) = (lane(v0, n + xb - k), lane(v0, n + xb + k));
-                let (l1, u1) = (lane(v1, n + xb - k), lane(v1, n + xb + k));
-                let (l2, u2) = (lane(v2, n + xb - k), lane(v2, n + xb + k));
-                for j in 0..8 {
-                    let t = u0[j] + l0[j];
-                    s1[j] += t * gk;
-                    s4[j] += t * xxgk;
-                    s2[j] += (u0[j] - l0[j]) * xgk;
-                    s3[j] += (u1[j] + l1[j]) * gk;
-                    s6[j] += (u1[j] - l1[j]) * xgk;
-                    s5[j] += (u2[j] + l2[j]) * gk;
-                }
-            }
-            b1[xb..xb + 8].copy_from_slice(&s1);
-            b2[xb..xb + 8].copy_from_slice(&s2);
-            b3[xb..xb + 8].copy_from_slice(&s3);
-            b4[xb..xb + 8].copy_from_slice(&s4);
-            b5[xb..xb + 8].copy_from_slice(&s5);
-            b6[xb..xb + 8].copy_from_slice(&s6);
-        }
-        for x in w8..w {
+        // Other half-widths (and the last w mod 16 pixels): pixel by pixel.
+        for x in done..w {
             b1[x] = v0[n + x] * g0;
             b3[x] = v1[n + x] * g0;
             b5[x] = v2[n + x] * g0;
@@ -227,6 +191,17 @@ kernel! {
 /// ones); the sums of a block stay in registers.
 const BLOCK: usize = 16;
 
+/// Taps 1 ..= N of `g`, `xg`, `xxg` as fixed-size arrays, when `basis.n == N`.
+#[inline(always)]
+#[allow(clippy::type_complexity)]
+fn taps<const N: usize>(basis: &PolyBasis) -> Option<([f32; N], [f32; N], [f32; N])> {
+    let arr = |v: &[f32]| -> Option<[f32; N]> { v.get(1..=N)?.try_into().ok() };
+    if basis.n != N {
+        return None;
+    }
+    Some((arr(&basis.g)?, arr(&basis.xg)?, arr(&basis.xxg)?))
+}
+
 /// The column pass for a compile-time half-width `N` (every offset constant, no bounds checks
 /// in the loop), in blocks of [`BLOCK`] pixels with the three sums in registers; the same
 /// operations in the same order per pixel as the generic loop. Returns `false` (nothing done)
@@ -240,16 +215,10 @@ fn col_pass<'a, const N: usize>(
     c1: &mut [f32],
     c2: &mut [f32],
 ) -> bool {
-    if basis.n != N || basis.g.len() <= N || basis.xg.len() <= N || basis.xxg.len() <= N {
+    let Some((g, xg, xxg)) = taps::<N>(basis) else {
         return false;
-    }
+    };
     let w = c0.len();
-    let mut g = [0f32; N];
-    let mut xg = [0f32; N];
-    let mut xxg = [0f32; N];
-    g.copy_from_slice(&basis.g[1..=N]);
-    xg.copy_from_slice(&basis.xg[1..=N]);
-    xxg.copy_from_slice(&basis.xxg[1..=N]);
     let g0 = basis.g[0];
     let mid = &row(y as i64)[..w];
     let lo: [&[f32]; N] = std::array::from_fn(|k| &row(y as i64 - k as i64 - 1)[..w]);
@@ -311,16 +280,10 @@ fn row_pass<const N: usize>(
     basis: &PolyBasis,
     b: [&mut [f32]; 6],
 ) -> usize {
-    if basis.n != N || basis.g.len() <= N || basis.xg.len() <= N || basis.xxg.len() <= N {
+    let Some((g, xg, xxg)) = taps::<N>(basis) else {
         return 0;
-    }
+    };
     let g0 = basis.g[0];
-    let mut g = [0f32; N];
-    let mut xg = [0f32; N];
-    let mut xxg = [0f32; N];
-    g.copy_from_slice(&basis.g[1..=N]);
-    xg.copy_from_slice(&basis.xg[1..=N]);
-    xxg.copy_from_slice(&basis.xxg[1..=N]);
     let [b1, b2, b3, b4, b5, b6] = b;
     let wb = w / BLOCK * BLOCK;
     let mut xb = 0;

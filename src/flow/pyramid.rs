@@ -288,23 +288,19 @@ kernel! {
     }
 }
 
-/// Bilinear resize of the rows `rows` of a `channels`-channel image whose source rows are
-/// given by `src_row`; horizontally resized source rows are cached in `cache` (two rows of
-/// `xt.len() · channels` values) so each is computed once.
-#[allow(clippy::too_many_arguments)]
-fn resize_rows<'a>(
-    src_row: &dyn Fn(usize) -> &'a [f32],
-    xt: &[Tap],
+/// Bilinear resize of the rows `rows` (`len` values each) of an image whose horizontally
+/// resized source rows `fill(r, slot)` writes; two of them are cached in `ca`, `cb` (`len`
+/// values each) so each source row is computed once.
+fn resize_rows(
+    fill: &mut dyn FnMut(usize, &mut [f32]),
     yt: &[Tap],
-    channels: usize,
+    len: usize,
     gain: f32,
     rows: Range<usize>,
-    cache: &mut [f32],
+    (ca, cb): (&mut [f32], &mut [f32]),
     dst: &mut [f32],
 ) {
-    let len = xt.len() * channels;
-    let (ca, cb) = cache[..2 * len].split_at_mut(len);
-    let mut slots = [(usize::MAX, &mut *ca), (usize::MAX, &mut *cb)];
+    let mut slots = [(usize::MAX, &mut ca[..len]), (usize::MAX, &mut cb[..len])];
     for (i, y) in rows.enumerate() {
         let t = yt[y];
         for want in [t.i0 as usize, t.i1 as usize] {
@@ -312,7 +308,7 @@ fn resize_rows<'a>(
                 // Replace the slot not holding the other row this output needs.
                 let other = if want == t.i0 as usize { t.i1 } else { t.i0 } as usize;
                 let k = usize::from(slots[0].0 == other);
-                hresize(src_row(want), xt, channels, slots[k].1);
+                fill(want, slots[k].1);
                 slots[k].0 = want;
             }
         }
@@ -361,32 +357,12 @@ pub(crate) fn build_level(
     let lw = level.width;
     par_rows(out, lw, level.height, scratch, 8, |rows, dst, s| {
         let (col, rest) = s.f.split_at_mut(w);
-        let (ca, rest) = rest.split_at_mut(lw);
-        let cb = &mut rest[..lw];
-        let mut slots = [(usize::MAX, ca), (usize::MAX, cb)];
-        for (i, y) in rows.enumerate() {
-            let t = level.down_y[y];
-            for want in [t.i0 as usize, t.i1 as usize] {
-                if slots[0].0 != want && slots[1].0 != want {
-                    // Replace the slot not holding the other row this output needs.
-                    let other = if want == t.i0 as usize { t.i1 } else { t.i0 } as usize;
-                    let j = usize::from(slots[0].0 == other);
-                    blur_col(hbuf, w, h, want, k, col);
-                    hresize(col, &level.down_x, 1, slots[j].1);
-                    slots[j].0 = want;
-                }
-            }
-            let pick = |r: usize| usize::from(slots[0].0 != r);
-            let (ka, kb) = (pick(t.i0 as usize), pick(t.i1 as usize));
-            vresize(
-                slots[ka].1,
-                slots[kb].1,
-                t.w0,
-                t.w1,
-                1.0,
-                &mut dst[i * lw..(i + 1) * lw],
-            );
-        }
+        let (ca, cb) = rest.split_at_mut(lw);
+        let mut fill = |r: usize, slot: &mut [f32]| {
+            blur_col(hbuf, w, h, r, k, col);
+            hresize(col, &level.down_x, 1, slot);
+        };
+        resize_rows(&mut fill, &level.down_y, lw, 1.0, rows, (ca, cb), dst);
     });
 }
 
@@ -402,17 +378,11 @@ pub(crate) fn upsample_flow(
 ) {
     let lw = level.width;
     par_rows(dst, 2 * lw, level.height, scratch, 8, |rows, out, s| {
-        let src_row = |r: usize| &src[2 * r * sw..2 * (r + 1) * sw];
-        resize_rows(
-            &src_row,
-            &level.up_x,
-            &level.up_y,
-            2,
-            gain,
-            rows,
-            &mut s.f,
-            out,
-        );
+        let (ca, cb) = s.f.split_at_mut(2 * lw);
+        let mut fill = |r: usize, slot: &mut [f32]| {
+            hresize(&src[2 * r * sw..2 * (r + 1) * sw], &level.up_x, 2, slot)
+        };
+        resize_rows(&mut fill, &level.up_y, 2 * lw, gain, rows, (ca, cb), out);
     });
 }
 
