@@ -15,7 +15,8 @@ use super::bands::Scratch;
 use super::error::invalid;
 use super::poly_exp::{expand, PolyBasis, CHANNELS};
 use super::pyramid::{
-    area_resize_flow, area_taps, build_level, plan_levels, upsample_flow, AreaTap, Level, MIN_SIDE,
+    area_resize_flow, area_taps, build_level, level_scratch_len, plan_levels, upsample_flow,
+    AreaTap, Level, MIN_SIDE,
 };
 use super::solver::{self, solve_level, LevelInputs};
 use super::window::WindowKernel;
@@ -158,7 +159,6 @@ struct Workspace {
     cached: bool,
     init: Vec<f32>,
     coarse: Vec<f32>,
-    hbuf: Vec<f32>,
     scratch: Vec<Scratch>,
     area_x: Vec<AreaTap>,
     area_y: Vec<AreaTap>,
@@ -266,7 +266,10 @@ impl Workspace {
         let n = w * h;
         let max_r = levels.iter().map(|l| l.blur.len()).max().unwrap_or(1);
         let (nr, wf, wd) = solver::scratch_len(window, w);
-        let nf = (w + 2 * max_r).max(basis.scratch_len(w)).max(wf).max(4 * w);
+        let nf = level_scratch_len(w, max_r)
+            .max(basis.scratch_len(w))
+            .max(wf)
+            .max(4 * w);
         let bands = 4 * rayon::current_num_threads().max(1);
         let top = levels.last().expect("at least one level");
         let (area_x, area_y) = if p.use_initial_flow && levels.len() > 1 {
@@ -291,7 +294,6 @@ impl Workspace {
             cached: false,
             init: vec![0.0; 2 * n],
             coarse: vec![0.0; 2 * n],
-            hbuf: vec![0.0; n],
             scratch: (0..bands).map(|_| Scratch::new(nf, wd, nr)).collect(),
             levels,
             area_x,
@@ -319,7 +321,6 @@ fn run(
         cached,
         init,
         coarse,
-        hbuf,
         scratch,
         area_x,
         area_y,
@@ -364,10 +365,10 @@ fn run(
         if reuse {
             std::mem::swap(&mut r0[k], &mut r1[k]);
         } else {
-            build_level(prev, level, hbuf, &mut img[0][..n], scratch);
+            build_level(prev, level, &mut img[0][..n], scratch);
             expand(&img[0][..n], lw, lh, basis, &mut r0[k][..len], scratch);
         }
-        build_level(next, level, hbuf, &mut img[1][..n], scratch);
+        build_level(next, level, &mut img[1][..n], scratch);
         expand(&img[1][..n], lw, lh, basis, &mut r1[k][..len], scratch);
         let inputs = LevelInputs {
             w: lw,

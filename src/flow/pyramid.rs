@@ -110,8 +110,6 @@ pub(crate) struct Level {
     pub down_x: Vec<Tap>,
     /// Vertical resize taps (full resolution → level).
     pub down_y: Vec<Tap>,
-    /// Full-resolution rows the row pass must filter.
-    pub row_pass: Vec<bool>,
 
     /// Per-column weight of the matrix update's border attenuation (1 inside).
     pub border_x: Vec<f32>,
@@ -175,13 +173,6 @@ pub(crate) fn plan_levels(width: usize, height: usize, pyr_scale: f64, levels: u
                 col_pass[t.i1 as usize] = true;
             }
         }
-        let r = blur.len() as i64 - 1;
-        let mut row_pass = vec![false; height];
-        for (y, _) in col_pass.iter().enumerate().filter(|(_, &n)| n) {
-            for t in -r..=r {
-                row_pass[reflect101(y as i64 + t, height)] = true;
-            }
-        }
         out.push(Level {
             width: w,
             height: h,
@@ -189,7 +180,6 @@ pub(crate) fn plan_levels(width: usize, height: usize, pyr_scale: f64, levels: u
             blur,
             down_x,
             down_y,
-            row_pass,
             border_x: (0..w).map(|x| border_weight(x, w)).collect(),
             up_x: Vec::new(),
             up_y: Vec::new(),
@@ -233,12 +223,13 @@ kernel! {
 }
 
 kernel! {
-    /// Column pass of the separable blur for row `y` of the row-filtered image `hbuf`
-    /// (`w` wide, `h` high, reflected at the top and bottom).
-    fn blur_col(hbuf: &[f32], w: usize, h: usize, y: usize, k: &[f32], dst: &mut [f32]) {
+    /// Column pass of the separable blur for row `y` of an image `h` high whose row-filtered
+    /// rows y − r ..= y + r (reflected at the top and bottom) are in the ring `ring` (row yy
+    /// at slot yy mod `cap`, `w` values each).
+    fn blur_col(ring: &[f32], cap: usize, w: usize, h: usize, y: usize, k: &[f32], dst: &mut [f32]) {
         let row = |t: i64| {
-            let yy = reflect101(y as i64 + t, h);
-            &hbuf[yy * w..(yy + 1) * w]
+            let slot = reflect101(y as i64 + t, h) % cap;
+            &ring[slot * w..(slot + 1) * w]
         };
         let dst = &mut dst[..w];
         let k0 = k[0];
@@ -325,45 +316,98 @@ fn resize_rows(
     }
 }
 
-/// Builds level `level` of `src` into `out` (`level.width × level.height` values), using the
-/// full-resolution buffer `hbuf` for the row pass. At level 0 the column pass writes `out`
-/// directly; at the other levels each source row the resize reads is column-filtered into
-/// band scratch and resized at once (no full-resolution column-pass buffer).
+/// The rows of the row pass that one band of [`build_level`] keeps: a ring of `2r + 1`
+/// row-filtered source rows (r = the kernel's half-width), enough for one column-pass row, so
+/// that the blur never leaves the cache (no full-resolution intermediate image).
+struct RowRing<'a> {
+    buf: &'a mut [f32],
+    cap: usize,
+    /// The highest source row in the ring (rows `hi + 1 − cap ..= hi` are valid).
+    hi: Option<usize>,
+    /// The last row `fill` was asked for.
+    last: usize,
+}
+
+impl RowRing<'_> {
+    /// Row-filters the source rows `y − r ..= y + r` (clamped) that the ring lacks; rows are
+    /// requested in increasing order of `y`.
+    fn fill(&mut self, src: GrayView<'_>, k: &[f32], pad: &mut [f32], y: usize) {
+        let (w, h) = (src.width(), src.height());
+        let r = k.len() - 1;
+        let (lo, hi) = (y.saturating_sub(r), (y + r).min(h - 1));
+        if y < self.last {
+            // Out of order (not the case for OpenCV's taps): start afresh.
+            self.hi = None;
+        }
+        self.last = y;
+        let from = match self.hi {
+            Some(top) if top >= lo => top + 1,
+            _ => lo,
+        };
+        for yy in from..=hi {
+            let slot = yy % self.cap;
+            blur_row(src.row(yy), k, pad, &mut self.buf[slot * w..(slot + 1) * w]);
+        }
+        self.hi = Some(self.hi.map_or(hi, |top| top.max(hi)));
+    }
+}
+
+/// f32 scratch per band that [`build_level`] needs for frames `w` wide and kernels of
+/// half-width up to `max_r`.
+pub(crate) fn level_scratch_len(w: usize, max_r: usize) -> usize {
+    (2 * max_r + 1) * w + (w + 2 * max_r) + 3 * w
+}
+
+/// Builds level `level` of `src` into `out` (`level.width × level.height` values): every band
+/// of output rows row-filters the source rows it needs into a ring ([`RowRing`]), column-filters
+/// each source row the resize reads from there and resizes it at once. At level 0 (no resize)
+/// the column pass writes `out` directly. The bands recompute 2r rows at their edges, so there
+/// is one band per thread.
 pub(crate) fn build_level(
     src: GrayView<'_>,
     level: &Level,
-    hbuf: &mut [f32],
     out: &mut [f32],
     scratch: &mut [Scratch],
 ) {
     let (w, h) = (src.width(), src.height());
     let k = &level.blur[..];
-    par_rows(hbuf, w, h, scratch, 8, |rows: Range<usize>, dst, s| {
-        for (i, y) in rows.enumerate() {
-            if level.row_pass[y] {
-                blur_row(src.row(y), k, &mut s.f, &mut dst[i * w..(i + 1) * w]);
+    let r = k.len() - 1;
+    let cap = 2 * r + 1;
+    let (lw, lh) = (level.width, level.height);
+    let threads = rayon::current_num_threads().max(1);
+    let identity = lw == w && lh == h;
+    par_rows(
+        out,
+        lw,
+        lh,
+        scratch,
+        lh.div_ceil(threads),
+        |rows, dst, s| {
+            let (ring, rest) = s.f.split_at_mut(cap * w);
+            let (pad, rest) = rest.split_at_mut(w + 2 * r);
+            let mut ring = RowRing {
+                buf: ring,
+                cap,
+                hi: None,
+                last: 0,
+            };
+            if identity {
+                for (i, y) in rows.enumerate() {
+                    ring.fill(src, k, pad, y);
+                    blur_col(ring.buf, cap, w, h, y, k, &mut dst[i * w..(i + 1) * w]);
+                }
+                return;
             }
-        }
-    });
-    let hbuf = &*hbuf;
-    if level.width == w && level.height == h {
-        par_rows(out, w, h, scratch, 8, |rows, dst, _| {
-            for (i, y) in rows.enumerate() {
-                blur_col(hbuf, w, h, y, k, &mut dst[i * w..(i + 1) * w]);
-            }
-        });
-        return;
-    }
-    let lw = level.width;
-    par_rows(out, lw, level.height, scratch, 8, |rows, dst, s| {
-        let (col, rest) = s.f.split_at_mut(w);
-        let (ca, cb) = rest.split_at_mut(lw);
-        let mut fill = |r: usize, slot: &mut [f32]| {
-            blur_col(hbuf, w, h, r, k, col);
-            hresize(col, &level.down_x, 1, slot);
-        };
-        resize_rows(&mut fill, &level.down_y, lw, 1.0, rows, (ca, cb), dst);
-    });
+            let (col, rest) = rest.split_at_mut(w);
+            let (ca, cb) = rest.split_at_mut(lw);
+            let mut fill = |yy: usize, slot: &mut [f32]| {
+                ring.fill(src, k, pad, yy);
+                blur_col(ring.buf, cap, w, h, yy, k, col);
+                hresize(col, &level.down_x, 1, slot);
+            };
+            resize_rows(&mut fill, &level.down_y, lw, 1.0, rows, (ca, cb), dst);
+        },
+    );
 }
 
 /// Upsamples the coarser flow `src` (`sw × sh`, interleaved u, v) to `level` and multiplies it
