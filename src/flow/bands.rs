@@ -17,6 +17,8 @@ pub(crate) struct Scratch {
     pub d: Vec<f64>,
     /// Ring buffers of matrix rows (see `solver`).
     pub ring: Vec<f32>,
+    /// The ring of first-frame expansion rows and its expansion scratch (see `solver`).
+    pub rows: Vec<f32>,
 }
 
 impl Scratch {
@@ -26,7 +28,14 @@ impl Scratch {
             f: vec![0.0; nf],
             d: vec![0.0; nd],
             ring: vec![0.0; nr],
+            rows: Vec::new(),
         }
+    }
+
+    /// The same with `n` values of [`Scratch::rows`].
+    pub fn with_rows(mut self, n: usize) -> Self {
+        self.rows = vec![0.0; n];
+        self
     }
 }
 

@@ -18,7 +18,7 @@ use super::pyramid::{
     area_resize_flow, area_taps, build_level, level_scratch_len, plan_levels, upsample_flow,
     AreaTap, Level, MIN_SIDE,
 };
-use super::solver::{self, solve_level, LevelInputs};
+use super::solver::{self, solve_level, FirstExpansion, LevelInputs};
 use super::window::WindowKernel;
 use super::{FlowError, FlowField, GrayView};
 
@@ -294,7 +294,9 @@ impl Workspace {
             cached: false,
             init: vec![0.0; 2 * n],
             coarse: vec![0.0; 2 * n],
-            scratch: (0..bands).map(|_| Scratch::new(nf, wd, nr)).collect(),
+            scratch: (0..bands)
+                .map(|_| Scratch::new(nf, wd, nr).with_rows(solver::rows_len(window, basis, w)))
+                .collect(),
             levels,
             area_x,
             area_y,
@@ -365,15 +367,22 @@ fn run(
         if reuse {
             std::mem::swap(&mut r0[k], &mut r1[k]);
         } else {
+            // The first frame's expansion is computed row by row inside the solve.
             build_level(prev, level, &mut img[0][..n], scratch);
-            expand(&img[0][..n], lw, lh, basis, &mut r0[k][..len], scratch);
         }
         build_level(next, level, &mut img[1][..n], scratch);
         expand(&img[1][..n], lw, lh, basis, &mut r1[k][..len], scratch);
         let inputs = LevelInputs {
             w: lw,
             h: lh,
-            r0: &r0[k][..len],
+            r0: if reuse {
+                FirstExpansion::Stored(&r0[k][..len])
+            } else {
+                FirstExpansion::Expand {
+                    img: &img[0][..n],
+                    basis,
+                }
+            },
             r1: &r1[k][..len],
             border_x: &level.border_x,
         };

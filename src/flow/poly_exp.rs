@@ -92,7 +92,7 @@ impl PolyBasis {
 
 kernel! {
     /// Expansion of row `y` of `src` (`w × h`) into the row-planar row `dst`.
-    fn expand_row(src: &[f32], w: usize, h: usize, y: usize, basis: &PolyBasis, scratch: &mut [f32], dst: &mut [f32]) {
+    pub(crate) fn expand_row(src: &[f32], w: usize, h: usize, y: usize, basis: &PolyBasis, scratch: &mut [f32], dst: &mut [f32]) {
         let n = basis.n;
         let wp = w + 2 * n;
         let (v0, rest) = scratch.split_at_mut(wp);

@@ -18,7 +18,7 @@ use std::ops::Range;
 
 use super::bands::Scratch;
 use super::matrices::{update_row, RowInputs, M_CHANNELS};
-use super::poly_exp::CHANNELS;
+use super::poly_exp::{expand_row, PolyBasis, CHANNELS};
 use super::pyramid::border_weight;
 use super::window::{
     box_advance, box_solve, box_start, gauss_len, gauss_solve, planes_len, vsum_len, WindowKernel,
@@ -33,18 +33,45 @@ fn ring_rows(m: usize) -> usize {
     2 * m + 3
 }
 
+/// Where the first frame's expansion comes from.
+#[derive(Clone, Copy)]
+pub(crate) enum FirstExpansion<'a> {
+    /// Stored for the whole level (row-planar), e.g. the last call's second frame in a stream.
+    Stored(&'a [f32]),
+    /// Expanded row by row inside the pipeline from the level image (`w × h`), into a ring
+    /// of [`first_rows`] rows per band: never written to memory as a whole.
+    Expand {
+        img: &'a [f32],
+        basis: &'a PolyBasis,
+    },
+}
+
 /// The inputs of a level that every band reads.
 pub(crate) struct LevelInputs<'a> {
     /// Level width (px).
     pub w: usize,
     /// Level height (px).
     pub h: usize,
-    /// Expansion of the first frame (row-planar).
-    pub r0: &'a [f32],
+    /// Expansion of the first frame.
+    pub r0: FirstExpansion<'a>,
     /// Expansion of the second frame (interleaved).
     pub r1: &'a [f32],
     /// Border weights per column.
     pub border_x: &'a [f32],
+}
+
+/// Rows in a band's ring of first-frame expansion rows: stage 0 expands row y when it first
+/// needs it, and the stages that also update the matrices (1 ..= stages − 1) trail it by at
+/// most m + 2 rows each (a stage can run at most m + 2 rows ahead of the next one before its
+/// output ring is full).
+pub(crate) fn first_rows(m: usize) -> usize {
+    MAX_STAGES * (m + 2) + 2
+}
+
+/// f32 values of [`Scratch::rows`] for one band at width `w` (ring of first-frame rows plus
+/// the expansion's scratch).
+pub(crate) fn rows_len(window: &WindowKernel, basis: &PolyBasis, w: usize) -> usize {
+    first_rows(window.half()) * CHANNELS * w + basis.scratch_len(w)
 }
 
 /// Scratch sizes (f32 ring, f32 other, f64) for one band at width `w`.
@@ -113,7 +140,19 @@ fn band(
         }
     });
     let mut next: [usize; MAX_STAGES + 1] = std::array::from_fn(|i| ranges[i].start);
-    let Scratch { f, d, ring, .. } = s;
+    let Scratch {
+        f,
+        d,
+        ring,
+        rows: r0rows,
+        ..
+    } = s;
+    let r0cap = first_rows(m);
+    let r0len = CHANNELS * w;
+    let (r0ring, r0scratch) = r0rows.split_at_mut(match inp.r0 {
+        FirstExpansion::Stored(_) => 0,
+        FirstExpansion::Expand { .. } => r0cap * r0len,
+    });
     let (gtmp, frow) = f.split_at_mut(gauss_len(window, w));
     let frow = &mut frow[..2 * w];
     let vlen = vsum_len(window, w);
@@ -147,8 +186,13 @@ fn band(
             let slot = (y % cap) * row_len;
             let out_ring = &mut after[..if st < stages { ring_len } else { 0 }];
             if st == 0 {
+                if let FirstExpansion::Expand { img, basis } = inp.r0 {
+                    let o = (y % r0cap) * r0len;
+                    expand_row(img, w, h, y, basis, r0scratch, &mut r0ring[o..o + r0len]);
+                }
+                let r0 = first_row(inp, r0ring, r0cap, y);
                 update_row(
-                    &row_inputs(inp, y, &src[2 * y * w..2 * (y + 1) * w]),
+                    &row_inputs(inp, y, r0, &src[2 * y * w..2 * (y + 1) * w]),
                     &mut out_ring[slot..slot + row_len],
                 );
             } else {
@@ -175,8 +219,9 @@ fn band(
                     WindowKernel::Gaussian { k } => gauss_solve(k, w, h, y, &get, gtmp, flow),
                 }
                 if st < stages {
+                    let r0 = first_row(inp, r0ring, r0cap, y);
                     update_row(
-                        &row_inputs(inp, y, flow),
+                        &row_inputs(inp, y, r0, flow),
                         &mut out_ring[slot..slot + row_len],
                     );
                 }
@@ -194,14 +239,28 @@ fn band(
     }
 }
 
-fn row_inputs<'a>(inp: &LevelInputs<'a>, y: usize, flow: &'a [f32]) -> RowInputs<'a> {
+/// Row y of the first frame's expansion: from the stored level or from the band's ring.
+fn first_row<'a>(inp: &LevelInputs<'a>, ring: &'a [f32], cap: usize, y: usize) -> &'a [f32] {
+    let len = CHANNELS * inp.w;
+    match inp.r0 {
+        FirstExpansion::Stored(r0) => &r0[y * len..(y + 1) * len],
+        FirstExpansion::Expand { .. } => &ring[(y % cap) * len..(y % cap + 1) * len],
+    }
+}
+
+fn row_inputs<'a>(
+    inp: &LevelInputs<'a>,
+    y: usize,
+    r0: &'a [f32],
+    flow: &'a [f32],
+) -> RowInputs<'a> {
     let (w, h) = (inp.w, inp.h);
     RowInputs {
         y,
         w,
         h,
         flow,
-        r0: &inp.r0[y * CHANNELS * w..(y + 1) * CHANNELS * w],
+        r0,
         r1: inp.r1,
         border_x: inp.border_x,
         border_y: border_weight(y, h),
@@ -237,8 +296,16 @@ mod tests {
         let mut mat = vec![0f32; rl * h];
         let update_all = |flow: &[f32], mat: &mut [f32]| {
             for y in 0..h {
+                let FirstExpansion::Stored(r0) = inp.r0 else {
+                    panic!("the reference reads a stored expansion")
+                };
                 update_row(
-                    &row_inputs(inp, y, &flow[2 * y * w..2 * (y + 1) * w]),
+                    &row_inputs(
+                        inp,
+                        y,
+                        &r0[y * CHANNELS * w..(y + 1) * CHANNELS * w],
+                        &flow[2 * y * w..2 * (y + 1) * w],
+                    ),
                     &mut mat[y * rl..(y + 1) * rl],
                 );
             }
@@ -273,15 +340,27 @@ mod tests {
     fn pipeline_matches_level_wide_order() {
         let (w, h) = (37usize, 70usize);
         let mut rnd = noise(3);
-        let r0: Vec<f32> = (0..CHANNELS * w * h).map(|_| rnd() * 20.0).collect();
+        let img: Vec<f32> = (0..w * h).map(|_| 128.0 + rnd() * 100.0).collect();
+        let basis = PolyBasis::new(5, 1.2).unwrap();
+        let mut r0 = vec![0f32; CHANNELS * w * h];
+        let mut ex = vec![Scratch::new(basis.scratch_len(w), 0, 0)];
+        crate::flow::poly_exp::expand(&img, w, h, &basis, &mut r0, &mut ex);
         let r1: Vec<f32> = r0.iter().map(|v| v + rnd()).collect();
         let border_x: Vec<f32> = (0..w).map(|x| border_weight(x, w)).collect();
         let inp = LevelInputs {
             w,
             h,
-            r0: &r0,
+            r0: FirstExpansion::Stored(&r0),
             r1: &r1,
             border_x: &border_x,
+        };
+        // The same inputs with the first expansion made row by row inside the pipeline.
+        let inline = LevelInputs {
+            r0: FirstExpansion::Expand {
+                img: &img,
+                basis: &basis,
+            },
+            ..inp
         };
         let init: Vec<f32> = (0..2 * w * h).map(|_| rnd() * 2.0).collect();
         for window in [WindowKernel::new(9, false), WindowKernel::new(7, true)] {
@@ -289,11 +368,22 @@ mod tests {
                 let want = reference(&window, iterations, &inp, &init);
                 for bands in [1usize, 3, 8] {
                     let (nr, nf, nd) = scratch_len(&window, w);
-                    let mut pool: Vec<Scratch> =
-                        (0..bands).map(|_| Scratch::new(nf, nd, nr)).collect();
+                    let nrows = rows_len(&window, &basis, w);
+                    let mut pool: Vec<Scratch> = (0..bands)
+                        .map(|_| Scratch::new(nf, nd, nr).with_rows(nrows))
+                        .collect();
                     let mut start = init.clone();
                     let mut out = vec![0f32; 2 * w * h];
                     solve_level(&window, iterations, &inp, &mut start, &mut out, &mut pool);
+                    let mut start = init.clone();
+                    let mut fused = vec![0f32; 2 * w * h];
+                    solve_level(
+                        &window, iterations, &inline, &mut start, &mut fused, &mut pool,
+                    );
+                    assert!(
+                        out.iter().zip(&fused).all(|(a, b)| a.to_bits() == b.to_bits()),
+                        "{window:?} iterations {iterations} bands {bands}: the inline expansion differs"
+                    );
                     let worst = out
                         .iter()
                         .zip(&want)
