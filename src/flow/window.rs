@@ -57,10 +57,11 @@ impl WindowKernel {
 }
 
 kernel! {
-    /// `acc[i] += (new[i] − old[i])` in f64.
+    /// `acc[i] += new[i] − old[i]`: the difference in f32, the sum in f64, as OpenCV's
+    /// `FarnebackUpdateFlow_Blur` (`vsum[x] += srow1[x] - srow0[x]` with float rows).
     fn slide_rows(acc: &mut [f64], new: &[f32], old: &[f32]) {
         for ((a, &n), &o) in acc.iter_mut().zip(new).zip(old) {
-            *a += n as f64 - o as f64;
+            *a += (n - o) as f64;
         }
     }
 }
