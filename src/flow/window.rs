@@ -142,9 +142,16 @@ kernel! {
                     q[i] = (s0[i] + s1[i]) + (s2[i] + s3[i]);
                 }
             }
-            let mut acc = [0f64; LANES];
+            // The first four pixels' sums directly: the four lanes side by side (each in the
+            // order of a left-to-right sum from −0, like `Iterator::sum`).
+            let mut acc = [-0.0f64; LANES];
+            for t in 0..2 * m + 1 {
+                let v = &s[pad - m + t..pad - m + t + LANES];
+                for j in 0..LANES {
+                    acc[j] += v[j];
+                }
+            }
             for x in 0..head {
-                acc[x] = s[pad + x - m..pad + x + m + 1].iter().sum();
                 out[x] = acc[x] * scale;
             }
             slide4(
