@@ -6,9 +6,11 @@
 //! iterations as a wavefront: stage 0 computes the matrices of the starting flow, stage i
 //! solves iteration i (and, before the last, recomputes that row's matrices), each stage a few
 //! rows behind the one before. The matrices live in ring buffers of 2m + 3 rows per stage, so
-//! they never leave the cache; the expansions are read from memory once per level instead of
-//! once per iteration. Every row is computed by the same arithmetic as in the level-wide
-//! order, so the result is OpenCV's.
+//! they never leave the cache; the second frame's expansion is read from memory once per level
+//! instead of once per iteration, and the first frame's is made row by row as stage 0 reaches
+//! each row, into a ring of [`first_rows`] rows ([`FirstExpansion::Expand`]; in a video stream
+//! it is the expansion the previous call stored, [`FirstExpansion::Stored`]). Every row is
+//! computed by the same arithmetic as in the level-wide order, so the result is OpenCV's.
 //!
 //! A band of rows [y₀, y₁) recomputes a halo of (stages − s)·m rows on each side at stage s; at
 //! most [`MAX_STAGES`] iterations share one pipeline (more run as successive passes, each
