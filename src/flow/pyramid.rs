@@ -108,10 +108,6 @@ pub(crate) struct Level {
     pub blur: Vec<f32>,
     /// Horizontal resize taps (full resolution → level).
     pub down_x: Vec<Tap>,
-    /// `Some((s, a))` when `down_x` averages two neighbours at a fixed stride (output x =
-    /// ½ (input s·x + a) + ½ (input s·x + a + 1), as OpenCV's taps for scales 1/2ᵏ), for which
-    /// [`hresize_pairs`] gives the same values without the table.
-    pub down_x_pairs: Option<(usize, usize)>,
     /// Vertical resize taps (full resolution → level).
     pub down_y: Vec<Tap>,
 
@@ -152,20 +148,6 @@ pub(crate) fn effective_levels(width: usize, height: usize, pyr_scale: f64, leve
     k
 }
 
-/// `Some((s, a))` when every tap of `taps` (from `src` samples) is `(s·x + a, s·x + a + 1, ½, ½)`
-/// with s ≥ 2 and the last pair inside the source.
-fn strided_pairs(taps: &[Tap], src: usize) -> Option<(usize, usize)> {
-    let t0 = taps.first()?;
-    let offset = t0.i0 as usize;
-    let stride = taps.get(1).map_or(2, |t| t.i0 as usize - offset);
-    let fits = stride >= 2 && offset + stride * (taps.len() - 1) + 1 < src;
-    let all = taps.iter().enumerate().all(|(x, t)| {
-        let i0 = (stride * x + offset) as u32;
-        (t.i0, t.i1, t.w0, t.w1) == (i0, i0 + 1, 0.5, 0.5)
-    });
-    (fits && all).then_some((stride, offset))
-}
-
 /// Plans levels 0 (full resolution) ..= `effective_levels`.
 pub(crate) fn plan_levels(width: usize, height: usize, pyr_scale: f64, levels: u32) -> Vec<Level> {
     let top = effective_levels(width, height, pyr_scale, levels);
@@ -196,7 +178,6 @@ pub(crate) fn plan_levels(width: usize, height: usize, pyr_scale: f64, levels: u
             height: h,
             scale,
             blur,
-            down_x_pairs: strided_pairs(&down_x, width),
             down_x,
             down_y,
             border_x: (0..w).map(|x| border_weight(x, w)).collect(),
@@ -279,18 +260,6 @@ kernel! {
                 d[0] = src[i0] * t.w0 + src[i1] * t.w1;
                 d[1] = src[i0 + 1] * t.w0 + src[i1 + 1] * t.w1;
             }
-        }
-    }
-}
-
-kernel! {
-    /// [`hresize`] of one channel for taps `(s·x + a, s·x + a + 1, ½, ½)`:
-    /// `dst[x] = src[s·x + a]·½ + src[s·x + a + 1]·½`, the same operations as the table's.
-    fn hresize_pairs(src: &[f32], stride: usize, offset: usize, dst: &mut [f32]) {
-        let n = dst.len().min((src.len().saturating_sub(offset + 1)).div_ceil(stride));
-        for (x, d) in dst[..n].iter_mut().enumerate() {
-            let i = offset + stride * x;
-            *d = src[i] * 0.5 + src[i + 1] * 0.5;
         }
     }
 }
@@ -434,11 +403,7 @@ pub(crate) fn build_level(
             let mut fill = |yy: usize, slot: &mut [f32]| {
                 ring.fill(src, k, pad, yy);
                 blur_col(ring.buf, cap, w, h, yy, k, col);
-                if let Some((stride, offset)) = level.down_x_pairs {
-                    hresize_pairs(col, stride, offset, slot);
-                } else {
-                    hresize(col, &level.down_x, 1, slot);
-                }
+                hresize(col, &level.down_x, 1, slot);
             };
             resize_rows(&mut fill, &level.down_y, lw, 1.0, rows, (ca, cb), dst);
         },
@@ -562,42 +527,6 @@ mod tests {
             vec![(640, 480, 2), (320, 240, 2), (160, 120, 5), (80, 60, 10)]
         );
         assert_eq!(lv[0].blur, vec![0.5, 0.25]);
-        // Scales ½, ¼, ⅛ of 640: pairs at strides 2, 4, 8; scale 0.6 has no fixed stride.
-        let pairs: Vec<_> = lv.iter().map(|l| l.down_x_pairs).collect();
-        assert_eq!(pairs, vec![None, Some((2, 0)), Some((4, 1)), Some((8, 3))]);
-        assert_eq!(plan_levels(640, 480, 0.6, 3)[1].down_x_pairs, None);
-    }
-
-    /// The table-free strided resize gives the table's values bit for bit.
-    #[test]
-    fn strided_pairs_match_the_table() {
-        for (src, dst) in [
-            (640usize, 320usize),
-            (640, 160),
-            (640, 80),
-            (321, 160),
-            (99, 25),
-        ] {
-            let taps = linear_taps(src, dst, true);
-            let row: Vec<f32> = (0..src).map(|i| ((i * 37) % 101) as f32 * 0.37).collect();
-            let mut want = vec![0f32; dst];
-            hresize(&row, &taps, 1, &mut want);
-            if let Some((stride, offset)) = strided_pairs(&taps, src) {
-                let mut got = vec![f32::NAN; dst];
-                hresize_pairs(&row, stride, offset, &mut got);
-                assert!(
-                    got.iter()
-                        .zip(&want)
-                        .all(|(a, b)| a.to_bits() == b.to_bits()),
-                    "{src} → {dst}"
-                );
-            } else {
-                assert!(
-                    src % dst != 0 || src / dst < 2,
-                    "{src} → {dst} should be strided"
-                );
-            }
-        }
     }
 
     #[test]
