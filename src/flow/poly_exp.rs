@@ -145,8 +145,9 @@ kernel! {
             v[..n].fill(left);
             v[n + w..].fill(right);
         }
-        // Row pass: the six moments, 8 pixels at a time with the sums kept in registers
-        // (same operations in the same order per pixel as the plain loop of the tail).
+        // Row pass: the six moments, in blocks of 16 pixels with the sums in registers for
+        // n = 5 and 7 ([`row_pass`]), pixel by pixel otherwise and for the last w mod 16
+        // pixels (the same operations in the same order per pixel).
         let g0 = basis.g[0];
         let done = match n {
             5 => row_pass::<5>(v0, v1, v2, w, basis, [&mut *b1, &mut *b2, &mut *b3, &mut *b4, &mut *b5, &mut *b6]),

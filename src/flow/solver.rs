@@ -56,7 +56,7 @@ pub(crate) struct LevelInputs<'a> {
     pub h: usize,
     /// Expansion of the first frame.
     pub r0: FirstExpansion<'a>,
-    /// Expansion of the second frame (interleaved).
+    /// Expansion of the second frame (row-planar), sampled at displaced positions.
     pub r1: &'a [f32],
     /// Border weights per column.
     pub border_x: &'a [f32],
