@@ -408,16 +408,7 @@ mod tests {
     use super::*;
 
     fn texture(w: usize, h: usize, dx: f64, dy: f64) -> Vec<u8> {
-        (0..h)
-            .flat_map(|y| {
-                (0..w).map(move |x| {
-                    let (u, v) = (x as f64 - dx, y as f64 - dy);
-                    let s =
-                        (u * 0.31).sin() * (v * 0.23).cos() + 0.5 * ((u + 2.0 * v) * 0.11).sin();
-                    (128.0 + 80.0 * s).round() as u8
-                })
-            })
-            .collect()
+        crate::flow::synthetic::sine_texture(w, h, dx, dy, [0.31, 0.23, 0.11]).data
     }
 
     #[test]

@@ -375,17 +375,7 @@ pub(crate) mod avx512 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A deterministic pseudo-random sequence in [−1, 1).
-    fn noise(seed: u64) -> impl FnMut() -> f32 {
-        let mut s = seed;
-        move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
-        }
-    }
+    use crate::flow::synthetic::noise;
 
     /// The AVX-512, AVX2 and portable updates agree bit for bit, including displaced samples outside the
     /// frame, NaN flow and a row width that is not a multiple of 8.

@@ -19,6 +19,7 @@ mod pyramid;
 pub(crate) mod simd;
 mod slip;
 mod solver;
+pub mod synthetic;
 mod window;
 
 pub use error::FlowError;

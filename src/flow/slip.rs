@@ -316,16 +316,7 @@ mod tests {
     }
 
     fn texture(w: usize, h: usize, dx: f64, dy: f64) -> Vec<u8> {
-        (0..h)
-            .flat_map(|y| {
-                (0..w).map(move |x| {
-                    let (u, v) = (x as f64 - dx, y as f64 - dy);
-                    let s =
-                        (u * 0.13).sin() * (v * 0.11).cos() + 0.5 * ((u + 2.0 * v) * 0.05).sin();
-                    (128.0 + 80.0 * s).round() as u8
-                })
-            })
-            .collect()
+        crate::flow::synthetic::sine_texture(w, h, dx, dy, [0.13, 0.11, 0.05]).data
     }
 
     #[test]

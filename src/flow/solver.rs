@@ -273,17 +273,8 @@ fn row_inputs<'a>(
 mod tests {
     use super::*;
     use crate::flow::pyramid::border_weight;
+    use crate::flow::synthetic::noise;
     use crate::flow::window::{box_solve, box_start, gauss_len, gauss_solve, planes_len, vsum_len};
-
-    fn noise(seed: u64) -> impl FnMut() -> f32 {
-        let mut s = seed;
-        move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
-        }
-    }
 
     /// The level-wide order of OpenCV, written plainly: all matrices, then all flow rows, …
     fn reference(

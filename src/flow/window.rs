@@ -75,24 +75,31 @@ kernel! {
     }
 }
 
+/// Solves `G d = h` for a row of window sums given as five planes `g11 … h2` (`w` values
+/// each), in f64 as OpenCV: the body of [`solve_planes`] (f64 sums, box path) and
+/// [`solve_planes_f32`] (f32 sums, Gaussian path).
+#[inline(always)]
+fn solve_row<T: Copy + Into<f64>>(s: &[T], w: usize, flow: &mut [f32]) {
+    let (g11, rest) = s.split_at(w);
+    let (g12, rest) = rest.split_at(w);
+    let (g22, rest) = rest.split_at(w);
+    let (h1, h2) = rest.split_at(w);
+    let h2 = &h2[..w];
+    for (x, f) in flow[..2 * w].chunks_exact_mut(2).enumerate() {
+        (f[0], f[1]) = solve_px(
+            g11[x].into(),
+            g12[x].into(),
+            g22[x].into(),
+            h1[x].into(),
+            h2[x].into(),
+        );
+    }
+}
+
 kernel! {
-    /// Solves `G d = h` for a row of f32 window sums given as five planes `g11 … h2` (the
-    /// Gaussian path), in f64 as OpenCV.
+    /// [`solve_row`] for f32 window sums (the Gaussian path).
     fn solve_planes_f32(s: &[f32], w: usize, flow: &mut [f32]) {
-        let (g11, rest) = s.split_at(w);
-        let (g12, rest) = rest.split_at(w);
-        let (g22, rest) = rest.split_at(w);
-        let (h1, h2) = rest.split_at(w);
-        let h2 = &h2[..w];
-        for (x, f) in flow[..2 * w].chunks_exact_mut(2).enumerate() {
-            (f[0], f[1]) = solve_px(
-                g11[x] as f64,
-                g12[x] as f64,
-                g22[x] as f64,
-                h1[x] as f64,
-                h2[x] as f64,
-            );
-        }
+        solve_row(s, w, flow)
     }
 }
 
@@ -227,16 +234,9 @@ unsafe fn slide4_avx2(
 }
 
 kernel! {
-    /// Solves `G d = h` for a row of window sums given as five planes `g11 … h2`.
+    /// [`solve_row`] for f64 window sums (the box path).
     fn solve_planes(s: &[f64], w: usize, flow: &mut [f32]) {
-        let (g11, rest) = s.split_at(w);
-        let (g12, rest) = rest.split_at(w);
-        let (g22, rest) = rest.split_at(w);
-        let (h1, h2) = rest.split_at(w);
-        let h2 = &h2[..w];
-        for (x, f) in flow[..2 * w].chunks_exact_mut(2).enumerate() {
-            (f[0], f[1]) = solve_px(g11[x], g12[x], g22[x], h1[x], h2[x]);
-        }
+        solve_row(s, w, flow)
     }
 }
 
