@@ -145,13 +145,14 @@ kernel! {
             v[..n].fill(left);
             v[n + w..].fill(right);
         }
-        // Row pass: the six moments, in blocks of 16 pixels with the sums in registers for
-        // n = 5 and 7 ([`row_pass`]), pixel by pixel otherwise and for the last w mod 16
-        // pixels (the same operations in the same order per pixel).
+        // Row pass: the six moments and the five coefficients, in blocks of 16 pixels with the
+        // sums in registers for n = 5 and 7 ([`row_pass`], written straight to `dst`), pixel by
+        // pixel otherwise and for the last w mod 16 pixels (the same operations in the same
+        // order per pixel).
         let g0 = basis.g[0];
         let done = match n {
-            5 => row_pass::<5>(v0, v1, v2, w, basis, [&mut *b1, &mut *b2, &mut *b3, &mut *b4, &mut *b5, &mut *b6]),
-            7 => row_pass::<7>(v0, v1, v2, w, basis, [&mut *b1, &mut *b2, &mut *b3, &mut *b4, &mut *b5, &mut *b6]),
+            5 => row_pass::<5>(v0, v1, v2, w, basis, dst),
+            7 => row_pass::<7>(v0, v1, v2, w, basis, dst),
             _ => 0,
         };
         // Other half-widths (and the last w mod 16 pixels): pixel by pixel.
@@ -178,7 +179,7 @@ kernel! {
         let (d1, rest) = rest.split_at_mut(w);
         let (d2, rest) = rest.split_at_mut(w);
         let (d3, d4) = rest.split_at_mut(w);
-        for x in 0..w {
+        for x in done..w {
             d0[x] = b3[x] * ig11;
             d1[x] = b2[x] * ig11;
             d2[x] = b1[x] * ig03 + b5[x] * ig33;
@@ -269,9 +270,10 @@ fn col_pass<'a, const N: usize>(
 }
 
 /// The row pass for a compile-time half-width `N`: the six moments of pixels
-/// `0..BLOCK⌊w/BLOCK⌋` from the padded column sums `v0, v1, v2` (`w + 2N` values) into
-/// `b = [b1, …, b6]`, with the operations of the generic loop in the same order per pixel.
-/// Returns how many pixels were done (0 when `basis.n != N`).
+/// `0..BLOCK⌊w/BLOCK⌋` from the padded column sums `v0, v1, v2` (`w + 2N` values), turned
+/// into the five coefficients in registers and written to the row-planar row `dst`, with the
+/// operations of the generic loop in the same order per pixel. Returns how many pixels were
+/// done (0 when `basis.n != N`).
 #[inline(always)]
 fn row_pass<const N: usize>(
     v0: &[f32],
@@ -279,13 +281,17 @@ fn row_pass<const N: usize>(
     v2: &[f32],
     w: usize,
     basis: &PolyBasis,
-    b: [&mut [f32]; 6],
+    dst: &mut [f32],
 ) -> usize {
     let Some((g, xg, xxg)) = taps::<N>(basis) else {
         return 0;
     };
     let g0 = basis.g[0];
-    let [b1, b2, b3, b4, b5, b6] = b;
+    let [ig11, ig03, ig33, ig55] = basis.ig;
+    let (d0, rest) = dst[..CHANNELS * w].split_at_mut(w);
+    let (d1, rest) = rest.split_at_mut(w);
+    let (d2, rest) = rest.split_at_mut(w);
+    let (d3, d4) = rest.split_at_mut(w);
     let wb = w / BLOCK * BLOCK;
     let mut xb = 0;
     while xb < wb {
@@ -329,12 +335,18 @@ fn row_pass<const N: usize>(
             }
         }
         let r = xb..xb + BLOCK;
-        b1[r.clone()].copy_from_slice(&s1);
-        b2[r.clone()].copy_from_slice(&s2);
-        b3[r.clone()].copy_from_slice(&s3);
-        b4[r.clone()].copy_from_slice(&s4);
-        b5[r.clone()].copy_from_slice(&s5);
-        b6[r].copy_from_slice(&s6);
+        let o0: &mut [f32; BLOCK] = (&mut d0[r.clone()]).try_into().expect("block");
+        let o1: &mut [f32; BLOCK] = (&mut d1[r.clone()]).try_into().expect("block");
+        let o2: &mut [f32; BLOCK] = (&mut d2[r.clone()]).try_into().expect("block");
+        let o3: &mut [f32; BLOCK] = (&mut d3[r.clone()]).try_into().expect("block");
+        let o4: &mut [f32; BLOCK] = (&mut d4[r]).try_into().expect("block");
+        for j in 0..BLOCK {
+            o0[j] = s3[j] * ig11;
+            o1[j] = s2[j] * ig11;
+            o2[j] = s1[j] * ig03 + s5[j] * ig33;
+            o3[j] = s1[j] * ig03 + s4[j] * ig33;
+            o4[j] = s6[j] * ig55;
+        }
         xb += BLOCK;
     }
     wb
