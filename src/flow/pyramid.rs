@@ -108,6 +108,10 @@ pub(crate) struct Level {
     pub blur: Vec<f32>,
     /// Horizontal resize taps (full resolution → level).
     pub down_x: Vec<Tap>,
+    /// `s` when every tap of `down_x` averages the two neighbours `s·x + s/2 − 1` and
+    /// `s·x + s/2` (OpenCV's taps for the scales ½, ¼, ⅛, 1/16 of a width divisible by s), for
+    /// which [`hresize_pairs`] gives the table's values as a vectorized loop; 0 otherwise.
+    pub down_x_stride: usize,
     /// Vertical resize taps (full resolution → level).
     pub down_y: Vec<Tap>,
 
@@ -115,6 +119,10 @@ pub(crate) struct Level {
     pub border_x: Vec<f32>,
     /// Taps that upsample the next coarser level's flow to this one (empty at the coarsest).
     pub up_x: Vec<Tap>,
+    /// `Some([o₀, o₁, e₀, e₁])` when `up_x` doubles the width with the fixed weights of the
+    /// 2× bilinear upsampling inside the row (odd output 2j + 1 = o₀·in j + o₁·in j + 1, even
+    /// output 2j + 2 = e₀·in j + e₁·in j + 1), for [`hresize_double`].
+    pub up_x_double: Option<[f32; 4]>,
     /// See `up_x`.
     pub up_y: Vec<Tap>,
 }
@@ -148,6 +156,40 @@ pub(crate) fn effective_levels(width: usize, height: usize, pyr_scale: f64, leve
     k
 }
 
+/// The stride `s` ∈ {2, 4, 8, 16} when every tap of `taps` (from `src` samples) is
+/// `(s·x + s/2 − 1, s·x + s/2, ½, ½)` and the taps cover whole blocks of `s` samples; 0
+/// otherwise.
+fn pair_stride(taps: &[Tap], src: usize) -> usize {
+    let Some(t1) = taps.get(1) else { return 0 };
+    let s = (t1.i0 - taps[0].i0) as usize;
+    let fits = matches!(s, 2 | 4 | 8 | 16) && s * taps.len() <= src;
+    let all = taps.iter().enumerate().all(|(x, t)| {
+        let i0 = (s * x + s / 2 - 1) as u32;
+        (t.i0, t.i1, t.w0, t.w1) == (i0, i0 + 1, 0.5, 0.5)
+    });
+    if fits && all {
+        s
+    } else {
+        0
+    }
+}
+
+/// The weights `[o₀, o₁, e₀, e₁]` when `taps` (from `src` samples) double the width with
+/// inner taps `2j + 1 → (j, j + 1, o₀, o₁)` and `2j + 2 → (j, j + 1, e₀, e₁)`.
+fn double_weights(taps: &[Tap], src: usize) -> Option<[f32; 4]> {
+    if src < 2 || taps.len() != 2 * src {
+        return None;
+    }
+    let (o, e) = (taps[1], taps[2]);
+    let wts = [o.w0, o.w1, e.w0, e.w1];
+    let all = (0..src - 1).all(|j| {
+        let (to, te) = (taps[2 * j + 1], taps[2 * j + 2]);
+        let ij = (j as u32, j as u32 + 1);
+        (to.i0, to.i1) == ij && (te.i0, te.i1) == ij && [to.w0, to.w1, te.w0, te.w1] == wts
+    });
+    all.then_some(wts)
+}
+
 /// Plans levels 0 (full resolution) ..= `effective_levels`.
 pub(crate) fn plan_levels(width: usize, height: usize, pyr_scale: f64, levels: u32) -> Vec<Level> {
     let top = effective_levels(width, height, pyr_scale, levels);
@@ -164,30 +206,24 @@ pub(crate) fn plan_levels(width: usize, height: usize, pyr_scale: f64, levels: u
         let h = ((height as f64) * scale).round_ties_even() as usize;
         let down_x = linear_taps(width, w, true);
         let down_y = linear_taps(height, h, false);
-        let mut col_pass = vec![false; height];
-        if k == 0 {
-            col_pass.iter_mut().for_each(|v| *v = true);
-        } else {
-            for t in &down_y {
-                col_pass[t.i0 as usize] = true;
-                col_pass[t.i1 as usize] = true;
-            }
-        }
         out.push(Level {
             width: w,
             height: h,
             scale,
             blur,
+            down_x_stride: pair_stride(&down_x, width),
             down_x,
             down_y,
             border_x: (0..w).map(|x| border_weight(x, w)).collect(),
             up_x: Vec::new(),
+            up_x_double: None,
             up_y: Vec::new(),
         });
     }
     for k in 0..top {
         let (cw, ch) = (out[k + 1].width, out[k + 1].height);
         out[k].up_x = linear_taps(cw, out[k].width, true);
+        out[k].up_x_double = double_weights(&out[k].up_x, cw);
         out[k].up_y = linear_taps(ch, out[k].height, false);
     }
     out
@@ -260,6 +296,54 @@ kernel! {
                 d[0] = src[i0] * t.w0 + src[i1] * t.w1;
                 d[1] = src[i0 + 1] * t.w0 + src[i1 + 1] * t.w1;
             }
+        }
+    }
+}
+
+/// One channel of [`hresize`] for taps at the fixed stride `S` ([`Level::down_x_stride`]):
+/// `dst[x] = src[S·x + S/2 − 1]·½ + src[S·x + S/2]·½`, the table's operations.
+#[inline(always)]
+fn pairs<const S: usize>(src: &[f32], dst: &mut [f32]) {
+    for (d, p) in dst.iter_mut().zip(src.chunks_exact(S)) {
+        *d = p[S / 2 - 1] * 0.5 + p[S / 2] * 0.5;
+    }
+}
+
+kernel! {
+    /// [`hresize`] of one channel for the strided taps of [`Level::down_x_stride`] `stride`
+    /// (2, 4, 8 or 16; `src` holds at least `stride · dst.len()` values).
+    fn hresize_pairs(src: &[f32], stride: usize, dst: &mut [f32]) {
+        match stride {
+            2 => pairs::<2>(src, dst),
+            4 => pairs::<4>(src, dst),
+            8 => pairs::<8>(src, dst),
+            _ => pairs::<16>(src, dst),
+        }
+    }
+}
+
+kernel! {
+    /// [`hresize`] of a 2-channel row doubled in width with the inner weights `wts` of
+    /// [`Level::up_x_double`]; the first and last output pixels from the taps `xt`.
+    fn hresize_double(src: &[f32], xt: &[Tap], wts: &[f32; 4], dst: &mut [f32]) {
+        let [o0, o1, e0, e1] = *wts;
+        let n = src.len() / 2;
+        let inner = &mut dst[2..2 + 4 * (n - 1)];
+        for ((d, a), b) in inner
+            .chunks_exact_mut(4)
+            .zip(src.chunks_exact(2))
+            .zip(src[2..].chunks_exact(2))
+        {
+            d[0] = a[0] * o0 + b[0] * o1;
+            d[1] = a[1] * o0 + b[1] * o1;
+            d[2] = a[0] * e0 + b[0] * e1;
+            d[3] = a[1] * e0 + b[1] * e1;
+        }
+        for x in [0, 2 * n - 1] {
+            let t = xt[x];
+            let (i0, i1) = (2 * t.i0 as usize, 2 * t.i1 as usize);
+            dst[2 * x] = src[i0] * t.w0 + src[i1] * t.w1;
+            dst[2 * x + 1] = src[i0 + 1] * t.w0 + src[i1 + 1] * t.w1;
         }
     }
 }
@@ -403,7 +487,11 @@ pub(crate) fn build_level(
             let mut fill = |yy: usize, slot: &mut [f32]| {
                 ring.fill(src, k, pad, yy);
                 blur_col(ring.buf, cap, w, h, yy, k, col);
-                hresize(col, &level.down_x, 1, slot);
+                if level.down_x_stride > 0 {
+                    hresize_pairs(col, level.down_x_stride, slot);
+                } else {
+                    hresize(col, &level.down_x, 1, slot);
+                }
             };
             resize_rows(&mut fill, &level.down_y, lw, 1.0, rows, (ca, cb), dst);
         },
@@ -424,7 +512,11 @@ pub(crate) fn upsample_flow(
     par_rows(dst, 2 * lw, level.height, scratch, 8, |rows, out, s| {
         let (ca, cb) = s.f.split_at_mut(2 * lw);
         let mut fill = |r: usize, slot: &mut [f32]| {
-            hresize(&src[2 * r * sw..2 * (r + 1) * sw], &level.up_x, 2, slot)
+            let row = &src[2 * r * sw..2 * (r + 1) * sw];
+            match &level.up_x_double {
+                Some(wts) => hresize_double(row, &level.up_x, wts, slot),
+                None => hresize(row, &level.up_x, 2, slot),
+            }
         };
         resize_rows(&mut fill, &level.up_y, 2 * lw, gain, rows, (ca, cb), out);
     });
@@ -527,6 +619,77 @@ mod tests {
             vec![(640, 480, 2), (320, 240, 2), (160, 120, 5), (80, 60, 10)]
         );
         assert_eq!(lv[0].blur, vec![0.5, 0.25]);
+        // Scales ½, ¼, ⅛ of 640: pairs at strides 2, 4, 8; each finer level doubles the next.
+        let strides: Vec<_> = lv.iter().map(|l| l.down_x_stride).collect();
+        assert_eq!(strides, vec![0, 2, 4, 8]);
+        let doubles: Vec<_> = lv.iter().map(|l| l.up_x_double.is_some()).collect();
+        assert_eq!(doubles, vec![true, true, true, false]);
+        assert_eq!(plan_levels(640, 480, 0.6, 3)[1].down_x_stride, 0);
+        assert!(plan_levels(641, 481, 0.5, 3)[0].up_x_double.is_none());
+    }
+
+    /// The table-free horizontal resizes give the table's values bit for bit, in every SIMD
+    /// build, and are chosen only where the table has their shape.
+    #[test]
+    fn fixed_resizes_match_the_table() {
+        let _guard = super::super::simd::FORCE_LOCK
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
+        let row = |n: usize| -> Vec<f32> {
+            (0..n)
+                .map(|i| ((i * 37) % 101) as f32 * 0.37 - 9.0)
+                .collect()
+        };
+        let same = |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+        for level in super::super::simd::available() {
+            super::super::simd::force(level);
+            for (src, dst) in [
+                (640usize, 320usize),
+                (640, 160),
+                (640, 80),
+                (64, 4),
+                (321, 160),
+                (99, 25),
+                (90, 60),
+            ] {
+                let taps = linear_taps(src, dst, true);
+                let r = row(src);
+                let mut want = vec![0f32; dst];
+                hresize(&r, &taps, 1, &mut want);
+                let s = pair_stride(&taps, src);
+                assert_eq!(
+                    s != 0,
+                    src % dst == 0 && matches!(src / dst, 2 | 4 | 8 | 16),
+                    "{src} → {dst}"
+                );
+                if s != 0 {
+                    let mut got = vec![f32::NAN; dst];
+                    hresize_pairs(&r, s, &mut got);
+                    assert!(same(&got, &want), "{src} → {dst}");
+                }
+            }
+            for (src, dst) in [
+                (80usize, 160usize),
+                (320, 640),
+                (2, 4),
+                (17, 34),
+                (40, 81),
+                (40, 60),
+            ] {
+                let taps = linear_taps(src, dst, true);
+                let r = row(2 * src);
+                let mut want = vec![0f32; 2 * dst];
+                hresize(&r, &taps, 2, &mut want);
+                let wts = double_weights(&taps, src);
+                assert_eq!(wts.is_some(), dst == 2 * src, "{src} → {dst}");
+                if let Some(wts) = wts {
+                    let mut got = vec![f32::NAN; 2 * dst];
+                    hresize_double(&r, &taps, &wts, &mut got);
+                    assert!(same(&got, &want), "{src} → {dst}");
+                }
+            }
+        }
+        super::super::simd::force(0);
     }
 
     #[test]
