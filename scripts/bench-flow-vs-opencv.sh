@@ -21,7 +21,9 @@ python3 -m venv "$work/venv"
 
 echo "== building gazestab (release)"
 (cd "$repo" && cargo build --release --quiet --bin gazestab)
-bin="$repo/target/release/gazestab"
+target="${CARGO_TARGET_DIR:-$repo/target}"
+case "$target" in /*) ;; *) target="$repo/$target" ;; esac
+bin="$target/release/gazestab"
 
 echo "== frame pairs"
 "$work/venv/bin/python" - "$repo/../shared/reference/farneback" "$work" <<'PY'

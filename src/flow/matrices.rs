@@ -13,8 +13,9 @@
 //! per pixel, which LLVM cannot vectorize by itself. Both expansions are row-planar (row y,
 //! channel c, column x at `(5y + c)·w + x`), so the explicit AVX2 ([`avx2`]) and AVX-512
 //! ([`avx512`]) versions take a block of 8 or 16 pixels whose displacements share one integer
-//! part (the common case: the flow is smooth) with plain contiguous loads, and fall back to
-//! masked hardware gathers for the other blocks. Every version evaluates the same operations in
+//! part (the common case: the flow is smooth) with plain contiguous loads; AVX-512 picks the
+//! corners of blocks whose cells lie within 32 columns of two or three rows from contiguous
+//! loads by register permutes, and the other blocks use masked hardware gathers. Every version evaluates the same operations in
 //! the same order (no fused multiply-add) as the portable code and gives bit-identical results
 //! (tested below).
 
@@ -145,7 +146,7 @@ macro_rules! vector_update {
         addi: $addi:ident, mulloi: $mulloi:ident, lanes_f: $lanes_f:expr, lanes_i: $lanes_i:expr,
         split_flow: $split:expr, inside: $inside:expr, all: $all:expr, uniform: $uniform:expr,
         first: $first:expr, cvt: $cvt:expr, gather: $gather:expr, select: $select:expr,
-        zero_out: $zero_out:expr
+        zero_out: $zero_out:expr, plan: $plan:expr, window: $window:expr
     ) => {
         /// Updates pixels `0..L⌊w/L⌋` of the row (L lanes per block) into `m` (row-planar,
         /// `5 w` values) and returns how many were done; the caller finishes the row with the
@@ -155,8 +156,9 @@ macro_rules! vector_update {
         /// The CPU must support the enabled features, `fits(inp)` must hold and `m` must hold
         /// `5 w` values. Contiguous loads are issued only when every lane's bilinear cell lies
         /// inside the frame (`0 ≤ x₁ < w − 1`, `0 ≤ y₁ < h − 1`) and the cells are consecutive,
-        /// so each load stays within the rows `y₁, y₁ + 1` of one channel plane; gathers are
-        /// masked to the lanes inside. All other accesses are loads and stores within the
+        /// so each load stays within the rows `y₁, y₁ + 1` of one channel plane; the permute
+        /// window (AVX-512) loads columns `cb ..= cb + 31 < w` of rows whose cells lie inside;
+        /// gathers are masked to the lanes inside. All other accesses are loads and stores within the
         /// checked lengths.
         #[target_feature(enable = $feature)]
         pub unsafe fn update_row(inp: &RowInputs<'_>, m: &mut [f32]) -> usize {
@@ -196,9 +198,18 @@ macro_rules! vector_update {
                 let idx: $vi = $addi($mulloi($cvt(inside, y1), stepv), $cvt(inside, x1));
                 let first: i32 = $first(idx);
                 let contiguous = $all(inside) && $uniform(idx, first, lane_i);
+                // Blocks whose cells lie in a narrow window: register permutes of contiguous
+                // loads instead of gathers (AVX-512 only).
+                let plan = if contiguous {
+                    None
+                } else {
+                    $plan(inside, x1, y1, x, w, step)
+                };
                 // Channel c, bilinearly sampled, in the scalar code's order of operations.
                 let sample = |c: usize| -> $v {
-                    let (q00, q01, q10, q11): ($v, $v, $v, $v) = if contiguous {
+                    let (q00, q01, q10, q11): ($v, $v, $v, $v) = if let Some(plan) = &plan {
+                        $window(plan, r1, c, w, step)
+                    } else if contiguous {
                         let p = r1.add(first as usize + c * w);
                         (
                             $load(p),
@@ -309,8 +320,26 @@ pub(crate) mod avx2 {
         first: |i| _mm256_extract_epi32::<0>(i), cvt: |m, v| cvt(m, v),
         gather: |m, i, p| gather(m, i, p),
         select: |m, a, b| _mm256_blendv_ps(b, a, m),
-        zero_out: |m, v| _mm256_and_ps(v, m)
+        zero_out: |m, v| _mm256_and_ps(v, m),
+        plan: |_, _, _, _, _, _| None::<NoWindow>,
+        window: |_: &NoWindow, _, _, _, _| unreachable_window()
     );
+
+    /// AVX2 has no two-source permute of 16 lanes: every block that is not contiguous gathers.
+    pub(super) enum NoWindow {}
+
+    #[inline(always)]
+    fn unreachable_window() -> (__m256, __m256, __m256, __m256) {
+        // SAFETY: plain register constructors; never reached (`NoWindow` has no values).
+        unsafe {
+            (
+                _mm256_setzero_ps(),
+                _mm256_setzero_ps(),
+                _mm256_setzero_ps(),
+                _mm256_setzero_ps(),
+            )
+        }
+    }
 }
 
 /// The AVX-512 update, 16 pixels per block.
@@ -368,8 +397,93 @@ pub(crate) mod avx512 {
             _mm512_mask_i32gather_ps::<4>(_mm512_setzero_ps(), m, i, p.cast())
         },
         select: |m, a, b| _mm512_mask_blend_ps(m, b, a),
-        zero_out: |m, v| _mm512_maskz_mov_ps(m, v)
+        zero_out: |m, v| _mm512_maskz_mov_ps(m, v),
+        plan: |m, x1, y1, x, w, step| plan(m, x1, y1, x, w, step),
+        window: |p, r1, c, w, step| window(p, r1, c, w, step)
     );
+
+    /// A block whose 16 bilinear cells lie in columns `cb ..= cb + 31` of two or three
+    /// consecutive rows: each row's 32 values are two contiguous loads, and every lane's
+    /// corners are picked from them by a two-source permute (the same values a gather reads).
+    pub(super) struct Window {
+        /// Offset in the second expansion of (row ky, channel 0, column cb).
+        base: usize,
+        /// Lane j's left corner column minus cb (0 ..= 30), and that plus one.
+        left: __m512i,
+        right: __m512i,
+        /// Lanes whose cell starts on row ky + 1 (the others on row ky).
+        lower: __mmask16,
+        /// Whether the block spans two cell rows (three expansion rows).
+        three: bool,
+    }
+
+    /// The [`Window`] of a block whose lanes are all inside, when its cells' columns span at
+    /// most 16 (relative to the lanes) and their rows at most two, and the 32 columns read lie
+    /// in the row; `None` otherwise (the block gathers).
+    #[inline(always)]
+    unsafe fn plan(
+        inside: __mmask16,
+        x1: __m512,
+        y1: __m512,
+        x: usize,
+        w: usize,
+        step: usize,
+    ) -> Option<Window> {
+        if inside != 0xFFFF {
+            return None;
+        }
+        let xi = _mm512_cvttps_epi32(x1);
+        let yi = _mm512_cvttps_epi32(y1);
+        let lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        // Column of lane j's cell relative to column x + j.
+        let off = _mm512_sub_epi32(xi, _mm512_add_epi32(_mm512_set1_epi32(x as i32), lane));
+        let (kx, kx_max) = (_mm512_reduce_min_epi32(off), _mm512_reduce_max_epi32(off));
+        let (ky, ky_max) = (_mm512_reduce_min_epi32(yi), _mm512_reduce_max_epi32(yi));
+        let cb = x as i64 + kx as i64;
+        if kx_max - kx > 15 || ky_max - ky > 1 || cb < 0 || cb + 32 > w as i64 {
+            return None;
+        }
+        let left = _mm512_sub_epi32(xi, _mm512_set1_epi32(cb as i32));
+        Some(Window {
+            base: ky as usize * step + cb as usize,
+            left,
+            right: _mm512_add_epi32(left, _mm512_set1_epi32(1)),
+            lower: _mm512_cmpgt_epi32_mask(yi, _mm512_set1_epi32(ky)),
+            three: ky_max > ky,
+        })
+    }
+
+    /// The four corners `(q00, q01, q10, q11)` of channel `c` for a [`Window`] block.
+    #[inline(always)]
+    unsafe fn window(
+        p: &Window,
+        r1: *const f32,
+        c: usize,
+        w: usize,
+        step: usize,
+    ) -> (__m512, __m512, __m512, __m512) {
+        let pick = |k: usize| {
+            let q = r1.add(p.base + k * step + c * w);
+            let (a, b) = (_mm512_loadu_ps(q), _mm512_loadu_ps(q.add(16)));
+            (
+                _mm512_permutex2var_ps(a, p.left, b),
+                _mm512_permutex2var_ps(a, p.right, b),
+            )
+        };
+        let (t0, t0r) = pick(0);
+        let (t1, t1r) = pick(1);
+        if !p.three {
+            return (t0, t0r, t1, t1r);
+        }
+        let (t2, t2r) = pick(2);
+        let m = p.lower;
+        (
+            _mm512_mask_blend_ps(m, t0, t1),
+            _mm512_mask_blend_ps(m, t0r, t1r),
+            _mm512_mask_blend_ps(m, t1, t2),
+            _mm512_mask_blend_ps(m, t1r, t2r),
+        )
+    }
 }
 
 #[cfg(test)]
@@ -389,7 +503,8 @@ mod tests {
             .map(|x| super::super::pyramid::border_weight(x, w))
             .collect();
         // Random flow (gathers), a smooth flow (contiguous loads; one block broken by a lane
-        // with another integer displacement) and a smooth flow leaving the frame at the edges.
+        // with another integer displacement: the permute window), a smooth flow leaving the
+        // frame at the edges, and flows whose cells spread over columns and rows.
         let smooth = |x: usize, off: f32| [1.3 + 0.01 * x as f32 + off, -0.6 + off];
         let flows: Vec<Vec<f32>> = vec![
             (0..2 * w).map(|_| rnd() * 6.0).collect(),
@@ -398,6 +513,17 @@ mod tests {
                 .flat_map(|x| smooth(x, if x == 21 { 1.0 } else { 0.0 }))
                 .collect(),
             (0..w).flat_map(|x| smooth(x, 2.7)).collect(),
+            // Cells spread over a few columns and two rows within a block (the AVX-512
+            // permute window, three expansion rows), and over one row only.
+            (0..w)
+                .flat_map(|x| {
+                    let (i, j) = ((x * 7) % 5, (x * 3) % 4);
+                    [1.3 + 0.9 * i as f32, -0.6 + 0.3 * j as f32]
+                })
+                .collect(),
+            (0..w)
+                .flat_map(|x| [-2.2 + 1.7 * ((x * 5) % 3) as f32, 0.4])
+                .collect(),
         ];
         for (y, flow) in [0usize, 1, 16, 31, 32]
             .into_iter()
