@@ -6,7 +6,7 @@
 
 use std::ops::Range;
 
-use rayon::prelude::*;
+use super::team::Team;
 
 /// Per-band scratch buffers, sized once for the largest image the workspace serves.
 #[derive(Debug, Default)]
@@ -54,8 +54,10 @@ pub(crate) fn balanced_bands(rows: usize, pool: usize, min_rows: usize) -> usize
 }
 
 /// Calls `f(rows, out_rows, scratch)` for bands of the first `rows` rows of `out` (rows of
-/// `row_len` values), in parallel: at most `scratch.len()` bands of at least `min_rows` rows.
+/// `row_len` values), in parallel on `team`: at most `scratch.len()` bands of at least
+/// `min_rows` rows.
 pub(crate) fn par_rows<T, F>(
+    team: &Team<'_>,
     out: &mut [T],
     row_len: usize,
     rows: usize,
@@ -69,16 +71,46 @@ pub(crate) fn par_rows<T, F>(
     if rows == 0 || row_len == 0 {
         return;
     }
-    let per = rows_per_band(rows, scratch.len(), min_rows);
-    out[..rows * row_len]
-        .par_chunks_mut(per * row_len)
-        .zip(scratch.par_iter_mut())
-        .enumerate()
-        .for_each(|(b, (chunk, s))| {
+    let per = rows_per_band(rows, scratch.len().min(MAX_BANDS), min_rows);
+    let out = &mut out[..rows * row_len];
+    // Each band's rows and scratch in a slot that exactly one claimer takes.
+    let mut slots: [Slot<'_, T>; MAX_BANDS] = std::array::from_fn(|_| Slot::default());
+    let mut n = 0;
+    for ((chunk, s), slot) in out
+        .chunks_mut(per * row_len)
+        .zip(scratch.iter_mut())
+        .zip(slots.iter_mut())
+    {
+        *slot.0.get_mut() = Some((chunk, s));
+        n += 1;
+    }
+    let job = |b: usize| {
+        // SAFETY: the team runs every band index of a stage exactly once, so slot b is
+        // taken by this call alone; the slots outlive the stage (`run` returns after it).
+        if let Some((chunk, s)) = unsafe { (*slots[b].0.get()).take() } {
             let y0 = b * per;
-            f(y0..y0 + chunk.len() / row_len, chunk, s)
-        });
+            f(y0..y0 + chunk.len() / row_len, chunk, s);
+        }
+    };
+    team.run(n, &job);
 }
+
+/// Most bands of one [`par_rows`] call on a team.
+const MAX_BANDS: usize = 64;
+
+/// One band's rows and scratch, taken by the thread that claims the band.
+struct Slot<'a, T>(std::cell::UnsafeCell<Option<(&'a mut [T], &'a mut Scratch)>>);
+
+impl<T> Default for Slot<'_, T> {
+    fn default() -> Self {
+        Slot(std::cell::UnsafeCell::new(None))
+    }
+}
+
+// SAFETY: a slot is only accessed through `take` by the one thread that claimed its band (see
+// `par_rows`), and what it holds (`&mut [T]` with `T: Send`, `&mut Scratch`) may move between
+// threads.
+unsafe impl<T: Send> Sync for Slot<'_, T> {}
 
 #[cfg(test)]
 mod tests {
@@ -86,20 +118,23 @@ mod tests {
 
     #[test]
     fn bands_cover_every_row_once() {
-        for rows in [1usize, 7, 31, 100, 481] {
-            let mut out = vec![0u32; rows * 3];
-            let mut pool: Vec<Scratch> = (0..5).map(|_| Scratch::default()).collect();
-            par_rows(&mut out, 3, rows, &mut pool, 4, |r, o, _| {
-                assert_eq!(o.len(), r.len() * 3);
-                for (i, y) in r.enumerate() {
-                    o[3 * i..3 * i + 3]
-                        .iter_mut()
-                        .for_each(|v| *v += y as u32 + 1);
+        let check = |team: &Team<'_>| {
+            for rows in [1usize, 7, 31, 100, 481] {
+                let mut out = vec![0u32; rows * 3];
+                let mut pool: Vec<Scratch> = (0..5).map(|_| Scratch::default()).collect();
+                par_rows(team, &mut out, 3, rows, &mut pool, 4, |r, o, _| {
+                    assert_eq!(o.len(), r.len() * 3);
+                    for (i, y) in r.enumerate() {
+                        o[3 * i..3 * i + 3]
+                            .iter_mut()
+                            .for_each(|v| *v += y as u32 + 1);
+                    }
+                });
+                for y in 0..rows {
+                    assert!(out[3 * y..3 * y + 3].iter().all(|&v| v == y as u32 + 1));
                 }
-            });
-            for y in 0..rows {
-                assert!(out[3 * y..3 * y + 3].iter().all(|&v| v == y as u32 + 1));
             }
-        }
+        };
+        super::super::team::with_team(|team| check(team));
     }
 }

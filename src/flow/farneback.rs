@@ -23,6 +23,7 @@ use super::pyramid::{
     AreaTap, Level, MIN_SIDE,
 };
 use super::solver::{self, solve_level, FirstExpansion, LevelInputs};
+use super::team::{with_team, Team};
 use super::window::WindowKernel;
 use super::{FlowError, FlowField, GrayView};
 
@@ -235,14 +236,9 @@ impl Farneback {
         }
         let ws = self.ws.as_mut().expect("workspace was just created");
         let (params, basis, window) = (&self.params, &self.basis, &self.window);
-        if rayon::current_thread_index().is_some() {
-            run(params, basis, window, ws, prev, next, flow);
-        } else {
-            // Called from outside rayon's pool: hand the whole computation to the pool once,
-            // so that its ~40 parallel stages are forked from a worker (cheap) instead of each
-            // being injected from outside and waited for (tens of µs apiece).
-            rayon::scope(|_| run(params, basis, window, ws, prev, next, flow));
-        }
+        // The ~20 parallel stages run on a team of the pool's threads kept awake for the call
+        // (from outside the pool, the whole computation moves into it once).
+        with_team(|team| run(team, params, basis, window, ws, (prev, next), flow));
         Ok(())
     }
 
@@ -310,12 +306,12 @@ impl Workspace {
 }
 
 fn run(
+    team: &Team<'_>,
     p: &FarnebackParams,
     basis: &PolyBasis,
     window: &WindowKernel,
     ws: &mut Workspace,
-    prev: GrayView<'_>,
-    next: GrayView<'_>,
+    (prev, next): (GrayView<'_>, GrayView<'_>),
     out: &mut FlowField,
 ) {
     let Workspace {
@@ -348,7 +344,15 @@ fn run(
         // The starting flow of this level.
         if k < top {
             let cw = levels[k + 1].width;
-            upsample_flow(coarse, cw, level, (1.0 / p.pyr_scale) as f32, init, scratch);
+            upsample_flow(
+                team,
+                coarse,
+                cw,
+                level,
+                (1.0 / p.pyr_scale) as f32,
+                init,
+                scratch,
+            );
         } else if !p.use_initial_flow {
             init.fill(0.0);
         } else if k > 0 {
@@ -372,10 +376,18 @@ fn run(
             std::mem::swap(&mut r0[k], &mut r1[k]);
         } else {
             // The first frame's expansion is computed row by row inside the solve.
-            build_level(prev, level, &mut img[0][..n], scratch);
+            build_level(team, prev, level, &mut img[0][..n], scratch);
         }
-        build_level(next, level, &mut img[1][..n], scratch);
-        expand(&img[1][..n], lw, lh, basis, &mut r1[k][..len], scratch);
+        build_level(team, next, level, &mut img[1][..n], scratch);
+        expand(
+            team,
+            &img[1][..n],
+            lw,
+            lh,
+            basis,
+            &mut r1[k][..len],
+            scratch,
+        );
         let inputs = LevelInputs {
             w: lw,
             h: lh,
@@ -395,7 +407,15 @@ fn run(
         } else {
             &mut coarse[..2 * n]
         };
-        solve_level(window, p.iterations as usize, &inputs, init, dst, scratch);
+        solve_level(
+            team,
+            window,
+            p.iterations as usize,
+            &inputs,
+            init,
+            dst,
+            scratch,
+        );
     }
     for y in 0..next.height() {
         last_next[y * *width..(y + 1) * *width].copy_from_slice(next.row(y));

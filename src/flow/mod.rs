@@ -20,6 +20,7 @@ pub(crate) mod simd;
 mod slip;
 mod solver;
 pub mod synthetic;
+mod team;
 mod window;
 
 pub use error::FlowError;

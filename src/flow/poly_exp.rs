@@ -13,6 +13,7 @@
 use super::bands::{par_rows, Scratch};
 use super::error::invalid;
 use super::simd::kernel;
+use super::team::Team;
 use super::FlowError;
 
 /// Values stored per pixel by the expansion.
@@ -354,6 +355,7 @@ fn row_pass<const N: usize>(
 
 /// Expands the `w × h` image `src` into `dst` (`5 w h` values, row-planar), row-parallel.
 pub(crate) fn expand(
+    team: &Team<'_>,
     src: &[f32],
     w: usize,
     h: usize,
@@ -362,7 +364,7 @@ pub(crate) fn expand(
     scratch: &mut [Scratch],
 ) {
     let len = CHANNELS * w;
-    par_rows(dst, len, h, scratch, 8, |rows, out, s| {
+    par_rows(team, dst, len, h, scratch, 8, |rows, out, s| {
         for (i, y) in rows.enumerate() {
             expand_row(
                 src,
@@ -380,6 +382,7 @@ pub(crate) fn expand(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::flow::team::with_team;
 
     /// The expansion of an exact quadratic recovers its coefficients away from the borders.
     #[test]
@@ -401,7 +404,7 @@ mod tests {
             .collect();
         let want = [r3, r2, r5, r4, r6];
         let mut planar = vec![0f32; CHANNELS * w * h];
-        expand(&img, w, h, &basis, &mut planar, &mut pool);
+        with_team(|t| expand(t, &img, w, h, &basis, &mut planar, &mut pool));
         for c in 0..CHANNELS {
             let a = planar[(CHANNELS * 18 + c) * w + 20];
             assert!((a as f64 - want[c]).abs() < 1e-3, "channel {c}: {a}");
@@ -479,7 +482,7 @@ mod tests {
             for level in super::super::simd::available() {
                 super::super::simd::force(level);
                 let mut got = vec![0f32; CHANNELS * w * h];
-                expand(&img, w, h, &basis, &mut got, &mut pool);
+                with_team(|t| expand(t, &img, w, h, &basis, &mut got, &mut pool));
                 for (i, (a, b)) in got.iter().zip(&want).enumerate() {
                     assert_eq!(a.to_bits(), b.to_bits(), "n {n} level {level} value {i}");
                 }

@@ -15,6 +15,7 @@ use std::ops::Range;
 
 use super::bands::{par_rows, Scratch};
 use super::simd::kernel;
+use super::team::Team;
 use super::GrayView;
 
 /// Smallest side of a pyramid level (OpenCV's `min_size`).
@@ -448,6 +449,7 @@ pub(crate) fn level_scratch_len(w: usize, max_r: usize) -> usize {
 /// the column pass writes `out` directly. The bands recompute 2r rows at their edges, so there
 /// is one band per thread.
 pub(crate) fn build_level(
+    team: &Team<'_>,
     src: GrayView<'_>,
     level: &Level,
     out: &mut [f32],
@@ -461,6 +463,7 @@ pub(crate) fn build_level(
     let threads = rayon::current_num_threads().max(1);
     let identity = lw == w && lh == h;
     par_rows(
+        team,
         out,
         lw,
         lh,
@@ -501,6 +504,7 @@ pub(crate) fn build_level(
 /// Upsamples the coarser flow `src` (`sw × sh`, interleaved u, v) to `level` and multiplies it
 /// by `gain` (= 1/pyr_scale), as OpenCV's `resize(…, INTER_LINEAR)` then `flow *= 1/pyr_scale`.
 pub(crate) fn upsample_flow(
+    team: &Team<'_>,
     src: &[f32],
     sw: usize,
     level: &Level,
@@ -509,17 +513,25 @@ pub(crate) fn upsample_flow(
     scratch: &mut [Scratch],
 ) {
     let lw = level.width;
-    par_rows(dst, 2 * lw, level.height, scratch, 8, |rows, out, s| {
-        let (ca, cb) = s.f.split_at_mut(2 * lw);
-        let mut fill = |r: usize, slot: &mut [f32]| {
-            let row = &src[2 * r * sw..2 * (r + 1) * sw];
-            match &level.up_x_double {
-                Some(wts) => hresize_double(row, &level.up_x, wts, slot),
-                None => hresize(row, &level.up_x, 2, slot),
-            }
-        };
-        resize_rows(&mut fill, &level.up_y, 2 * lw, gain, rows, (ca, cb), out);
-    });
+    par_rows(
+        team,
+        dst,
+        2 * lw,
+        level.height,
+        scratch,
+        8,
+        |rows, out, s| {
+            let (ca, cb) = s.f.split_at_mut(2 * lw);
+            let mut fill = |r: usize, slot: &mut [f32]| {
+                let row = &src[2 * r * sw..2 * (r + 1) * sw];
+                match &level.up_x_double {
+                    Some(wts) => hresize_double(row, &level.up_x, wts, slot),
+                    None => hresize(row, &level.up_x, 2, slot),
+                }
+            };
+            resize_rows(&mut fill, &level.up_y, 2 * lw, gain, rows, (ca, cb), out);
+        },
+    );
 }
 
 /// One entry of an area-resampling table: destination index, source index, weight.

@@ -22,6 +22,7 @@ use super::bands::Scratch;
 use super::matrices::{update_row, RowInputs, M_CHANNELS};
 use super::poly_exp::{expand_row, PolyBasis, CHANNELS};
 use super::pyramid::border_weight;
+use super::team::Team;
 use super::window::{
     box_advance, box_solve, box_start, gauss_len, gauss_solve, planes_len, vsum_len, WindowKernel,
 };
@@ -88,6 +89,7 @@ pub(crate) fn scratch_len(window: &WindowKernel, w: usize) -> (usize, usize, usi
 /// Runs `iterations` iterations of the level: `init` is the starting flow (overwritten when
 /// more than [`MAX_STAGES`] iterations need several passes), `out` receives the result.
 pub(crate) fn solve_level(
+    team: &Team<'_>,
     window: &WindowKernel,
     iterations: usize,
     inp: &LevelInputs<'_>,
@@ -104,9 +106,15 @@ pub(crate) fn solve_level(
         // on each side at every stage s (~12 % more matrix updates at 640×480 with four bands
         // on two threads than with two).
         let bands = super::bands::balanced_bands(h, pool.len(), h.max(1));
-        super::bands::par_rows(out, 2 * w, h, pool, h.div_ceil(bands), |rows, dst, s| {
-            band(window, stages, inp, src, rows, dst, s)
-        });
+        super::bands::par_rows(
+            team,
+            out,
+            2 * w,
+            h,
+            pool,
+            h.div_ceil(bands),
+            |rows, dst, s| band(window, stages, inp, src, rows, dst, s),
+        );
         done += stages;
         if done < iterations {
             init[..2 * w * h].copy_from_slice(&out[..2 * w * h]);
@@ -274,6 +282,7 @@ mod tests {
     use super::*;
     use crate::flow::pyramid::border_weight;
     use crate::flow::synthetic::noise;
+    use crate::flow::team::with_team;
     use crate::flow::window::{box_solve, box_start, gauss_len, gauss_solve, planes_len, vsum_len};
 
     /// The level-wide order of OpenCV, written plainly: all matrices, then all flow rows, …
@@ -337,7 +346,7 @@ mod tests {
         let basis = PolyBasis::new(5, 1.2).unwrap();
         let mut r0 = vec![0f32; CHANNELS * w * h];
         let mut ex = vec![Scratch::new(basis.scratch_len(w), 0, 0)];
-        crate::flow::poly_exp::expand(&img, w, h, &basis, &mut r0, &mut ex);
+        with_team(|t| crate::flow::poly_exp::expand(t, &img, w, h, &basis, &mut r0, &mut ex));
         let r1: Vec<f32> = r0.iter().map(|v| v + rnd()).collect();
         let border_x: Vec<f32> = (0..w).map(|x| border_weight(x, w)).collect();
         let inp = LevelInputs {
@@ -367,12 +376,18 @@ mod tests {
                         .collect();
                     let mut start = init.clone();
                     let mut out = vec![0f32; 2 * w * h];
-                    solve_level(&window, iterations, &inp, &mut start, &mut out, &mut pool);
+                    with_team(|t| {
+                        solve_level(
+                            t, &window, iterations, &inp, &mut start, &mut out, &mut pool,
+                        )
+                    });
                     let mut start = init.clone();
                     let mut fused = vec![0f32; 2 * w * h];
-                    solve_level(
-                        &window, iterations, &inline, &mut start, &mut fused, &mut pool,
-                    );
+                    with_team(|t| {
+                        solve_level(
+                            t, &window, iterations, &inline, &mut start, &mut fused, &mut pool,
+                        )
+                    });
                     assert!(
                         out.iter().zip(&fused).all(|(a, b)| a.to_bits() == b.to_bits()),
                         "{window:?} iterations {iterations} bands {bands}: the inline expansion differs"
