@@ -13,7 +13,9 @@
 //!    expands the first frame row by row as it needs it — or, in a video stream, reads the
 //!    expansion the previous call made of this frame.
 //!
-//! Every stage is row-parallel (rayon) over bands with preallocated scratch.
+//! Every stage is row-parallel over bands with preallocated scratch, run by a team of the
+//! rayon pool's threads that stays awake for the whole call ([`super::team`]): a stage is
+//! often only a few hundred µs, shorter than waking a sleeping worker on a virtual machine.
 
 use super::bands::Scratch;
 use super::error::invalid;
