@@ -23,9 +23,7 @@ use super::matrices::{update_row, RowInputs, M_CHANNELS};
 use super::poly_exp::{expand_row, PolyBasis, CHANNELS};
 use super::pyramid::border_weight;
 use super::team::Team;
-use super::window::{
-    box_advance, box_solve, box_start, gauss_len, gauss_solve, planes_len, vsum_len, WindowKernel,
-};
+use super::window::{box_row, gauss_len, gauss_solve, planes_len, vsum_len, WindowKernel};
 
 /// Most iterations run in one pipeline.
 pub(crate) const MAX_STAGES: usize = 4;
@@ -219,12 +217,8 @@ fn band(
                 match window {
                     WindowKernel::Box { m, scale } => {
                         let vsum = &mut vsums[(st - 1) * vlen..st * vlen];
-                        if y == ranges[st].start {
-                            box_start(vsum, w, h, *m, y, &get);
-                        } else {
-                            box_advance(vsum, w, h, *m, y, &get);
-                        }
-                        box_solve(vsum, w, *m, *scale, planes, flow);
+                        let start = y == ranges[st].start;
+                        box_row(vsum, (w, h, *m), y, start, &get, *scale, planes, flow);
                     }
                     WindowKernel::Gaussian { k } => gauss_solve(k, w, h, y, &get, gtmp, flow),
                 }
@@ -283,7 +277,7 @@ mod tests {
     use crate::flow::pyramid::border_weight;
     use crate::flow::synthetic::noise;
     use crate::flow::team::with_team;
-    use crate::flow::window::{box_solve, box_start, gauss_len, gauss_solve, planes_len, vsum_len};
+    use crate::flow::window::{box_row, gauss_len, gauss_solve, planes_len, vsum_len};
 
     /// The level-wide order of OpenCV, written plainly: all matrices, then all flow rows, …
     fn reference(
@@ -322,8 +316,7 @@ mod tests {
                 let f = &mut flow[2 * y * w..2 * (y + 1) * w];
                 match window {
                     WindowKernel::Box { m, scale } => {
-                        box_start(&mut vsum, w, h, *m, y, &get);
-                        box_solve(&mut vsum, w, *m, *scale, &mut planes, f);
+                        box_row(&mut vsum, (w, h, *m), y, true, &get, *scale, &mut planes, f);
                     }
                     WindowKernel::Gaussian { k } => gauss_solve(k, w, h, y, &get, &mut tmp, f),
                 }

@@ -125,55 +125,51 @@ fn solve_px(g11: f64, g12: f64, g22: f64, h1: f64, h2: f64) -> (f32, f32) {
 const LANES: usize = 4;
 
 kernel! {
-    /// Horizontal box sums of the five padded segments `v` (segment c at `c · seg`, pixel x at
-    /// `pad + x`), scaled, into five planes (the first `5 w` values of `planes`; the rest is
-    /// scratch for one segment).
+    /// Horizontal box sums of the padded segment `s` (pixel x at `pad + x`), scaled, into `out`
+    /// (`w` values); `q` is scratch of `w + 2 pad − 3` values.
     ///
-    /// The sums slide by four pixels at a time: `quad[i] = v[i] + … + v[i + 3]` (one
+    /// The sums slide by four pixels at a time: `quad[i] = s[i] + … + s[i + 3]` (one
     /// vectorized pass), then lane j of the running sum steps from pixel x − 4 to x by adding
     /// `quad[pad + x + m − 3]` and dropping `quad[pad + x − m − 4]` ([`slide4`]), so four
     /// pixels advance together. All in f64: the sums of f32 matrix entries are exact to
     /// ~10⁻¹⁶ whatever the order, as OpenCV's f64 sums.
-    fn box_rows(v: &[f64], w: usize, m: usize, pad: usize, scale: f64, planes: &mut [f64]) {
+    fn box_rows(s: &[f64], w: usize, m: usize, pad: usize, scale: f64, q: &mut [f64], out: &mut [f64]) {
         let seg = w + 2 * pad;
         let ql = seg - 3;
-        let (planes, quad) = planes.split_at_mut(C * w);
-        let q = &mut quad[..ql];
+        let q = &mut q[..ql];
+        let out = &mut out[..w];
         let head = w.min(LANES);
         let n = w.saturating_sub(LANES) / LANES * LANES;
-        for (c, out) in planes.chunks_exact_mut(w).enumerate() {
-            let s = &v[c * seg..(c + 1) * seg];
-            {
-                let (s0, s1, s2, s3) = (&s[..ql], &s[1..ql + 1], &s[2..ql + 2], &s[3..ql + 3]);
-                for i in 0..ql {
-                    q[i] = (s0[i] + s1[i]) + (s2[i] + s3[i]);
-                }
+        {
+            let (s0, s1, s2, s3) = (&s[..ql], &s[1..ql + 1], &s[2..ql + 2], &s[3..ql + 3]);
+            for i in 0..ql {
+                q[i] = (s0[i] + s1[i]) + (s2[i] + s3[i]);
             }
-            // The first four pixels' sums directly: the four lanes side by side (each in the
-            // order of a left-to-right sum from −0, like `Iterator::sum`).
-            let mut acc = [-0.0f64; LANES];
-            for t in 0..2 * m + 1 {
-                let v = &s[pad - m + t..pad - m + t + LANES];
-                for j in 0..LANES {
-                    acc[j] += v[j];
-                }
+        }
+        // The first four pixels' sums directly: the four lanes side by side (each in the
+        // order of a left-to-right sum from −0, like `Iterator::sum`).
+        let mut acc = [-0.0f64; LANES];
+        for t in 0..2 * m + 1 {
+            let v = &s[pad - m + t..pad - m + t + LANES];
+            for j in 0..LANES {
+                acc[j] += v[j];
             }
-            for x in 0..head {
-                out[x] = acc[x] * scale;
-            }
-            slide4(
-                &mut acc,
-                &q[pad + LANES + m - 3..][..n],
-                &q[pad + LANES - m - 4..][..n],
-                scale,
-                &mut out[LANES.min(w)..LANES.min(w) + n],
-            );
-            // The last w mod 4 pixels, lane by lane.
-            for x in (LANES + n).max(head)..w {
-                let j = x % LANES;
-                acc[j] += q[pad + x + m - 3] - q[pad + x - m - 4];
-                out[x] = acc[j] * scale;
-            }
+        }
+        for x in 0..head {
+            out[x] = acc[x] * scale;
+        }
+        slide4(
+            &mut acc,
+            &q[pad + LANES + m - 3..][..n],
+            &q[pad + LANES - m - 4..][..n],
+            scale,
+            &mut out[LANES.min(w)..LANES.min(w) + n],
+        );
+        // The last w mod 4 pixels, lane by lane.
+        for x in (LANES + n).max(head)..w {
+            let j = x % LANES;
+            acc[j] += q[pad + x + m - 3] - q[pad + x - m - 4];
+            out[x] = acc[j] * scale;
         }
     }
 }
@@ -245,40 +241,28 @@ pub(crate) fn vsum_len(window: &WindowKernel, w: usize) -> usize {
     C * (w + 2 * (window.half() + 1))
 }
 
-/// Box window: starts the running vertical sum `vsum` at row `y` (rows y−m ..= y+m, clamped;
-/// `row(r)` gives the row-planar matrix row r for r in 0..h).
-pub(crate) fn box_start<'a>(
-    vsum: &mut [f64],
-    w: usize,
-    h: usize,
-    m: usize,
-    y: usize,
-    row: &dyn Fn(usize) -> &'a [f32],
-) {
-    let pad = m + 1;
-    let seg = w + 2 * pad;
-    for c in 0..C {
-        vsum[c * seg + pad..c * seg + pad + w].fill(0.0);
-    }
-    for t in -(m as i64)..=(m as i64) {
-        let r = row((y as i64 + t).clamp(0, h as i64 - 1) as usize);
-        for c in 0..C {
-            add_row(
-                &mut vsum[c * seg + pad..c * seg + pad + w],
-                &r[c * w..(c + 1) * w],
-            );
-        }
-    }
+/// The f64 scratch `planes` of [`box_row`].
+pub(crate) fn planes_len(window: &WindowKernel, w: usize) -> usize {
+    C * w + w + 2 * (window.half() + 1)
 }
 
-/// Box window: moves the running vertical sum from row y − 1 to row `y`.
-pub(crate) fn box_advance<'a>(
+/// Box window: the flow row `y` (`2 w` values). The running vertical sum `vsum` (five padded
+/// segments, [`vsum_len`]) starts afresh at row y when `start` (rows y−m ..= y+m, clamped),
+/// and otherwise moves from row y − 1 (adding row y + m, dropping row y − m − 1); `row(r)` gives
+/// the row-planar matrix row r for r in 0..h; `planes` is scratch of [`planes_len`] f64.
+///
+/// Channel by channel, the vertical update and the horizontal sums follow each other while the
+/// channel's segment is in the L1 cache; then the 2×2 solve.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn box_row<'a>(
     vsum: &mut [f64],
-    w: usize,
-    h: usize,
-    m: usize,
+    (w, h, m): (usize, usize, usize),
     y: usize,
+    start: bool,
     row: &dyn Fn(usize) -> &'a [f32],
+    scale: f64,
+    planes: &mut [f64],
+    flow: &mut [f32],
 ) {
     let pad = m + 1;
     let seg = w + 2 * pad;
@@ -287,37 +271,22 @@ pub(crate) fn box_advance<'a>(
         row(clamp(y as i64 + m as i64)),
         row(clamp(y as i64 - m as i64 - 1)),
     );
-    for c in 0..C {
-        slide_rows(
-            &mut vsum[c * seg + pad..c * seg + pad + w],
-            &new[c * w..(c + 1) * w],
-            &old[c * w..(c + 1) * w],
-        );
+    let (out, q) = planes.split_at_mut(C * w);
+    for (c, plane) in out.chunks_exact_mut(w).enumerate() {
+        let sg = &mut vsum[c * seg..(c + 1) * seg];
+        let acc = &mut sg[pad..pad + w];
+        if start {
+            acc.fill(0.0);
+            for t in -(m as i64)..=(m as i64) {
+                add_row(acc, &row(clamp(y as i64 + t))[c * w..(c + 1) * w]);
+            }
+        } else {
+            slide_rows(acc, &new[c * w..(c + 1) * w], &old[c * w..(c + 1) * w]);
+        }
+        replicate(sg, pad, w);
+        box_rows(sg, w, m, pad, scale, q, plane);
     }
-}
-
-/// The f64 scratch `planes` of [`box_solve`].
-pub(crate) fn planes_len(window: &WindowKernel, w: usize) -> usize {
-    C * w + w + 2 * (window.half() + 1)
-}
-
-/// Box window: the flow row (`2 w` values) from the running vertical sum; `planes` is scratch
-/// of [`planes_len`] f64.
-pub(crate) fn box_solve(
-    vsum: &mut [f64],
-    w: usize,
-    m: usize,
-    scale: f64,
-    planes: &mut [f64],
-    flow: &mut [f32],
-) {
-    let pad = m + 1;
-    let seg = w + 2 * pad;
-    for c in 0..C {
-        replicate(&mut vsum[c * seg..(c + 1) * seg], pad, w);
-    }
-    box_rows(vsum, w, m, pad, scale, planes);
-    solve_planes(planes, w, flow);
+    solve_planes(out, w, flow);
 }
 
 /// The f32 scratch of [`gauss_solve`].
@@ -430,11 +399,27 @@ mod tests {
         };
         let mut vsum = vec![0f64; vsum_len(&win, w)];
         let mut planes = vec![0f64; planes_len(&win, w)];
-        box_start(&mut vsum, w, h, m, 0, &get);
-        box_solve(&mut vsum, w, m, scale, &mut planes, &mut flow);
+        box_row(
+            &mut vsum,
+            (w, h, m),
+            0,
+            true,
+            &get,
+            scale,
+            &mut planes,
+            &mut flow,
+        );
         check(&flow);
-        box_advance(&mut vsum, w, h, m, 1, &get);
-        box_solve(&mut vsum, w, m, scale, &mut planes, &mut flow);
+        box_row(
+            &mut vsum,
+            (w, h, m),
+            1,
+            false,
+            &get,
+            scale,
+            &mut planes,
+            &mut flow,
+        );
         check(&flow);
         let win = WindowKernel::new(15, true);
         let WindowKernel::Gaussian { k } = &win else {
@@ -474,8 +459,11 @@ mod tests {
                     .into_iter()
                     .map(|l| {
                         simd::force(l);
-                        let mut out = vec![0f64; planes_len(&win, w)];
-                        box_rows(&v, w, m, pad, scale, &mut out);
+                        let mut out = vec![0f64; C * w];
+                        let mut q = vec![0f64; seg];
+                        for (c, plane) in out.chunks_exact_mut(w).enumerate() {
+                            box_rows(&v[c * seg..(c + 1) * seg], w, m, pad, scale, &mut q, plane);
+                        }
                         out
                     })
                     .collect();
