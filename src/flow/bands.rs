@@ -45,17 +45,82 @@ fn rows_per_band(rows: usize, pool: usize, min_rows: usize) -> usize {
     rows.div_ceil(bands).max(1)
 }
 
-/// A band count for `rows` rows that is a multiple of the thread count (so no thread waits for
-/// a last odd band) with bands of at least `min_rows` rows where possible, at most `pool`.
-pub(crate) fn balanced_bands(rows: usize, pool: usize, min_rows: usize) -> usize {
-    let threads = rayon::current_num_threads().max(1);
-    let per_thread = (rows / (threads * min_rows.max(1))).max(1);
-    (threads * per_thread).min(pool).min(rows).max(1)
+/// One output of a [`par_bands`] stage: the first `rows` rows (of `row_len` values) of `out`,
+/// cut into at most `max_bands` bands of at least `min_rows` rows.
+pub(crate) struct Part<'a, T> {
+    pub out: &'a mut [T],
+    pub row_len: usize,
+    pub rows: usize,
+    pub min_rows: usize,
+    pub max_bands: usize,
+}
+
+impl<T> Part<'_, T> {
+    /// A part without rows (no bands).
+    pub(crate) fn empty() -> Self {
+        Part {
+            out: &mut [],
+            row_len: 0,
+            rows: 0,
+            min_rows: 1,
+            max_bands: 1,
+        }
+    }
+}
+
+/// Calls `f(part, rows, out_rows, scratch)` for every band of every part, in parallel on
+/// `team`, the bands in the order of the parts; `scratch` holds one entry per thread of the
+/// team (a band gets the one of the thread that runs it).
+pub(crate) fn par_bands<T, F>(
+    team: &Team<'_>,
+    parts: &mut [Part<'_, T>],
+    scratch: &mut [Scratch],
+    f: F,
+) where
+    T: Send,
+    F: Fn(usize, Range<usize>, &mut [T], &mut Scratch) + Sync + Send,
+{
+    assert!(
+        scratch.len() >= team.threads(),
+        "{} scratch entries for {} threads",
+        scratch.len(),
+        team.threads()
+    );
+    // Each band's rows in a slot that exactly one claimer takes.
+    let mut slots: [Band<'_, T>; MAX_BANDS] = std::array::from_fn(|_| Band::default());
+    let mut n = 0;
+    for (p, part) in parts.iter_mut().enumerate() {
+        if part.rows == 0 || part.row_len == 0 {
+            continue;
+        }
+        let per = rows_per_band(part.rows, part.max_bands, part.min_rows);
+        let out = &mut part.out[..part.rows * part.row_len];
+        for (b, chunk) in out.chunks_mut(per * part.row_len).enumerate() {
+            assert!(n < MAX_BANDS, "more than {MAX_BANDS} bands in one stage");
+            let y0 = b * per;
+            let y1 = y0 + chunk.len() / part.row_len;
+            *slots[n].0.get_mut() = Some((p, y0..y1, chunk));
+            n += 1;
+        }
+    }
+    let pool = PerThread(scratch.as_mut_ptr());
+    let job = |b: usize, t: usize| {
+        // SAFETY: the team runs every band index of a stage exactly once, so slot b is taken
+        // by this call alone; the slots outlive the stage (`run` returns after it).
+        if let Some((p, rows, chunk)) = unsafe { (*slots[b].0.get()).take() } {
+            // SAFETY: thread indices are below `team.threads() <= scratch.len()` (asserted
+            // above), each thread runs one band at a time, and no two threads share an index,
+            // so this is the only reference to entry t while the band runs.
+            let s = unsafe { &mut *pool.entry(t) };
+            f(p, rows, chunk, s);
+        }
+    };
+    team.run(n, &job);
 }
 
 /// Calls `f(rows, out_rows, scratch)` for bands of the first `rows` rows of `out` (rows of
-/// `row_len` values), in parallel on `team`: at most `scratch.len()` bands of at least
-/// `min_rows` rows.
+/// `row_len` values), in parallel on `team`: at most four bands per thread, of at least
+/// `min_rows` rows; `scratch` holds one entry per thread.
 pub(crate) fn par_rows<T, F>(
     team: &Team<'_>,
     out: &mut [T],
@@ -68,49 +133,46 @@ pub(crate) fn par_rows<T, F>(
     T: Send,
     F: Fn(Range<usize>, &mut [T], &mut Scratch) + Sync + Send,
 {
-    if rows == 0 || row_len == 0 {
-        return;
-    }
-    let per = rows_per_band(rows, scratch.len().min(MAX_BANDS), min_rows);
-    let out = &mut out[..rows * row_len];
-    // Each band's rows and scratch in a slot that exactly one claimer takes.
-    let mut slots: [Slot<'_, T>; MAX_BANDS] = std::array::from_fn(|_| Slot::default());
-    let mut n = 0;
-    for ((chunk, s), slot) in out
-        .chunks_mut(per * row_len)
-        .zip(scratch.iter_mut())
-        .zip(slots.iter_mut())
-    {
-        *slot.0.get_mut() = Some((chunk, s));
-        n += 1;
-    }
-    let job = |b: usize| {
-        // SAFETY: the team runs every band index of a stage exactly once, so slot b is
-        // taken by this call alone; the slots outlive the stage (`run` returns after it).
-        if let Some((chunk, s)) = unsafe { (*slots[b].0.get()).take() } {
-            let y0 = b * per;
-            f(y0..y0 + chunk.len() / row_len, chunk, s);
-        }
-    };
-    team.run(n, &job);
+    let max_bands = 4 * team.threads();
+    let mut parts = [Part {
+        out,
+        row_len,
+        rows,
+        min_rows,
+        max_bands,
+    }];
+    par_bands(team, &mut parts, scratch, |_, r, o, s| f(r, o, s));
 }
 
-/// Most bands of one [`par_rows`] call on a team.
-const MAX_BANDS: usize = 64;
+/// Most bands of one [`par_bands`] stage.
+pub(crate) const MAX_BANDS: usize = 64;
 
-/// One band's rows and scratch, taken by the thread that claims the band.
-struct Slot<'a, T>(std::cell::UnsafeCell<Option<(&'a mut [T], &'a mut Scratch)>>);
+/// One band: its part, its rows and their values, taken by the thread that claims the band.
+#[allow(clippy::type_complexity)]
+struct Band<'a, T>(std::cell::UnsafeCell<Option<(usize, Range<usize>, &'a mut [T])>>);
 
-impl<T> Default for Slot<'_, T> {
+impl<T> Default for Band<'_, T> {
     fn default() -> Self {
-        Slot(std::cell::UnsafeCell::new(None))
+        Band(std::cell::UnsafeCell::new(None))
     }
 }
 
-// SAFETY: a slot is only accessed through `take` by the one thread that claimed its band (see
-// `par_rows`), and what it holds (`&mut [T]` with `T: Send`, `&mut Scratch`) may move between
-// threads.
-unsafe impl<T: Send> Sync for Slot<'_, T> {}
+// SAFETY: a band slot is only accessed through `take` by the one thread that claimed it (see
+// `par_bands`), and what it holds (`&mut [T]` with `T: Send`) may move between threads.
+unsafe impl<T: Send> Sync for Band<'_, T> {}
+
+/// The per-thread scratch entries, shared by the threads of a stage (each uses its own).
+struct PerThread(*mut Scratch);
+
+impl PerThread {
+    /// Entry `t` (the caller keeps `t` within the slice).
+    fn entry(&self, t: usize) -> *mut Scratch {
+        self.0.wrapping_add(t)
+    }
+}
+
+// SAFETY: each thread dereferences only its own entry (see `par_bands`); `Scratch` is `Send`.
+unsafe impl Sync for PerThread {}
 
 #[cfg(test)]
 mod tests {
@@ -121,7 +183,8 @@ mod tests {
         let check = |team: &Team<'_>| {
             for rows in [1usize, 7, 31, 100, 481] {
                 let mut out = vec![0u32; rows * 3];
-                let mut pool: Vec<Scratch> = (0..5).map(|_| Scratch::default()).collect();
+                let mut pool: Vec<Scratch> =
+                    (0..team.threads()).map(|_| Scratch::default()).collect();
                 par_rows(team, &mut out, 3, rows, &mut pool, 4, |r, o, _| {
                     assert_eq!(o.len(), r.len() * 3);
                     for (i, y) in r.enumerate() {
@@ -135,6 +198,6 @@ mod tests {
                 }
             }
         };
-        super::super::team::with_team(|team| check(team));
+        super::super::team::with_team(usize::MAX, |team| check(team));
     }
 }

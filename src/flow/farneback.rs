@@ -17,11 +17,11 @@
 //! rayon pool's threads that stays awake for the whole call ([`super::team`]): a stage is
 //! often only a few hundred µs, shorter than waking a sleeping worker on a virtual machine.
 
-use super::bands::Scratch;
+use super::bands::{par_bands, Part, Scratch, MAX_BANDS};
 use super::error::invalid;
-use super::poly_exp::{expand, PolyBasis, CHANNELS};
+use super::poly_exp::{expand_band, PolyBasis, CHANNELS};
 use super::pyramid::{
-    area_resize_flow, area_taps, build_level, level_scratch_len, plan_levels, upsample_flow,
+    area_resize_flow, area_taps, build_band, level_scratch_len, plan_levels, upsample_flow,
     AreaTap, Level, MIN_SIDE,
 };
 use super::solver::{self, solve_level, FirstExpansion, LevelInputs};
@@ -153,7 +153,8 @@ struct Workspace {
     width: usize,
     height: usize,
     levels: Vec<Level>,
-    img: [Vec<f32>; 2],
+    /// Both frames at every level.
+    img: [Vec<Vec<f32>>; 2],
     /// Expansion of the first frame at every level (row-planar).
     r0: Vec<Vec<f32>>,
     /// Expansion of the second frame at every level (row-planar); kept after the call so
@@ -240,7 +241,10 @@ impl Farneback {
         let (params, basis, window) = (&self.params, &self.basis, &self.window);
         // The ~20 parallel stages run on a team of the pool's threads kept awake for the call
         // (from outside the pool, the whole computation moves into it once).
-        with_team(|team| run(team, params, basis, window, ws, (prev, next), flow));
+        let threads = ws.scratch.len();
+        with_team(threads, |team| {
+            run(team, params, basis, window, ws, (prev, next), flow)
+        });
         Ok(())
     }
 
@@ -272,7 +276,8 @@ impl Workspace {
             .max(basis.scratch_len(w))
             .max(wf)
             .max(4 * w);
-        let bands = 4 * rayon::current_num_threads().max(1);
+        // One scratch per thread of the team that runs the stages.
+        let threads = rayon::current_num_threads().max(1);
         let top = levels.last().expect("at least one level");
         let (area_x, area_y) = if p.use_initial_flow && levels.len() > 1 {
             (area_taps(w, top.width), area_taps(h, top.height))
@@ -283,7 +288,12 @@ impl Workspace {
         Workspace {
             width: w,
             height: h,
-            img: [vec![0.0; n], vec![0.0; n]],
+            img: [0, 1].map(|_| {
+                levels
+                    .iter()
+                    .map(|l| vec![0.0; l.width * l.height])
+                    .collect()
+            }),
             r0: levels
                 .iter()
                 .map(|l| vec![0.0; CHANNELS * l.width * l.height])
@@ -296,7 +306,7 @@ impl Workspace {
             cached: false,
             init: vec![0.0; 2 * n],
             coarse: vec![0.0; 2 * n],
-            scratch: (0..bands)
+            scratch: (0..threads)
                 .map(|_| Scratch::new(nf, wd, nr).with_rows(solver::rows_len(window, basis, w)))
                 .collect(),
             levels,
@@ -338,6 +348,12 @@ fn run(
     let reuse = *cached
         && (0..prev.height()).all(|y| prev.row(y) == &last_next[y * *width..(y + 1) * *width]);
     *cached = false;
+    if reuse {
+        for (a, b) in r0.iter_mut().zip(r1.iter_mut()) {
+            std::mem::swap(a, b);
+        }
+    }
+    prepare(team, levels, [prev, next], reuse, img, r1, basis, scratch);
     for k in (0..=top).rev() {
         let level = &levels[k];
         let (lw, lh) = (level.width, level.height);
@@ -374,22 +390,8 @@ fn run(
             init.copy_from_slice(out.data());
         }
         let len = CHANNELS * n;
-        if reuse {
-            std::mem::swap(&mut r0[k], &mut r1[k]);
-        } else {
-            // The first frame's expansion is computed row by row inside the solve.
-            build_level(team, prev, level, &mut img[0][..n], scratch);
-        }
-        build_level(team, next, level, &mut img[1][..n], scratch);
-        expand(
-            team,
-            &img[1][..n],
-            lw,
-            lh,
-            basis,
-            &mut r1[k][..len],
-            scratch,
-        );
+        // The first frame's expansion is computed row by row inside the solve (or kept from
+        // the last call in a stream).
         let inputs = LevelInputs {
             w: lw,
             h: lh,
@@ -397,7 +399,7 @@ fn run(
                 FirstExpansion::Stored(&r0[k][..len])
             } else {
                 FirstExpansion::Expand {
-                    img: &img[0][..n],
+                    img: &img[0][k][..n],
                     basis,
                 }
             },
@@ -424,6 +426,90 @@ fn run(
     }
     *cached = true;
 }
+
+/// The part of a call that does not depend on the flow, as two stages of many bands (so that
+/// no thread waits long for another, and a helper that joins late finds work): every level of
+/// both frames (of the second only in a stream, whose first frame's expansions are kept), then
+/// the second frame's expansion of every level. Coarse levels first: their bands are the
+/// longest. (More than [`GROUP`] levels take several such pairs of stages.)
+#[allow(clippy::too_many_arguments)]
+fn prepare(
+    team: &Team<'_>,
+    levels: &[Level],
+    frames: [GrayView<'_>; 2],
+    reuse: bool,
+    img: &mut [Vec<Vec<f32>>; 2],
+    r1: &mut [Vec<f32>],
+    basis: &PolyBasis,
+    scratch: &mut [Scratch],
+) {
+    let first_frame = usize::from(reuse);
+    let threads = team.threads();
+    let mut hi = levels.len();
+    while hi > 0 {
+        let lo = hi.saturating_sub(GROUP);
+        let count = hi - lo;
+        {
+            let mut parts: [Part<'_, f32>; 2 * GROUP] = std::array::from_fn(|_| Part::empty());
+            let mut which = [(0usize, 0usize); 2 * GROUP];
+            let mut np = 0;
+            let max_bands = threads.min(MAX_BANDS / (2 * count)).max(1);
+            let [img0, img1] = &mut *img;
+            let pairs = img0.iter_mut().zip(img1.iter_mut()).enumerate();
+            for (k, (a, b)) in pairs.take(hi).skip(lo).rev() {
+                let lv = &levels[k];
+                let n = lv.width * lv.height;
+                for (f, buf) in [(0, a), (1, b)] {
+                    if f < first_frame {
+                        continue;
+                    }
+                    parts[np] = Part {
+                        out: &mut buf[..n],
+                        row_len: lv.width,
+                        rows: lv.height,
+                        // One band per thread: each band row-filters 2r extra source rows.
+                        min_rows: lv.height.div_ceil(threads),
+                        max_bands,
+                    };
+                    which[np] = (f, k);
+                    np += 1;
+                }
+            }
+            par_bands(team, &mut parts[..np], scratch, |p, rows, dst, s| {
+                let (f, k) = which[p];
+                build_band(frames[f], &levels[k], rows, dst, s)
+            });
+        }
+        {
+            let mut parts: [Part<'_, f32>; 2 * GROUP] = std::array::from_fn(|_| Part::empty());
+            let mut which = [0usize; 2 * GROUP];
+            let mut np = 0;
+            let max_bands = (4 * threads).min(MAX_BANDS / count).max(1);
+            for (k, r) in r1.iter_mut().enumerate().take(hi).skip(lo).rev() {
+                let lv = &levels[k];
+                parts[np] = Part {
+                    out: &mut r[..CHANNELS * lv.width * lv.height],
+                    row_len: CHANNELS * lv.width,
+                    rows: lv.height,
+                    min_rows: 8,
+                    max_bands,
+                };
+                which[np] = k;
+                np += 1;
+            }
+            let img1 = &img[1];
+            par_bands(team, &mut parts[..np], scratch, |p, rows, out, s| {
+                let lv = &levels[which[p]];
+                let src = &img1[which[p]][..lv.width * lv.height];
+                expand_band(src, lv.width, lv.height, basis, rows, out, s)
+            });
+        }
+        hi = lo;
+    }
+}
+
+/// Levels per pair of [`prepare`] stages.
+const GROUP: usize = 16;
 
 #[cfg(test)]
 mod tests {

@@ -10,9 +10,12 @@
 //! consecutive channel rows (row y, channel c, column x at `(5y + c)·w + x`), for the
 //! vectorized per-row passes and the contiguous loads of the matrix update.
 
-use super::bands::{par_rows, Scratch};
+#[cfg(test)]
+use super::bands::par_rows;
+use super::bands::Scratch;
 use super::error::invalid;
 use super::simd::kernel;
+#[cfg(test)]
 use super::team::Team;
 use super::FlowError;
 
@@ -354,6 +357,7 @@ fn row_pass<const N: usize>(
 }
 
 /// Expands the `w × h` image `src` into `dst` (`5 w h` values, row-planar), row-parallel.
+#[cfg(test)]
 pub(crate) fn expand(
     team: &Team<'_>,
     src: &[f32],
@@ -363,20 +367,33 @@ pub(crate) fn expand(
     dst: &mut [f32],
     scratch: &mut [Scratch],
 ) {
-    let len = CHANNELS * w;
-    par_rows(team, dst, len, h, scratch, 8, |rows, out, s| {
-        for (i, y) in rows.enumerate() {
-            expand_row(
-                src,
-                w,
-                h,
-                y,
-                basis,
-                &mut s.f,
-                &mut out[i * len..(i + 1) * len],
-            );
-        }
+    par_rows(team, dst, CHANNELS * w, h, scratch, 8, |rows, out, s| {
+        expand_band(src, w, h, basis, rows, out, s)
     });
+}
+
+/// Rows `rows` of the expansion of `src` (`w × h`) into `out` (one band of [`expand`]).
+pub(crate) fn expand_band(
+    src: &[f32],
+    w: usize,
+    h: usize,
+    basis: &PolyBasis,
+    rows: std::ops::Range<usize>,
+    out: &mut [f32],
+    s: &mut Scratch,
+) {
+    let len = CHANNELS * w;
+    for (i, y) in rows.enumerate() {
+        expand_row(
+            src,
+            w,
+            h,
+            y,
+            basis,
+            &mut s.f,
+            &mut out[i * len..(i + 1) * len],
+        );
+    }
 }
 
 #[cfg(test)]
@@ -404,7 +421,9 @@ mod tests {
             .collect();
         let want = [r3, r2, r5, r4, r6];
         let mut planar = vec![0f32; CHANNELS * w * h];
-        with_team(|t| expand(t, &img, w, h, &basis, &mut planar, &mut pool));
+        with_team(pool.len(), |t| {
+            expand(t, &img, w, h, &basis, &mut planar, &mut pool)
+        });
         for c in 0..CHANNELS {
             let a = planar[(CHANNELS * 18 + c) * w + 20];
             assert!((a as f64 - want[c]).abs() < 1e-3, "channel {c}: {a}");
@@ -482,7 +501,9 @@ mod tests {
             for level in super::super::simd::available() {
                 super::super::simd::force(level);
                 let mut got = vec![0f32; CHANNELS * w * h];
-                with_team(|t| expand(t, &img, w, h, &basis, &mut got, &mut pool));
+                with_team(pool.len(), |t| {
+                    expand(t, &img, w, h, &basis, &mut got, &mut pool)
+                });
                 for (i, (a, b)) in got.iter().zip(&want).enumerate() {
                     assert_eq!(a.to_bits(), b.to_bits(), "n {n} level {level} value {i}");
                 }

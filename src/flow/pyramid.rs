@@ -401,7 +401,7 @@ fn resize_rows(
     }
 }
 
-/// The rows of the row pass that one band of [`build_level`] keeps: a ring of `2r + 1`
+/// The rows of the row pass that one band of [`build_band`] keeps: a ring of `2r + 1`
 /// row-filtered source rows (r = the kernel's half-width), enough for one column-pass row, so
 /// that the blur never leaves the cache (no full-resolution intermediate image).
 struct RowRing<'a> {
@@ -437,68 +437,57 @@ impl RowRing<'_> {
     }
 }
 
-/// f32 scratch per band that [`build_level`] needs for frames `w` wide and kernels of
+/// f32 scratch per band that [`build_band`] needs for frames `w` wide and kernels of
 /// half-width up to `max_r`.
 pub(crate) fn level_scratch_len(w: usize, max_r: usize) -> usize {
     (2 * max_r + 1) * w + (w + 2 * max_r) + 3 * w
 }
 
-/// Builds level `level` of `src` into `out` (`level.width × level.height` values): every band
-/// of output rows row-filters the source rows it needs into a ring ([`RowRing`]), column-filters
-/// each source row the resize reads from there and resizes it at once. At level 0 (no resize)
-/// the column pass writes `out` directly. The bands recompute 2r rows at their edges, so there
-/// is one band per thread.
-pub(crate) fn build_level(
-    team: &Team<'_>,
+/// Rows `rows` of level `level` of `src` into `dst` (`level.width` values a row): the band
+/// row-filters the source rows it needs into a ring ([`RowRing`]), column-filters each source
+/// row the resize reads from there and resizes it at once. At level 0 (no resize) the column
+/// pass writes `dst` directly. Each band recomputes 2r rows at its edges, so a level is cut
+/// into one band per thread.
+pub(crate) fn build_band(
     src: GrayView<'_>,
     level: &Level,
-    out: &mut [f32],
-    scratch: &mut [Scratch],
+    rows: Range<usize>,
+    dst: &mut [f32],
+    s: &mut Scratch,
 ) {
     let (w, h) = (src.width(), src.height());
     let k = &level.blur[..];
     let r = k.len() - 1;
     let cap = 2 * r + 1;
-    let (lw, lh) = (level.width, level.height);
-    let threads = rayon::current_num_threads().max(1);
-    let identity = lw == w && lh == h;
-    par_rows(
-        team,
-        out,
-        lw,
-        lh,
-        scratch,
-        lh.div_ceil(threads),
-        |rows, dst, s| {
-            let (ring, rest) = s.f.split_at_mut(cap * w);
-            let (pad, rest) = rest.split_at_mut(w + 2 * r);
-            let mut ring = RowRing {
-                buf: ring,
-                cap,
-                hi: None,
-                last: 0,
-            };
-            if identity {
-                for (i, y) in rows.enumerate() {
-                    ring.fill(src, k, pad, y);
-                    blur_col(ring.buf, cap, w, h, y, k, &mut dst[i * w..(i + 1) * w]);
-                }
-                return;
-            }
-            let (col, rest) = rest.split_at_mut(w);
-            let (ca, cb) = rest.split_at_mut(lw);
-            let mut fill = |yy: usize, slot: &mut [f32]| {
-                ring.fill(src, k, pad, yy);
-                blur_col(ring.buf, cap, w, h, yy, k, col);
-                if level.down_x_stride > 0 {
-                    hresize_pairs(col, level.down_x_stride, slot);
-                } else {
-                    hresize(col, &level.down_x, 1, slot);
-                }
-            };
-            resize_rows(&mut fill, &level.down_y, lw, 1.0, rows, (ca, cb), dst);
-        },
-    );
+    let lw = level.width;
+    let identity = lw == w && level.height == h;
+    let (ring, rest) = s.f.split_at_mut(cap * w);
+    let (pad, rest) = rest.split_at_mut(w + 2 * r);
+    let mut ring = RowRing {
+        buf: ring,
+        cap,
+        hi: None,
+        last: 0,
+    };
+    if identity {
+        for (i, y) in rows.enumerate() {
+            ring.fill(src, k, pad, y);
+            blur_col(ring.buf, cap, w, h, y, k, &mut dst[i * w..(i + 1) * w]);
+        }
+        return;
+    }
+    let (col, rest) = rest.split_at_mut(w);
+    let (ca, cb) = rest.split_at_mut(lw);
+    let mut fill = |yy: usize, slot: &mut [f32]| {
+        ring.fill(src, k, pad, yy);
+        blur_col(ring.buf, cap, w, h, yy, k, col);
+        if level.down_x_stride > 0 {
+            hresize_pairs(col, level.down_x_stride, slot);
+        } else {
+            hresize(col, &level.down_x, 1, slot);
+        }
+    };
+    resize_rows(&mut fill, &level.down_y, lw, 1.0, rows, (ca, cb), dst);
 }
 
 /// Upsamples the coarser flow `src` (`sw × sh`, interleaved u, v) to `level` and multiplies it

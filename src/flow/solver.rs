@@ -103,7 +103,7 @@ pub(crate) fn solve_level(
         // One band per thread: every extra band boundary recomputes (stages − s)·m halo rows
         // on each side at every stage s (~12 % more matrix updates at 640×480 with four bands
         // on two threads than with two).
-        let bands = super::bands::balanced_bands(h, pool.len(), h.max(1));
+        let bands = team.threads().min(h).max(1);
         super::bands::par_rows(
             team,
             out,
@@ -339,7 +339,9 @@ mod tests {
         let basis = PolyBasis::new(5, 1.2).unwrap();
         let mut r0 = vec![0f32; CHANNELS * w * h];
         let mut ex = vec![Scratch::new(basis.scratch_len(w), 0, 0)];
-        with_team(|t| crate::flow::poly_exp::expand(t, &img, w, h, &basis, &mut r0, &mut ex));
+        with_team(1, |t| {
+            crate::flow::poly_exp::expand(t, &img, w, h, &basis, &mut r0, &mut ex)
+        });
         let r1: Vec<f32> = r0.iter().map(|v| v + rnd()).collect();
         let border_x: Vec<f32> = (0..w).map(|x| border_weight(x, w)).collect();
         let inp = LevelInputs {
@@ -361,26 +363,32 @@ mod tests {
         for window in [WindowKernel::new(9, false), WindowKernel::new(7, true)] {
             for iterations in 1..=9 {
                 let want = reference(&window, iterations, &inp, &init);
-                for bands in [1usize, 3, 8] {
+                // One band per thread of the team.
+                for bands in [1usize, 3, 5] {
                     let (nr, nf, nd) = scratch_len(&window, w);
                     let nrows = rows_len(&window, &basis, w);
                     let mut pool: Vec<Scratch> = (0..bands)
                         .map(|_| Scratch::new(nf, nd, nr).with_rows(nrows))
                         .collect();
-                    let mut start = init.clone();
-                    let mut out = vec![0f32; 2 * w * h];
-                    with_team(|t| {
-                        solve_level(
-                            t, &window, iterations, &inp, &mut start, &mut out, &mut pool,
-                        )
-                    });
-                    let mut start = init.clone();
-                    let mut fused = vec![0f32; 2 * w * h];
-                    with_team(|t| {
-                        solve_level(
-                            t, &window, iterations, &inline, &mut start, &mut fused, &mut pool,
-                        )
-                    });
+                    let threads = rayon::ThreadPoolBuilder::new()
+                        .num_threads(bands)
+                        .build()
+                        .expect("pool");
+                    let mut solve = |inp: &LevelInputs<'_>| {
+                        let mut start = init.clone();
+                        let mut out = vec![0f32; 2 * w * h];
+                        threads.install(|| {
+                            with_team(bands, |t| {
+                                assert_eq!(t.threads(), bands);
+                                solve_level(
+                                    t, &window, iterations, inp, &mut start, &mut out, &mut pool,
+                                )
+                            })
+                        });
+                        out
+                    };
+                    let out = solve(&inp);
+                    let fused = solve(&inline);
                     assert!(
                         out.iter().zip(&fused).all(|(a, b)| a.to_bits() == b.to_bits()),
                         "{window:?} iterations {iterations} bands {bands}: the inline expansion differs"

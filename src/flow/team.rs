@@ -13,8 +13,10 @@
 
 use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicU64, AtomicUsize, Ordering};
 
-/// A stage's work: band index → done.
-type Job<'a> = &'a (dyn Fn(usize) + Sync);
+/// A stage's work: `(band, thread)` → done, where `thread` (0 for the caller, 1 ..
+/// [`Team::threads`] for the helpers) is the running thread's own index, e.g. for scratch that
+/// belongs to a thread.
+type Job<'a> = &'a (dyn Fn(usize, usize) + Sync);
 
 /// Most bands in one stage.
 pub(crate) const MAX_BANDS: usize = 0xFFFF;
@@ -35,13 +37,21 @@ struct State {
 }
 
 /// The threads running the bands of one computation (made by [`with_team`]).
-pub(crate) struct Team<'a>(&'a State);
+pub(crate) struct Team<'a> {
+    state: &'a State,
+    threads: usize,
+}
 
 impl Team<'_> {
-    /// Runs `job(0..bands)` on the team, the calling thread included, and returns when every
-    /// band is done.
+    /// Threads in the team, the caller included: the thread indices a job sees are below this.
+    pub(crate) fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Runs `job(0..bands, thread)` on the team, the calling thread included, and returns when
+    /// every band is done.
     pub(crate) fn run(&self, bands: usize, job: Job<'_>) {
-        let s = self.0;
+        let s = self.state;
         if bands == 0 {
             return;
         }
@@ -54,7 +64,7 @@ impl Team<'_> {
         s.claim
             .store(stage << 32 | (bands as u64) << 16, Ordering::Release);
         while let Some((i, j)) = claim(s) {
-            j(i);
+            j(i, 0);
             s.done.fetch_add(1, Ordering::Release);
         }
         let mut spins = 0u32;
@@ -104,8 +114,8 @@ fn backoff(spins: &mut u32) {
     }
 }
 
-/// A helper: claims and runs bands of every stage until the call is over.
-fn help(s: &State) {
+/// Helper `id` (1 ..): claims and runs bands of every stage until the call is over.
+fn help(s: &State, id: usize) {
     /// Counts the band done even if it panics, and marks the team poisoned then.
     struct Done<'a>(&'a State);
     impl Drop for Done<'_> {
@@ -121,7 +131,7 @@ fn help(s: &State) {
         match claim(s) {
             Some((i, job)) => {
                 let _done = Done(s);
-                job(i);
+                job(i, id);
                 spins = 0;
             }
             None => backoff(&mut spins),
@@ -129,11 +139,11 @@ fn help(s: &State) {
     }
 }
 
-/// Runs `f` with a team of the current rayon pool's threads (the caller and one helper task per
-/// other worker); the helpers end when `f` returns (or unwinds). Called from outside the pool,
-/// the whole of `f` moves into it. Allocates nothing (the helper tasks are `rayon::join`
-/// halves, on the stack).
-pub(crate) fn with_team<R: Send>(f: impl FnOnce(&Team<'_>) -> R + Send) -> R {
+/// Runs `f` with a team of the current rayon pool's threads, at most `max_threads` (the caller
+/// and one helper task per other worker); the helpers end when `f` returns (or unwinds).
+/// Called from outside the pool, the whole of `f` moves into it. Allocates nothing (the helper
+/// tasks are `rayon::join` halves, on the stack).
+pub(crate) fn with_team<R: Send>(max_threads: usize, f: impl FnOnce(&Team<'_>) -> R + Send) -> R {
     let state = State {
         claim: AtomicU64::new(0),
         done: AtomicUsize::new(0),
@@ -141,13 +151,18 @@ pub(crate) fn with_team<R: Send>(f: impl FnOnce(&Team<'_>) -> R + Send) -> R {
         quit: AtomicBool::new(false),
         poisoned: AtomicBool::new(false),
     };
-    let helpers = rayon::current_num_threads().saturating_sub(1);
-    with_helpers(helpers, &state, f)
+    let threads = rayon::current_num_threads().min(max_threads).max(1);
+    with_helpers(threads - 1, threads, &state, f)
 }
 
 /// Forks `n` helpers (each the second half of a `rayon::join`, which an idle worker steals or
 /// the caller runs, finding the call over, after `f`), then runs `f`.
-fn with_helpers<R: Send>(n: usize, state: &State, f: impl FnOnce(&Team<'_>) -> R + Send) -> R {
+fn with_helpers<R: Send>(
+    n: usize,
+    threads: usize,
+    state: &State,
+    f: impl FnOnce(&Team<'_>) -> R + Send,
+) -> R {
     /// Sends the helpers home when `f` is done, also when it unwinds.
     struct Quit<'a>(&'a State);
     impl Drop for Quit<'_> {
@@ -157,9 +172,9 @@ fn with_helpers<R: Send>(n: usize, state: &State, f: impl FnOnce(&Team<'_>) -> R
     }
     if n == 0 {
         let _quit = Quit(state);
-        return f(&Team(state));
+        return f(&Team { state, threads });
     }
-    rayon::join(|| with_helpers(n - 1, state, f), || help(state)).0
+    rayon::join(|| with_helpers(n - 1, threads, state, f), || help(state, n)).0
 }
 
 #[cfg(test)]
@@ -178,10 +193,12 @@ mod tests {
                 .expect("pool");
             pool.install(|| {
                 let counts: Vec<AtomicU32> = (0..40).map(|_| AtomicU32::new(0)).collect();
-                with_team(|team| {
+                with_team(usize::MAX, |team| {
+                    assert_eq!(team.threads(), threads);
                     for stage in 0..200u32 {
                         let bands = (stage as usize % 37) + 1;
-                        let job = |i: usize| {
+                        let job = |i: usize, t: usize| {
+                            assert!(t < threads);
                             assert_eq!(counts[i].load(Ordering::Relaxed), stage);
                             counts[i].fetch_add(1, Ordering::Relaxed);
                         };
@@ -210,10 +227,10 @@ mod tests {
             (0..8usize)
                 .into_par_iter()
                 .map(|k| {
-                    with_team(|team| {
+                    with_team(2, |team| {
                         let total = AtomicUsize::new(0);
                         for _ in 0..50 {
-                            team.run(5, &|i| {
+                            team.run(5, &|i, _| {
                                 total.fetch_add(i + k, Ordering::Relaxed);
                             });
                         }
