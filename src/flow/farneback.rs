@@ -16,6 +16,9 @@
 //! Every stage is row-parallel over bands with preallocated scratch, run by a team of the
 //! rayon pool's threads that stays awake for the whole call ([`super::team`]): a stage is
 //! often only a few hundred µs, shorter than waking a sleeping worker on a virtual machine.
+//! The field is the same for every run with the same thread count; between thread counts it
+//! differs in the last bits only (each band of the solve starts the box window's running sums
+//! afresh, ~10⁻⁷ px: 1 and 2 threads give centre flows 3.3678021 and 3.3678024 px).
 
 use super::bands::{par_bands, Part, Scratch, MAX_BANDS};
 use super::error::invalid;
