@@ -1,17 +1,17 @@
 //! Farnebäck dense optical flow with the exact semantics of OpenCV's
 //! `cv::calcOpticalFlowFarneback` (OpenCV 5.1), computed on a reusable workspace.
 //!
-//! Pipeline, coarse to fine over the levels planned by [`super::pyramid`]:
-//! 1. build the level of both frames (pre-blur + bilinear resize from full resolution, in row
+//! Pipeline over the levels planned by [`super::pyramid`]:
+//! 1. build every level of both frames (pre-blur + bilinear resize from full resolution, in row
 //!    bands that keep the blur's rows in a small ring);
-//! 2. polynomial expansion ([`super::poly_exp`]) of the second frame, stored for the level
+//! 2. polynomial expansion ([`super::poly_exp`]) of the second frame at every level, stored
 //!    (the matrix update samples it at displaced positions);
-//! 3. start from the upsampled coarser flow (×1/pyr_scale), or zero / the initial flow at the
-//!    coarsest level;
-//! 4. `iterations` times: compute the matrices ([`super::matrices`]), window-average them and
-//!    solve for the flow ([`super::window`]), as a row pipeline ([`super::solver`]) that also
-//!    expands the first frame row by row as it needs it — or, in a video stream, reads the
-//!    expansion the previous call made of this frame.
+//! 3. then, coarse to fine: start from the upsampled coarser flow (×1/pyr_scale), or zero / the
+//!    initial flow at the coarsest level, and `iterations` times compute the matrices
+//!    ([`super::matrices`]), window-average them and solve for the flow ([`super::window`]), as
+//!    a row pipeline ([`super::solver`]) that also expands the first frame row by row as it
+//!    needs it — or, in a video stream, reads the expansion the previous call made of this
+//!    frame.
 //!
 //! Every stage is row-parallel over bands with preallocated scratch, run by a team of the
 //! rayon pool's threads that stays awake for the whole call ([`super::team`]): a stage is
