@@ -1,14 +1,15 @@
-//! Row-parallel execution over horizontal bands, each with its own preallocated scratch.
+//! Row-parallel execution over horizontal bands, with preallocated scratch per thread.
 //!
 //! Every stage of the flow computation writes whole output rows, so the image is cut into
-//! bands of consecutive rows processed in parallel by rayon. Each band gets one [`Scratch`]
-//! from a pool allocated with the workspace: no heap allocation happens per call.
+//! bands of consecutive rows that the threads of a [`Team`] claim one by one. A band runs
+//! with the [`Scratch`] of the thread that claimed it, from a pool allocated with the
+//! workspace (one entry per thread): no heap allocation happens per call.
 
 use std::ops::Range;
 
 use super::team::Team;
 
-/// Per-band scratch buffers, sized once for the largest image the workspace serves.
+/// One thread's scratch buffers, sized once for the largest image the workspace serves.
 #[derive(Debug, Default)]
 pub(crate) struct Scratch {
     /// Single-precision scratch.
