@@ -517,6 +517,7 @@ const GROUP: usize = 16;
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::flow::synthetic::same_bits;
 
     fn texture(w: usize, h: usize, dx: f64, dy: f64) -> Vec<u8> {
         crate::flow::synthetic::sine_texture(w, h, dx, dy, [0.31, 0.23, 0.11]).data
@@ -642,10 +643,7 @@ mod tests {
             let portable = &builds[0].1;
             for (l, wide) in &builds[1..] {
                 assert!(
-                    wide.data()
-                        .iter()
-                        .zip(portable.data())
-                        .all(|(x, y)| x.to_bits() == y.to_bits()),
+                    same_bits(wide.data(), portable.data()),
                     "{window:?}: level {l} differs from the portable build"
                 );
             }
@@ -675,13 +673,7 @@ mod tests {
                     .unwrap()
                     .compute(view(a), view(b))
                     .unwrap();
-                assert!(
-                    flow.data()
-                        .iter()
-                        .zip(fresh.data())
-                        .all(|(x, y)| x.to_bits() == y.to_bits()),
-                    "{window:?} {a}→{b}"
-                );
+                assert!(same_bits(flow.data(), fresh.data()), "{window:?} {a}→{b}");
             }
         }
     }

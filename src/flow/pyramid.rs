@@ -602,6 +602,7 @@ pub(crate) fn area_resize_flow(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::flow::synthetic::same_bits;
 
     #[test]
     fn levels_follow_opencv() {
@@ -641,7 +642,6 @@ mod tests {
                 .map(|i| ((i * 37) % 101) as f32 * 0.37 - 9.0)
                 .collect()
         };
-        let same = |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
         for level in super::super::simd::available() {
             super::super::simd::force(level);
             for (src, dst) in [
@@ -666,7 +666,7 @@ mod tests {
                 if s != 0 {
                     let mut got = vec![f32::NAN; dst];
                     hresize_pairs(&r, s, &mut got);
-                    assert!(same(&got, &want), "{src} → {dst}");
+                    assert!(same_bits(&got, &want), "{src} → {dst}");
                 }
             }
             for (src, dst) in [
@@ -686,7 +686,7 @@ mod tests {
                 if let Some(wts) = wts {
                     let mut got = vec![f32::NAN; 2 * dst];
                     hresize_double(&r, &taps, &wts, &mut got);
-                    assert!(same(&got, &want), "{src} → {dst}");
+                    assert!(same_bits(&got, &want), "{src} → {dst}");
                 }
             }
         }

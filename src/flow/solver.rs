@@ -275,7 +275,7 @@ fn row_inputs<'a>(
 mod tests {
     use super::*;
     use crate::flow::pyramid::border_weight;
-    use crate::flow::synthetic::noise;
+    use crate::flow::synthetic::{noise, same_bits};
     use crate::flow::team::with_team;
     use crate::flow::window::{box_row, gauss_len, gauss_solve, planes_len, vsum_len};
 
@@ -390,7 +390,7 @@ mod tests {
                     let out = solve(&inp);
                     let fused = solve(&inline);
                     assert!(
-                        out.iter().zip(&fused).all(|(a, b)| a.to_bits() == b.to_bits()),
+                        same_bits(&out, &fused),
                         "{window:?} iterations {iterations} bands {bands}: the inline expansion differs"
                     );
                     let worst = out
