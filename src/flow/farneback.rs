@@ -242,7 +242,7 @@ impl Farneback {
         }
         let ws = self.ws.as_mut().expect("workspace was just created");
         let (params, basis, window) = (&self.params, &self.basis, &self.window);
-        // The ~20 parallel stages run on a team of the pool's threads kept awake for the call
+        // The parallel stages (12 with 4 levels) run on a team of the pool's threads kept awake for the call
         // (from outside the pool, the whole computation moves into it once).
         let threads = ws.scratch.len();
         with_team(threads, |team| {

@@ -1,7 +1,7 @@
 //! The threads of one flow computation, kept awake between its parallel stages.
 //!
-//! A Farnebäck call is ~20 short parallel stages (pyramid levels, expansions, upsamplings,
-//! the solve of each level), many of them a few hundred µs long. Between two of rayon's
+//! A Farnebäck call is a dozen parallel stages (the pyramid, the expansions, and per level an
+//! upsampling and the solve), many of them a few hundred µs long. Between two of rayon's
 //! parallel loops an idle worker soon goes to sleep, and on a virtual machine waking it takes
 //! longer than such a stage: measured here, two 100 µs jobs forked 50 µs after the last one
 //! took 195 µs (one thread's time) instead of 101 µs back to back. A [`Team`] spawns, for the
