@@ -242,8 +242,8 @@ impl Farneback {
         }
         let ws = self.ws.as_mut().expect("workspace was just created");
         let (params, basis, window) = (&self.params, &self.basis, &self.window);
-        // The parallel stages (12 with 4 levels) run on a team of the pool's threads kept awake for the call
-        // (from outside the pool, the whole computation moves into it once).
+        // The parallel stages (12 with 4 levels) run on a team of the pool's threads kept
+        // awake for the call (from outside the pool, the whole computation moves into it once).
         let threads = ws.scratch.len();
         with_team(threads, |team| {
             run(team, params, basis, window, ws, (prev, next), flow)
