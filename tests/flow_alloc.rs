@@ -1,5 +1,5 @@
-//! No heap allocation per frame: after the first call at a given size, `Farneback::calc` and
-//! `SlipEstimator::estimate` allocate nothing. A counting global allocator (one per test binary,
+//! No heap allocation per frame: after the first call at a given size, `Farneback::calc`,
+//! `Farneback::calc_window` and `SlipEstimator::estimate` allocate nothing. A counting global allocator (one per test binary,
 //! hence this file of its own) counts allocations on every thread, including rayon's workers.
 //!
 //! The calls run inside `ThreadPool::install`, i.e. on a rayon worker, where rayon splits work
@@ -11,7 +11,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use gazestab::flow::{
-    Farneback, FarnebackParams, FlowField, GrayView, SlipConfig, SlipEstimator, Window,
+    Farneback, FarnebackParams, FlowField, GrayView, Region, SlipConfig, SlipEstimator, Window,
 };
 
 struct Counting;
@@ -107,6 +107,19 @@ fn steady_state_allocates_nothing() {
                 assert_eq!(
                     n, 0,
                     "{window:?}, {iterations} iterations: {n} allocations in 10 calls"
+                );
+                // The central window in a stream (a→b, b→a, …: every call reuses the last
+                // one's expansions).
+                let central = Region::central(w, h);
+                let mut forward = true;
+                let n = allocations_per_run(10, || {
+                    let (p, q) = if forward { (va, vb) } else { (vb, va) };
+                    forward = !forward;
+                    fb.calc_window(p, q, &central, &mut flow).unwrap()
+                });
+                assert_eq!(
+                    n, 0,
+                    "{window:?}, {iterations} iterations, window: {n} allocations"
                 );
             }
         }

@@ -5,8 +5,11 @@
 
 use super::EvaluationCamera;
 use crate::flow::{
-    stabilization_index, Farneback, FarnebackParams, FlowField, GrayView, SlipConfig, SlipEstimator,
+    stabilization_index_of_window, Farneback, FarnebackParams, FlowField, GrayView, Region,
+    SlipConfig, SlipEstimator,
 };
+use std::sync::{Arc, OnceLock};
+
 use crate::render::{PinholeCamera, Renderer, Scene, SceneState};
 use crate::robot::Intrinsics;
 use crate::sim::sensors::{CaptureRequest, FrameInfo, SlipEstimate, SlipSource};
@@ -25,13 +28,23 @@ pub struct FrameRecorder {
     pub frames: Vec<(f64, usize, usize, Vec<u8>)>,
 }
 
+/// The built-in kitchen, built (its textures baked) once per process: the runs of a batch
+/// share it.
+fn kitchen() -> Arc<Scene> {
+    static KITCHEN: OnceLock<Arc<Scene>> = OnceLock::new();
+    KITCHEN.get_or_init(|| Arc::new(Scene::kitchen())).clone()
+}
+
 /// See the module documentation.
 pub struct RenderedCamera {
-    scene: Scene,
+    scene: Arc<Scene>,
     renderer: Renderer,
     camera: PinholeCamera,
     rate_hz: f64,
+    /// The first sub-frame of the exposure (the frame itself without motion blur).
     sub: Vec<u8>,
+    /// Later sub-frames, and the sum of all of them.
+    extra: Vec<u8>,
     accum: Vec<u32>,
     subframes: u32,
     frame: Vec<u8>,
@@ -54,18 +67,19 @@ impl RenderedCamera {
         camera.validate().map_err(|e| e.to_string())?;
         let n = camera.width * camera.height;
         Ok(RenderedCamera {
-            scene: Scene::kitchen(),
+            scene: kitchen(),
             renderer: Renderer::new(),
             camera,
             rate_hz,
             sub: vec![0; n],
+            extra: vec![0; n],
             accum: vec![0; n],
             subframes: 0,
             frame: vec![0; n],
             prev: vec![0; n],
             prev_t: None,
             flow: Farneback::new(FarnebackParams::PAPER).map_err(|e| e.to_string())?,
-            field: FlowField::new(camera.width, camera.height),
+            field: FlowField::default(),
             slip: SlipEstimator::new(SlipConfig::default()).map_err(|e| e.to_string())?,
             metrics: Vec::with_capacity(16),
             recorder: None,
@@ -87,16 +101,28 @@ impl RenderedCamera {
 impl SlipSource for RenderedCamera {
     fn capture(&mut self, _request: &CaptureRequest, view: &CameraView) {
         let state = Self::state(view);
+        let first = self.subframes == 0;
+        let target = if first {
+            &mut self.sub
+        } else {
+            &mut self.extra
+        };
         match self.renderer.render(
             &self.scene,
             &state,
             &self.camera,
             &view.world_from_camera,
-            &mut self.sub,
+            target,
         ) {
             Ok(_) => {
-                for (a, &p) in self.accum.iter_mut().zip(&self.sub) {
-                    *a += p as u32;
+                if self.subframes == 1 {
+                    for ((a, &p), &q) in self.accum.iter_mut().zip(&self.sub).zip(&self.extra) {
+                        *a = p as u32 + q as u32;
+                    }
+                } else if !first {
+                    for (a, &p) in self.accum.iter_mut().zip(&self.extra) {
+                        *a += p as u32;
+                    }
                 }
                 self.subframes += 1;
             }
@@ -109,9 +135,13 @@ impl SlipSource for RenderedCamera {
         if n == 0 {
             return None;
         }
-        for (f, a) in self.frame.iter_mut().zip(self.accum.iter_mut()) {
-            *f = ((*a + n / 2) / n) as u8;
-            *a = 0;
+        if n == 1 {
+            // One sub-frame (no motion blur): the frame itself.
+            std::mem::swap(&mut self.frame, &mut self.sub);
+        } else {
+            for (f, &a) in self.frame.iter_mut().zip(&self.accum) {
+                *f = ((a + n / 2) / n) as u8;
+            }
         }
         if let Some(rec) = self.recorder.as_mut() {
             let k = rec.downscale.max(1);
@@ -142,9 +172,14 @@ impl SlipSource for RenderedCamera {
                 GrayView::new(w, h, &self.prev),
                 GrayView::new(w, h, &self.frame),
             ) {
-                match self.flow.calc(prev, next, &mut self.field) {
+                // Eq. 9 reads the centred window only: its flow alone is computed (the same
+                // values as in the whole field, see `Farneback::calc_window`).
+                let window = Region::central(w, h);
+                match self.flow.calc_window(prev, next, &window, &mut self.field) {
                     Ok(()) => {
-                        if let Ok(phi) = stabilization_index(&self.field, self.camera.fx, 1.0 / dt)
+                        let rate = 1.0 / dt;
+                        if let Ok(phi) =
+                            stabilization_index_of_window(&self.field, self.camera.fx, rate)
                         {
                             self.metrics.push((frame.t, phi));
                         }

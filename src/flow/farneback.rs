@@ -27,10 +27,12 @@ use super::pyramid::{
     area_resize_flow, area_taps, build_band, level_scratch_len, plan_levels, upsample_flow,
     AreaTap, Level, MIN_SIDE,
 };
+use super::region::{plan, LevelPlan, Region};
 use super::solver::{self, solve_level, FirstExpansion, LevelInputs};
 use super::team::{with_team, Team};
 use super::window::WindowKernel;
 use super::{FlowError, FlowField, GrayView};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// The averaging window of the solve (OpenCV's `OPTFLOW_FARNEBACK_GAUSSIAN` flag).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -149,6 +151,7 @@ pub struct Farneback {
     basis: PolyBasis,
     window: WindowKernel,
     ws: Option<Workspace>,
+    completed: u64,
 }
 
 #[derive(Debug)]
@@ -168,6 +171,13 @@ struct Workspace {
     /// The second frame of the last call (`width × height`), valid when `cached`.
     last_next: Vec<u8>,
     cached: bool,
+    /// Where `r1` holds the expansion, per level.
+    r1_done: Vec<Region>,
+    /// The window of `plans` and `complete`, and the plans themselves: for the window, and for
+    /// the window with whole second-frame expansions (the fallback).
+    window: Region,
+    plans: Vec<LevelPlan>,
+    complete: Vec<LevelPlan>,
     init: Vec<f32>,
     coarse: Vec<f32>,
     scratch: Vec<Scratch>,
@@ -185,6 +195,7 @@ impl Farneback {
             basis: PolyBasis::new(params.poly_n as usize, params.poly_sigma)?,
             window: WindowKernel::new(params.winsize as usize, params.window == Window::Gaussian),
             ws: None,
+            completed: 0,
         })
     }
 
@@ -203,20 +214,7 @@ impl Farneback {
         next: GrayView<'_>,
         flow: &mut FlowField,
     ) -> Result<(), FlowError> {
-        let (w, h) = (prev.width(), prev.height());
-        if (next.width(), next.height()) != (w, h) {
-            return Err(FlowError::SizeMismatch {
-                prev: (w, h),
-                next: (next.width(), next.height()),
-            });
-        }
-        if w < MIN_SIDE || h < MIN_SIDE {
-            return Err(FlowError::ImageTooSmall {
-                width: w,
-                height: h,
-                min_side: MIN_SIDE,
-            });
-        }
+        let (w, h) = check_pair(prev, next)?;
         if self.params.use_initial_flow {
             if (flow.width(), flow.height()) != (w, h) {
                 return Err(FlowError::InitialFlowSize {
@@ -227,6 +225,74 @@ impl Farneback {
         } else if (flow.width(), flow.height()) != (w, h) {
             flow.resize(w, h);
         }
+        self.calc_in(prev, next, &Region::full(w, h), flow);
+        Ok(())
+    }
+
+    /// The flow from `prev` to `next` at the pixels of `window` only, into `flow` (resized to
+    /// the window: frame pixel (x, y) is field pixel (x − x₀, y − y₀)). Each value is the one
+    /// [`Farneback::calc`] gives, up to the rounding of the box window's running sums (~10⁻⁷
+    /// px), for a fraction of the work: the pyramid is computed only where the window depends on
+    /// it (see [`super::Region`]). A call whose displaced samples leave the margin of the second
+    /// frame's expansion is redone with whole expansions ([`Farneback::completed_calls`]).
+    /// `use_initial_flow` is not supported here.
+    ///
+    /// ```
+    /// use gazestab::flow::{Farneback, FarnebackParams, FlowField, GrayView, Region};
+    /// let (w, h) = (96, 64);
+    /// let a: Vec<u8> = (0..w * h).map(|i| ((i % w) * 5 + (i / w) * 3) as u8).collect();
+    /// let mut fb = Farneback::new(FarnebackParams::PAPER).unwrap();
+    /// let mut flow = FlowField::default();
+    /// let view = GrayView::new(w, h, &a).unwrap();
+    /// fb.calc_window(view, view, &Region::central(w, h), &mut flow).unwrap();
+    /// assert_eq!((flow.width(), flow.height()), (w / 2, h / 2));
+    /// ```
+    pub fn calc_window(
+        &mut self,
+        prev: GrayView<'_>,
+        next: GrayView<'_>,
+        window: &Region,
+        flow: &mut FlowField,
+    ) -> Result<(), FlowError> {
+        let (w, h) = check_pair(prev, next)?;
+        if self.params.use_initial_flow {
+            return Err(invalid(
+                "use_initial_flow",
+                true,
+                "is not supported by calc_window (use calc)",
+            ));
+        }
+        if window.is_empty() || window.cols.end > w || window.rows.end > h {
+            return Err(invalid(
+                "window",
+                format_args!("{:?} × {:?}", window.cols, window.rows),
+                "must be a non-empty part of the frame",
+            ));
+        }
+        if (flow.width(), flow.height()) != (window.width(), window.height()) {
+            flow.resize(window.width(), window.height());
+        }
+        self.calc_in(prev, next, window, flow);
+        Ok(())
+    }
+
+    /// Calls of [`Farneback::calc_window`] so far that had to be redone with the second frame's
+    /// whole expansion (a displacement beyond the margin of its region; see
+    /// [`super::Region`]).
+    pub fn completed_calls(&self) -> u64 {
+        self.completed
+    }
+
+    /// [`Farneback::calc`] or [`Farneback::calc_window`] on checked inputs; `flow` has the
+    /// window's size.
+    fn calc_in(
+        &mut self,
+        prev: GrayView<'_>,
+        next: GrayView<'_>,
+        window: &Region,
+        flow: &mut FlowField,
+    ) {
+        let (w, h) = (prev.width(), prev.height());
         if self
             .ws
             .as_ref()
@@ -241,14 +307,20 @@ impl Farneback {
             ));
         }
         let ws = self.ws.as_mut().expect("workspace was just created");
-        let (params, basis, window) = (&self.params, &self.basis, &self.window);
+        if ws.window != *window || ws.plans.is_empty() {
+            let (m, it) = (self.window.half(), self.params.iterations as usize);
+            plan(&ws.levels, window, m, it, false, &mut ws.plans);
+            plan(&ws.levels, window, m, it, true, &mut ws.complete);
+            ws.window = window.clone();
+        }
+        let (params, basis, kernel) = (&self.params, &self.basis, &self.window);
         // The parallel stages (12 with 4 levels) run on a team of the pool's threads kept
         // awake for the call (from outside the pool, the whole computation moves into it once).
         let threads = ws.scratch.len();
-        with_team(threads, |team| {
-            run(team, params, basis, window, ws, (prev, next), flow)
+        let completed = with_team(threads, |team| {
+            run(team, params, basis, kernel, ws, (prev, next), flow)
         });
-        Ok(())
+        self.completed += u64::from(completed);
     }
 
     /// Convenience: a new field with the flow from `prev` to `next` (allocates the result).
@@ -261,6 +333,25 @@ impl Farneback {
         self.calc(prev, next, &mut flow)?;
         Ok(flow)
     }
+}
+
+/// The common size of two frames, checked.
+fn check_pair(prev: GrayView<'_>, next: GrayView<'_>) -> Result<(usize, usize), FlowError> {
+    let (w, h) = (prev.width(), prev.height());
+    if (next.width(), next.height()) != (w, h) {
+        return Err(FlowError::SizeMismatch {
+            prev: (w, h),
+            next: (next.width(), next.height()),
+        });
+    }
+    if w < MIN_SIDE || h < MIN_SIDE {
+        return Err(FlowError::ImageTooSmall {
+            width: w,
+            height: h,
+            min_side: MIN_SIDE,
+        });
+    }
+    Ok((w, h))
 }
 
 impl Workspace {
@@ -307,6 +398,10 @@ impl Workspace {
                 .collect(),
             last_next: vec![0; n],
             cached: false,
+            r1_done: Vec::with_capacity(levels.len()),
+            window: Region::default(),
+            plans: Vec::with_capacity(levels.len()),
+            complete: Vec::with_capacity(levels.len()),
             init: vec![0.0; 2 * n],
             coarse: vec![0.0; 2 * n],
             scratch: (0..threads)
@@ -320,6 +415,8 @@ impl Workspace {
     }
 }
 
+/// One call on the team; `out` has the size of the window planned in `ws`. Returns whether
+/// the call had to be redone with whole second-frame expansions.
 fn run(
     team: &Team<'_>,
     p: &FarnebackParams,
@@ -328,67 +425,133 @@ fn run(
     ws: &mut Workspace,
     (prev, next): (GrayView<'_>, GrayView<'_>),
     out: &mut FlowField,
-) {
-    let Workspace {
-        levels,
-        img,
-        r0,
-        r1,
-        last_next,
-        cached,
-        init,
-        coarse,
-        scratch,
-        area_x,
-        area_y,
-        area_row,
-        width,
-        ..
-    } = ws;
-    let top = levels.len() - 1;
+) -> bool {
+    let width = ws.width;
     // A stream: this call's first frame is the last call's second one, whose expansions are
-    // still in `r1` (the same values recomputing them would give).
-    let reuse = *cached
-        && (0..prev.height()).all(|y| prev.row(y) == &last_next[y * *width..(y + 1) * *width]);
-    *cached = false;
+    // still in `r1` (the same values recomputing them would give) wherever this call needs
+    // them.
+    let reuse = ws.cached
+        && ws
+            .r1_done
+            .iter()
+            .zip(&ws.plans)
+            .all(|(done, plan)| done.contains(&plan.start))
+        && (0..prev.height()).all(|y| prev.row(y) == &ws.last_next[y * width..(y + 1) * width]);
+    ws.cached = false;
     if reuse {
-        for (a, b) in r0.iter_mut().zip(r1.iter_mut()) {
+        for (a, b) in ws.r0.iter_mut().zip(ws.r1.iter_mut()) {
             std::mem::swap(a, b);
         }
     }
-    prepare(team, levels, [prev, next], reuse, img, r1, basis, scratch);
+    images(
+        team,
+        &ws.levels,
+        [prev, next],
+        reuse,
+        &mut ws.img,
+        &mut ws.scratch,
+    );
+    let short = AtomicBool::new(false);
+    let mut redone = false;
+    for plans in [&ws.plans, &ws.complete] {
+        expansions(
+            team,
+            &ws.levels,
+            plans,
+            &ws.img[1],
+            &mut ws.r1,
+            basis,
+            &mut ws.scratch,
+        );
+        ws.r1_done.clear();
+        ws.r1_done.extend(plans.iter().map(|p| p.r1.clone()));
+        let first = if reuse {
+            First::Stored(&ws.r0)
+        } else {
+            First::Expand(&ws.img[0])
+        };
+        let bufs = Buffers {
+            init: &mut ws.init,
+            coarse: &mut ws.coarse,
+            scratch: &mut ws.scratch,
+            area: (&ws.area_x, &ws.area_y, &mut ws.area_row),
+        };
+        let r1 = &ws.r1;
+        solve_levels(
+            team, p, basis, window, &ws.levels, plans, first, r1, &short, bufs, out,
+        );
+        if !short.load(Ordering::Relaxed) {
+            break;
+        }
+        // A displaced sample left the second frame's computed expansion: again, with all of it.
+        short.store(false, Ordering::Relaxed);
+        redone = true;
+    }
+    for y in 0..next.height() {
+        ws.last_next[y * width..(y + 1) * width].copy_from_slice(next.row(y));
+    }
+    ws.cached = true;
+    redone
+}
+
+/// The first frame's expansions: kept from the last call, or made inside the solve.
+#[derive(Clone, Copy)]
+enum First<'a> {
+    Stored(&'a [Vec<f32>]),
+    Expand(&'a [Vec<f32>]),
+}
+
+/// Buffers the level loop writes.
+struct Buffers<'a> {
+    init: &'a mut [f32],
+    coarse: &'a mut [f32],
+    scratch: &'a mut [Scratch],
+    area: (&'a [AreaTap], &'a [AreaTap], &'a mut [f32]),
+}
+
+/// The levels, coarse to fine: starting flow, then the iterations, for the regions of `plans`;
+/// the window's flow into `out`.
+#[allow(clippy::too_many_arguments)]
+fn solve_levels(
+    team: &Team<'_>,
+    p: &FarnebackParams,
+    basis: &PolyBasis,
+    window: &WindowKernel,
+    levels: &[Level],
+    plans: &[LevelPlan],
+    first: First<'_>,
+    r1: &[Vec<f32>],
+    short: &AtomicBool,
+    bufs: Buffers<'_>,
+    out: &mut FlowField,
+) {
+    let Buffers {
+        init,
+        coarse,
+        scratch,
+        area: (area_x, area_y, area_row),
+    } = bufs;
+    let top = levels.len() - 1;
+    let (width, height) = (levels[0].width, levels[0].height);
+    let whole = plans[0].out == Region::full(width, height);
     for k in (0..=top).rev() {
         let level = &levels[k];
+        let plan = &plans[k];
         let (lw, lh) = (level.width, level.height);
         let n = lw * lh;
         let init = &mut init[..2 * n];
         // The starting flow of this level.
         if k < top {
             let cw = levels[k + 1].width;
-            upsample_flow(
-                team,
-                coarse,
-                cw,
-                level,
-                (1.0 / p.pyr_scale) as f32,
-                init,
-                scratch,
-            );
+            let gain = (1.0 / p.pyr_scale) as f32;
+            let rows = plan.start.rows.clone();
+            upsample_flow(team, coarse, cw, level, gain, rows, init, scratch);
         } else if !p.use_initial_flow {
             init.fill(0.0);
         } else if k > 0 {
             // OPTFLOW_USE_INITIAL_FLOW: area-resample the given flow to the coarsest level.
             let scale = level.scale as f32;
-            area_resize_flow(
-                out.data(),
-                *width,
-                area_x,
-                area_y,
-                lw,
-                scale,
-                area_row,
-                init,
-            );
+            area_resize_flow(out.data(), width, area_x, area_y, lw, scale, area_row, init);
         } else {
             init.copy_from_slice(out.data());
         }
@@ -398,52 +561,47 @@ fn run(
         let inputs = LevelInputs {
             w: lw,
             h: lh,
-            r0: if reuse {
-                FirstExpansion::Stored(&r0[k][..len])
-            } else {
-                FirstExpansion::Expand {
-                    img: &img[0][k][..n],
+            r0: match first {
+                First::Stored(r0) => FirstExpansion::Stored(&r0[k][..len]),
+                First::Expand(img) => FirstExpansion::Expand {
+                    img: &img[k][..n],
                     basis,
-                }
+                },
             },
             r1: &r1[k][..len],
             border_x: &level.border_x,
+            r1_region: &plan.r1,
+            r1_short: short,
         };
-        let dst = if k == 0 {
+        // The finest level of a whole-frame call writes the output directly.
+        let dst = if k == 0 && whole {
             out.data_mut()
         } else {
             &mut coarse[..2 * n]
         };
-        solve_level(
-            team,
-            window,
-            p.iterations as usize,
-            &inputs,
-            init,
-            dst,
-            scratch,
-        );
+        let it = p.iterations as usize;
+        solve_level(team, window, it, &inputs, init, dst, scratch, &plan.out);
     }
-    for y in 0..next.height() {
-        last_next[y * *width..(y + 1) * *width].copy_from_slice(next.row(y));
+    if !whole {
+        let win = &plans[0].out;
+        let ww = win.width();
+        for (i, y) in win.rows.clone().enumerate() {
+            let src = &coarse[2 * (y * width + win.cols.start)..2 * (y * width + win.cols.end)];
+            out.data_mut()[2 * i * ww..2 * (i + 1) * ww].copy_from_slice(src);
+        }
     }
-    *cached = true;
 }
 
-/// The part of a call that does not depend on the flow, as two stages of many bands (so that
-/// no thread waits long for another, and a helper that joins late finds work): every level of
-/// both frames (of the second only in a stream, whose first frame's expansions are kept), then
-/// the second frame's expansion of every level. Coarse levels first: their bands are the
-/// longest. (More than [`GROUP`] levels take several such pairs of stages.)
-#[allow(clippy::too_many_arguments)]
-fn prepare(
+/// Every level of both frames (of the second only in a stream, whose first frame's expansions
+/// are kept), as stages of many bands (so that no thread waits long for another, and a helper
+/// that joins late finds work), coarse levels first: their bands are the longest. (More than
+/// [`GROUP`] levels take several stages.)
+fn images(
     team: &Team<'_>,
     levels: &[Level],
     frames: [GrayView<'_>; 2],
     reuse: bool,
     img: &mut [Vec<Vec<f32>>; 2],
-    r1: &mut [Vec<f32>],
-    basis: &PolyBasis,
     scratch: &mut [Scratch],
 ) {
     let first_frame = usize::from(reuse);
@@ -452,61 +610,84 @@ fn prepare(
     while hi > 0 {
         let lo = hi.saturating_sub(GROUP);
         let count = hi - lo;
-        {
-            let mut parts: [Part<'_, f32>; 2 * GROUP] = std::array::from_fn(|_| Part::empty());
-            let mut which = [(0usize, 0usize); 2 * GROUP];
-            let mut np = 0;
-            let max_bands = threads.min(MAX_BANDS / (2 * count)).max(1);
-            let [img0, img1] = &mut *img;
-            let pairs = img0.iter_mut().zip(img1.iter_mut()).enumerate();
-            for (k, (a, b)) in pairs.take(hi).skip(lo).rev() {
-                let lv = &levels[k];
-                let n = lv.width * lv.height;
-                for (f, buf) in [(0, a), (1, b)] {
-                    if f < first_frame {
-                        continue;
-                    }
-                    parts[np] = Part {
-                        out: &mut buf[..n],
-                        row_len: lv.width,
-                        rows: lv.height,
-                        // One band per thread: each band row-filters 2r extra source rows.
-                        min_rows: lv.height.div_ceil(threads),
-                        max_bands,
-                    };
-                    which[np] = (f, k);
-                    np += 1;
+        let mut parts: [Part<'_, f32>; 2 * GROUP] = std::array::from_fn(|_| Part::empty());
+        let mut which = [(0usize, 0usize); 2 * GROUP];
+        let mut np = 0;
+        let max_bands = threads.min(MAX_BANDS / (2 * count)).max(1);
+        let [img0, img1] = &mut *img;
+        let pairs = img0.iter_mut().zip(img1.iter_mut()).enumerate();
+        for (k, (a, b)) in pairs.take(hi).skip(lo).rev() {
+            let lv = &levels[k];
+            let n = lv.width * lv.height;
+            for (f, buf) in [(0, a), (1, b)] {
+                if f < first_frame {
+                    continue;
                 }
-            }
-            par_bands(team, &mut parts[..np], scratch, |p, rows, dst, s| {
-                let (f, k) = which[p];
-                build_band(frames[f], &levels[k], rows, dst, s)
-            });
-        }
-        {
-            let mut parts: [Part<'_, f32>; 2 * GROUP] = std::array::from_fn(|_| Part::empty());
-            let mut which = [0usize; 2 * GROUP];
-            let mut np = 0;
-            let max_bands = (4 * threads).min(MAX_BANDS / count).max(1);
-            for (k, r) in r1.iter_mut().enumerate().take(hi).skip(lo).rev() {
-                let lv = &levels[k];
                 parts[np] = Part {
-                    out: &mut r[..CHANNELS * lv.width * lv.height],
-                    row_len: CHANNELS * lv.width,
+                    out: &mut buf[..n],
+                    row_len: lv.width,
                     rows: lv.height,
-                    min_rows: 8,
+                    // One band per thread: each band row-filters 2r extra source rows.
+                    min_rows: lv.height.div_ceil(threads),
                     max_bands,
                 };
-                which[np] = k;
+                which[np] = (f, k);
                 np += 1;
             }
-            let img1 = &img[1];
-            par_bands(team, &mut parts[..np], scratch, |p, rows, out, s| {
-                let lv = &levels[which[p]];
-                let src = &img1[which[p]][..lv.width * lv.height];
-                expand_band(src, lv.width, lv.height, basis, rows, out, s)
-            });
         }
+        par_bands(team, &mut parts[..np], scratch, |p, rows, dst, s| {
+            let (f, k) = which[p];
+            build_band(frames[f], &levels[k], rows, dst, s)
+        });
+        hi = lo;
+    }
+}
+
+/// The second frame's expansion of every level over the regions `plans[k].r1`, as stages of
+/// many bands, coarse levels first.
+fn expansions(
+    team: &Team<'_>,
+    levels: &[Level],
+    plans: &[LevelPlan],
+    img1: &[Vec<f32>],
+    r1: &mut [Vec<f32>],
+    basis: &PolyBasis,
+    scratch: &mut [Scratch],
+) {
+    let threads = team.threads();
+    let mut hi = levels.len();
+    while hi > 0 {
+        let lo = hi.saturating_sub(GROUP);
+        let count = hi - lo;
+        let mut parts: [Part<'_, f32>; 2 * GROUP] = std::array::from_fn(|_| Part::empty());
+        let mut which = [0usize; 2 * GROUP];
+        let mut np = 0;
+        let max_bands = (4 * threads).min(MAX_BANDS / count).max(1);
+        for (k, r) in r1.iter_mut().enumerate().take(hi).skip(lo).rev() {
+            let lv = &levels[k];
+            let rows = &plans[k].r1.rows;
+            let len = CHANNELS * lv.width;
+            parts[np] = Part {
+                out: &mut r[len * rows.start..len * rows.end],
+                row_len: len,
+                rows: rows.len(),
+                min_rows: 8,
+                max_bands,
+            };
+            which[np] = k;
+            np += 1;
+        }
+        par_bands(team, &mut parts[..np], scratch, |p, rows, out, s| {
+            let k = which[p];
+            let (lv, region) = (&levels[k], &plans[k].r1);
+            let src = &img1[k][..lv.width * lv.height];
+            let y0 = region.rows.start;
+            let rows = rows.start + y0..rows.end + y0;
+            // Whole blocks of 16 columns where the row allows (the vector code's unit).
+            let c = &region.cols;
+            let cols = c.start..(c.start + c.len().next_multiple_of(16)).min(lv.width);
+            expand_band(src, lv.width, lv.height, basis, rows, cols, out, s)
+        });
         hi = lo;
     }
 }
@@ -716,5 +897,158 @@ mod tests {
         warm.calc(va, vb, &mut f).unwrap();
         let wm = f.get(48, 40).unwrap();
         assert!((wm[0] - 6.0).abs() < 0.1, "warm pyramid {wm:?}");
+    }
+
+    /// The flow of a window equals the whole field's there (up to the rounding of the box
+    /// window's running sums), in a stream too, for windows anywhere in the frame.
+    #[test]
+    fn a_window_has_the_whole_fields_values() {
+        let (w, h) = (150, 110);
+        let frames: Vec<Vec<u8>> = (0..4)
+            .map(|i| texture(w, h, 1.3 * i as f64, -0.6 * i as f64))
+            .collect();
+        let view = |i: usize| GrayView::new(w, h, &frames[i]).unwrap();
+        let windows = [
+            Region::central(w, h),
+            Region {
+                cols: 0..20,
+                rows: 0..15,
+            },
+            Region {
+                cols: 140..150,
+                rows: 50..110,
+            },
+            Region {
+                cols: 75..76,
+                rows: 3..4,
+            },
+            Region::full(w, h),
+        ];
+        for window in [Window::Box, Window::Gaussian] {
+            let p = FarnebackParams {
+                window,
+                ..FarnebackParams::PAPER
+            };
+            for r in &windows {
+                let mut stream = Farneback::new(p).unwrap();
+                let mut part = FlowField::default();
+                for (a, b) in [(0, 1), (1, 2), (2, 3), (1, 0)] {
+                    stream.calc_window(view(a), view(b), r, &mut part).unwrap();
+                    let whole = Farneback::new(p)
+                        .unwrap()
+                        .compute(view(a), view(b))
+                        .unwrap();
+                    assert_eq!((part.width(), part.height()), (r.width(), r.height()));
+                    for (j, y) in r.rows.clone().enumerate() {
+                        for (i, x) in r.cols.clone().enumerate() {
+                            let (got, want) = (part.get(i, j).unwrap(), whole.get(x, y).unwrap());
+                            for c in 0..2 {
+                                assert!(
+                                    (got[c] - want[c]).abs() <= 1e-5,
+                                    "{window:?} {r:?} {a}→{b} ({x}, {y}): {got:?} vs {want:?}"
+                                );
+                            }
+                        }
+                    }
+                }
+                assert_eq!(stream.completed_calls(), 0, "{r:?}");
+            }
+        }
+    }
+
+    /// A displacement beyond the margin of the second frame's expansion makes the call use the
+    /// whole expansion: the values stay those of the whole field.
+    #[test]
+    fn a_large_motion_completes_the_expansion() {
+        // 40 px: within reach of a five-level pyramid, beyond the 32-px margin.
+        let (w, h) = (1024, 768);
+        // Value noise of 48-px and 5-px cells (smoothly interpolated random values), moved by
+        // 40 px.
+        let mut rnd = crate::flow::synthetic::noise(4);
+        let mut octave = |cell: usize| {
+            let (gw, gh) = ((w + 40) / cell + 3, h / cell + 3);
+            let grid: Vec<f64> = (0..gw * gh).map(|_| rnd() as f64).collect();
+            move |x: f64, y: f64| {
+                let (fx, fy) = (x / cell as f64, y / cell as f64);
+                let (ix, iy) = (fx.floor() as usize, fy.floor() as usize);
+                let s = |t: f64| t * t * (3.0 - 2.0 * t);
+                let (tx, ty) = (s(fx - ix as f64), s(fy - iy as f64));
+                let g = |i: usize, j: usize| grid[j * gw + i];
+                let top = g(ix, iy) * (1.0 - tx) + g(ix + 1, iy) * tx;
+                let bottom = g(ix, iy + 1) * (1.0 - tx) + g(ix + 1, iy + 1) * tx;
+                top * (1.0 - ty) + bottom * ty
+            }
+        };
+        let (coarse, fine) = (octave(48), octave(5));
+        let frame = |dx: f64| -> Vec<u8> {
+            (0..w * h)
+                .map(|i| {
+                    let (x, y) = ((i % w) as f64 + 40.0 - dx, (i / w) as f64);
+                    let v = 128.0 + 70.0 * coarse(x, y) + 40.0 * fine(x, y);
+                    v.round().clamp(0.0, 255.0) as u8
+                })
+                .collect()
+        };
+        let (a, b) = (frame(0.0), frame(40.0));
+        let (va, vb) = (
+            GrayView::new(w, h, &a).unwrap(),
+            GrayView::new(w, h, &b).unwrap(),
+        );
+        let p = FarnebackParams {
+            levels: 4,
+            ..FarnebackParams::PAPER
+        };
+        let r = Region::central(w, h);
+        let mut fb = Farneback::new(p).unwrap();
+        let mut part = FlowField::default();
+        fb.calc_window(va, vb, &r, &mut part).unwrap();
+        let whole = Farneback::new(p).unwrap().compute(va, vb).unwrap();
+        let c = whole.get(w / 2, h / 2).unwrap();
+        assert!((c[0] - 40.0).abs() < 2.0, "{c:?}");
+        assert_eq!(fb.completed_calls(), 1);
+        for (j, y) in r.rows.clone().enumerate() {
+            for (i, x) in r.cols.clone().enumerate() {
+                let (got, want) = (part.get(i, j).unwrap(), whole.get(x, y).unwrap());
+                assert!((got[0] - want[0]).abs() <= 1e-4 && (got[1] - want[1]).abs() <= 1e-4);
+            }
+        }
+        // A small motion afterwards needs no completion.
+        fb.calc_window(va, va, &r, &mut part).unwrap();
+        assert_eq!(fb.completed_calls(), 1);
+    }
+
+    #[test]
+    fn a_bad_window_is_an_error() {
+        let (w, h) = (64, 48);
+        let a = texture(w, h, 0.0, 0.0);
+        let v = GrayView::new(w, h, &a).unwrap();
+        let mut fb = Farneback::new(FarnebackParams::PAPER).unwrap();
+        let mut f = FlowField::default();
+        for r in [
+            Region {
+                cols: 10..10,
+                rows: 0..5,
+            },
+            Region {
+                cols: 0..65,
+                rows: 0..5,
+            },
+            Region {
+                cols: 0..5,
+                rows: 40..49,
+            },
+        ] {
+            let e = fb.calc_window(v, v, &r, &mut f).unwrap_err();
+            assert!(e.to_string().contains("window"), "{e}");
+        }
+        let mut init = Farneback::new(FarnebackParams {
+            use_initial_flow: true,
+            ..FarnebackParams::PAPER
+        })
+        .unwrap();
+        let e = init
+            .calc_window(v, v, &Region::central(w, h), &mut f)
+            .unwrap_err();
+        assert!(e.to_string().contains("use_initial_flow"), "{e}");
     }
 }

@@ -31,6 +31,17 @@ pub fn central_window(width: usize, height: usize) -> (Range<usize>, Range<usize
 /// RMS of ‖flow‖ over the centred window (px/frame); 0 for an empty window.
 pub fn rms_central(flow: &FlowField) -> f64 {
     let (xs, ys) = central_window(flow.width(), flow.height());
+    rms_over(flow, xs, ys)
+}
+
+/// RMS of ‖flow‖ over the whole field (px/frame), e.g. the flow of the centred window alone
+/// (`Farneback::calc_window` with [`super::Region::central`]): the same sum, in the same order,
+/// as [`rms_central`] of the whole frame's field; 0 for an empty field.
+pub fn rms_whole(flow: &FlowField) -> f64 {
+    rms_over(flow, 0..flow.width(), 0..flow.height())
+}
+
+fn rms_over(flow: &FlowField, xs: Range<usize>, ys: Range<usize>) -> f64 {
     let n = xs.len() * ys.len();
     if n == 0 {
         return 0.0;
@@ -69,6 +80,17 @@ pub fn stabilization_index(
 ) -> Result<f64, FlowError> {
     check(focal_px, frame_rate_hz)?;
     Ok(px_to_deg_s(rms_central(flow), focal_px, frame_rate_hz))
+}
+
+/// Eq. (9) for one frame pair from the flow of the centred window alone (the field
+/// `Farneback::calc_window` gives for [`super::Region::central`]), in deg/s.
+pub fn stabilization_index_of_window(
+    window_flow: &FlowField,
+    focal_px: f64,
+    frame_rate_hz: f64,
+) -> Result<f64, FlowError> {
+    check(focal_px, frame_rate_hz)?;
+    Ok(px_to_deg_s(rms_whole(window_flow), focal_px, frame_rate_hz))
 }
 
 fn px_to_deg_s(px_per_frame: f64, focal_px: f64, frame_rate_hz: f64) -> f64 {

@@ -43,9 +43,12 @@ pub(crate) struct RowInputs<'a> {
     pub border_x: &'a [f32],
     /// Border weight of this row.
     pub border_y: f32,
+    /// The columns to update, `[start, end)` with `end ≤ w` (the other values of `m` are left
+    /// as they are).
+    pub cols: (usize, usize),
 }
 
-/// Matrix entries of one row into `m` (row-planar, `5 w` values).
+/// Matrix entries of the columns `inp.cols` of one row into `m` (row-planar, `5 w` values).
 pub(crate) fn update_row(inp: &RowInputs<'_>, m: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
     if fits(inp) && m.len() >= M_CHANNELS * inp.w {
@@ -64,7 +67,7 @@ pub(crate) fn update_row(inp: &RowInputs<'_>, m: &mut [f32]) {
             return;
         }
     }
-    update_scalar(inp, 0, m);
+    update_scalar(inp, inp.cols.0, m);
 }
 
 /// Whether the buffers have the sizes the vector updates require and every offset fits in an
@@ -75,6 +78,8 @@ fn fits(inp: &RowInputs<'_>) -> bool {
     w >= 2
         && h >= 2
         && inp.y < h
+        && inp.cols.0 <= inp.cols.1
+        && inp.cols.1 <= w
         && inp.flow.len() >= 2 * w
         && inp.r0.len() >= CHANNELS * w
         && inp.border_x.len() >= w
@@ -82,14 +87,14 @@ fn fits(inp: &RowInputs<'_>) -> bool {
         && CHANNELS * w * h < i32::MAX as usize
 }
 
-/// The portable update of pixels `x0..w` of the row.
+/// The portable update of pixels `x0..inp.cols.1` of the row.
 fn update_scalar(inp: &RowInputs<'_>, x0: usize, m: &mut [f32]) {
     let (w, h) = (inp.w, inp.h);
     let step = CHANNELS * w;
     let (xmax, ymax) = ((w - 1) as f32, (h - 1) as f32);
     let yf = inp.y as f32;
     let p = |c: usize, x: usize| inp.r0[c * w + x];
-    for x in x0..w {
+    for x in x0..inp.cols.1.min(w) {
         let (dx, dy) = (inp.flow[2 * x], inp.flow[2 * x + 1]);
         let fx = x as f32 + dx;
         let fy = yf + dy;
@@ -148,9 +153,9 @@ macro_rules! vector_update {
         first: $first:expr, cvt: $cvt:expr, gather: $gather:expr, select: $select:expr,
         zero_out: $zero_out:expr, plan: $plan:expr, window: $window:expr
     ) => {
-        /// Updates pixels `0..L⌊w/L⌋` of the row (L lanes per block) into `m` (row-planar,
-        /// `5 w` values) and returns how many were done; the caller finishes the row with the
-        /// portable code.
+        /// Updates the pixels of `inp.cols` in whole blocks of L lanes into `m` (row-planar,
+        /// `5 w` values) and returns the first pixel not done; the caller finishes the columns
+        /// with the portable code.
         ///
         /// # Safety
         /// The CPU must support the enabled features, `fits(inp)` must hold and `m` must hold
@@ -163,7 +168,8 @@ macro_rules! vector_update {
         #[target_feature(enable = $feature)]
         pub unsafe fn update_row(inp: &RowInputs<'_>, m: &mut [f32]) -> usize {
             let (w, h) = (inp.w, inp.h);
-            let nb = w / $lanes * $lanes;
+            let (xa, xe) = inp.cols;
+            let nb = xa + (xe - xa) / $lanes * $lanes;
             let step = CHANNELS * w;
             let r1 = inp.r1.as_ptr();
             let r0 = inp.r0.as_ptr();
@@ -179,7 +185,7 @@ macro_rules! vector_update {
             let lane_i: $vi = $lanes_i;
             let by: $v = $set1(inp.border_y);
             let stepv: $vi = $set1i(step as i32);
-            let mut x = 0;
+            let mut x = xa;
             while x < nb {
                 let (dx, dy): ($v, $v) = $split(flow.add(2 * x));
                 let fx = $add($add($set1(x as f32), lane), dx);
@@ -549,6 +555,7 @@ mod tests {
                 r1: &r1,
                 border_x: &border_x,
                 border_y: super::super::pyramid::border_weight(y, h),
+                cols: (0, w),
             };
             let mut portable = vec![0f32; M_CHANNELS * w];
             update_scalar(&inp, 0, &mut portable);

@@ -16,6 +16,7 @@ mod index;
 mod matrices;
 mod poly_exp;
 mod pyramid;
+mod region;
 pub(crate) mod simd;
 mod slip;
 mod solver;
@@ -28,6 +29,10 @@ pub use farneback::{Farneback, FarnebackParams, Window};
 pub use field::FlowField;
 pub use flo::{encode_flo, parse_flo, read_flo, write_flo, FLO_MAGIC, FLO_MAX_SIDE};
 pub use gray::{rgb_to_gray, GrayImage, GrayView};
-pub use index::{central_window, rms_central, stabilization_index, StabilizationIndex};
+pub use index::{
+    central_window, rms_central, rms_whole, stabilization_index, stabilization_index_of_window,
+    StabilizationIndex,
+};
+pub use region::Region;
 pub use simd::level_name as simd_level;
 pub use slip::{SlipConfig, SlipEstimate, SlipEstimator};

@@ -18,6 +18,7 @@ use super::simd::kernel;
 #[cfg(test)]
 use super::team::Team;
 use super::FlowError;
+use std::ops::Range;
 
 /// Values stored per pixel by the expansion.
 pub(crate) const CHANNELS: usize = 5;
@@ -95,9 +96,18 @@ impl PolyBasis {
 }
 
 kernel! {
-    /// Expansion of row `y` of `src` (`w × h`) into the row-planar row `dst`.
-    pub(crate) fn expand_row(src: &[f32], w: usize, h: usize, y: usize, basis: &PolyBasis, scratch: &mut [f32], dst: &mut [f32]) {
+    /// Expansion of the pixels `cols` of row `y` of `src` (`w × h`) into the row-planar row
+    /// `dst` (`5 w` values; the other columns are left as they are). Each pixel's value does not
+    /// depend on `cols`.
+    pub(crate) fn expand_row(src: &[f32], w: usize, h: usize, y: usize, cols: Range<usize>, basis: &PolyBasis, scratch: &mut [f32], dst: &mut [f32]) {
         let n = basis.n;
+        let (xa, xe) = (cols.start, cols.end.min(w));
+        if xa >= xe {
+            return;
+        }
+        // The column sums the row pass reads: columns xa − n .. xe + n (clipped; replicated
+        // beyond the frame's edges).
+        let (ca, cb) = (xa.saturating_sub(n), (xe + n).min(w));
         let wp = w + 2 * n;
         let (v0, rest) = scratch.split_at_mut(wp);
         let (v1, rest) = rest.split_at_mut(wp);
@@ -112,24 +122,25 @@ kernel! {
             let yy = yy.clamp(0, h as i64 - 1) as usize;
             &src[yy * w..(yy + 1) * w]
         };
+        let span = n + ca..n + cb;
         // Column pass: Σ g f, Σ k g f, Σ k² g f over rows y−n ..= y+n.
         let fast = match n {
-            5 => col_pass::<5>(&row, y, basis, &mut v0[n..n + w], &mut v1[n..n + w], &mut v2[n..n + w]),
-            7 => col_pass::<7>(&row, y, basis, &mut v0[n..n + w], &mut v1[n..n + w], &mut v2[n..n + w]),
+            5 => col_pass::<5>(&row, y, ca, basis, &mut v0[span.clone()], &mut v1[span.clone()], &mut v2[span.clone()]),
+            7 => col_pass::<7>(&row, y, ca, basis, &mut v0[span.clone()], &mut v1[span.clone()], &mut v2[span.clone()]),
             _ => false,
         };
         if !fast {
-            let (c0, c1, c2) = (&mut v0[n..n + w], &mut v1[n..n + w], &mut v2[n..n + w]);
+            let (c0, c1, c2) = (&mut v0[span.clone()], &mut v1[span.clone()], &mut v2[span.clone()]);
             let g0 = basis.g[0];
-            for (((a, b), c), &s) in c0.iter_mut().zip(c1.iter_mut()).zip(c2.iter_mut()).zip(row(y as i64)) {
+            for (((a, b), c), &s) in c0.iter_mut().zip(c1.iter_mut()).zip(c2.iter_mut()).zip(&row(y as i64)[ca..cb]) {
                 *a = s * g0;
                 *b = 0.0;
                 *c = 0.0;
             }
             for k in 1..=n {
                 let (gk, xgk, xxgk) = (basis.g[k], basis.xg[k], basis.xxg[k]);
-                let lo = row(y as i64 - k as i64);
-                let hi = row(y as i64 + k as i64);
+                let lo = &row(y as i64 - k as i64)[ca..cb];
+                let hi = &row(y as i64 + k as i64)[ca..cb];
                 for ((((a, b), c), &l), &u) in c0
                     .iter_mut()
                     .zip(c1.iter_mut())
@@ -145,22 +156,27 @@ kernel! {
             }
         }
         for v in [&mut *v0, &mut *v1, &mut *v2] {
-            let (left, right) = (v[n], v[n + w - 1]);
-            v[..n].fill(left);
-            v[n + w..].fill(right);
+            if ca == 0 {
+                let left = v[n];
+                v[..n].fill(left);
+            }
+            if cb == w {
+                let right = v[n + w - 1];
+                v[n + w..].fill(right);
+            }
         }
         // Row pass: the six moments and the five coefficients, in blocks of 16 pixels with the
         // sums in registers for n = 5 and 7 ([`row_pass`], written straight to `dst`), pixel by
-        // pixel otherwise and for the last w mod 16 pixels (the same operations in the same
-        // order per pixel).
+        // pixel otherwise and for the last pixels (the same operations in the same order per
+        // pixel).
         let g0 = basis.g[0];
         let done = match n {
-            5 => row_pass::<5>(v0, v1, v2, w, basis, dst),
-            7 => row_pass::<7>(v0, v1, v2, w, basis, dst),
-            _ => 0,
+            5 => row_pass::<5>(v0, v1, v2, w, xa..xe, basis, dst),
+            7 => row_pass::<7>(v0, v1, v2, w, xa..xe, basis, dst),
+            _ => xa,
         };
-        // Other half-widths (and the last w mod 16 pixels): pixel by pixel.
-        for x in done..w {
+        // Other half-widths (and the last pixels): pixel by pixel.
+        for x in done..xe {
             b1[x] = v0[n + x] * g0;
             b3[x] = v1[n + x] * g0;
             b5[x] = v2[n + x] * g0;
@@ -183,7 +199,7 @@ kernel! {
         let (d1, rest) = rest.split_at_mut(w);
         let (d2, rest) = rest.split_at_mut(w);
         let (d3, d4) = rest.split_at_mut(w);
-        for x in done..w {
+        for x in done..xe {
             d0[x] = b3[x] * ig11;
             d1[x] = b2[x] * ig11;
             d2[x] = b1[x] * ig03 + b5[x] * ig33;
@@ -216,6 +232,7 @@ fn taps<const N: usize>(basis: &PolyBasis) -> Option<([f32; N], [f32; N], [f32; 
 fn col_pass<'a, const N: usize>(
     row: &dyn Fn(i64) -> &'a [f32],
     y: usize,
+    x0: usize,
     basis: &PolyBasis,
     c0: &mut [f32],
     c1: &mut [f32],
@@ -226,9 +243,10 @@ fn col_pass<'a, const N: usize>(
     };
     let w = c0.len();
     let g0 = basis.g[0];
-    let mid = &row(y as i64)[..w];
-    let lo: [&[f32]; N] = std::array::from_fn(|k| &row(y as i64 - k as i64 - 1)[..w]);
-    let hi: [&[f32]; N] = std::array::from_fn(|k| &row(y as i64 + k as i64 + 1)[..w]);
+    let cols = x0..x0 + w;
+    let mid = &row(y as i64)[cols.clone()];
+    let lo: [&[f32]; N] = std::array::from_fn(|k| &row(y as i64 - k as i64 - 1)[cols.clone()]);
+    let hi: [&[f32]; N] = std::array::from_fn(|k| &row(y as i64 + k as i64 + 1)[cols.clone()]);
     let (c1, c2) = (&mut c1[..w], &mut c2[..w]);
     let wb = w / BLOCK * BLOCK;
     let mut xb = 0;
@@ -273,22 +291,23 @@ fn col_pass<'a, const N: usize>(
     true
 }
 
-/// The row pass for a compile-time half-width `N`: the six moments of pixels
-/// `0..BLOCK⌊w/BLOCK⌋` from the padded column sums `v0, v1, v2` (`w + 2N` values), turned
-/// into the five coefficients in registers and written to the row-planar row `dst`, with the
-/// operations of the generic loop in the same order per pixel. Returns how many pixels were
-/// done (0 when `basis.n != N`).
+/// The row pass for a compile-time half-width `N`: the six moments of the pixels of `cols` in
+/// whole blocks of [`BLOCK`] from the padded column sums `v0, v1, v2` (`w + 2N` values, column
+/// x at `N + x`), turned into the five coefficients in registers and written to the
+/// row-planar row `dst`, with the operations of the generic loop in the same order per pixel.
+/// Returns the first pixel not done (`cols.start` when `basis.n != N`).
 #[inline(always)]
 fn row_pass<const N: usize>(
     v0: &[f32],
     v1: &[f32],
     v2: &[f32],
     w: usize,
+    cols: Range<usize>,
     basis: &PolyBasis,
     dst: &mut [f32],
 ) -> usize {
     let Some((g, xg, xxg)) = taps::<N>(basis) else {
-        return 0;
+        return cols.start;
     };
     let g0 = basis.g[0];
     let [ig11, ig03, ig33, ig55] = basis.ig;
@@ -296,8 +315,8 @@ fn row_pass<const N: usize>(
     let (d1, rest) = rest.split_at_mut(w);
     let (d2, rest) = rest.split_at_mut(w);
     let (d3, d4) = rest.split_at_mut(w);
-    let wb = w / BLOCK * BLOCK;
-    let mut xb = 0;
+    let wb = cols.start + cols.len() / BLOCK * BLOCK;
+    let mut xb = cols.start;
     while xb < wb {
         // The block and N columns either side, as fixed-size windows: constant offsets.
         let span = xb..xb + BLOCK + 2 * N;
@@ -368,17 +387,20 @@ pub(crate) fn expand(
     scratch: &mut [Scratch],
 ) {
     par_rows(team, dst, CHANNELS * w, h, scratch, 8, |rows, out, s| {
-        expand_band(src, w, h, basis, rows, out, s)
+        expand_band(src, w, h, basis, rows, 0..w, out, s)
     });
 }
 
-/// Rows `rows` of the expansion of `src` (`w × h`) into `out` (one band of [`expand`]).
+/// Rows `rows` (columns `cols`) of the expansion of `src` (`w × h`) into `out` (whole
+/// row-planar rows; one band of [`expand`]).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn expand_band(
     src: &[f32],
     w: usize,
     h: usize,
     basis: &PolyBasis,
-    rows: std::ops::Range<usize>,
+    rows: Range<usize>,
+    cols: Range<usize>,
     out: &mut [f32],
     s: &mut Scratch,
 ) {
@@ -389,6 +411,7 @@ pub(crate) fn expand_band(
             w,
             h,
             y,
+            cols.clone(),
             basis,
             &mut s.f,
             &mut out[i * len..(i + 1) * len],

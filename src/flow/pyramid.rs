@@ -490,26 +490,31 @@ pub(crate) fn build_band(
     resize_rows(&mut fill, &level.down_y, lw, 1.0, rows, (ca, cb), dst);
 }
 
-/// Upsamples the coarser flow `src` (`sw × sh`, interleaved u, v) to `level` and multiplies it
-/// by `gain` (= 1/pyr_scale), as OpenCV's `resize(…, INTER_LINEAR)` then `flow *= 1/pyr_scale`.
+/// Upsamples the coarser flow `src` (`sw × sh`, interleaved u, v) to the rows `rows` of
+/// `level` in `dst` (the level's layout) and multiplies it by `gain` (= 1/pyr_scale), as
+/// OpenCV's `resize(…, INTER_LINEAR)` then `flow *= 1/pyr_scale`.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn upsample_flow(
     team: &Team<'_>,
     src: &[f32],
     sw: usize,
     level: &Level,
     gain: f32,
+    rows: Range<usize>,
     dst: &mut [f32],
     scratch: &mut [Scratch],
 ) {
     let lw = level.width;
+    let y0 = rows.start;
     par_rows(
         team,
-        dst,
+        &mut dst[2 * lw * y0..2 * lw * rows.end],
         2 * lw,
-        level.height,
+        rows.len(),
         scratch,
         8,
         |rows, out, s| {
+            let rows = rows.start + y0..rows.end + y0;
             let (ca, cb) = s.f.split_at_mut(2 * lw);
             let mut fill = |r: usize, slot: &mut [f32]| {
                 let row = &src[2 * r * sw..2 * (r + 1) * sw];

@@ -35,7 +35,7 @@
 
 use super::error::invalid;
 use super::index::central_window;
-use super::{Farneback, FarnebackParams, FlowError, FlowField, GrayView};
+use super::{Farneback, FarnebackParams, FlowError, FlowField, GrayView, Region};
 
 /// Settings of the [`SlipEstimator`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -137,7 +137,9 @@ impl SlipEstimator {
         &self.config
     }
 
-    /// The flow field of the last estimate (at the working resolution, px/frame there).
+    /// The flow of the last estimate over its centred window (at the working resolution,
+    /// px/frame there): pixel (i, j) is the working image's pixel (x₀ + i, y₀ + j) of the
+    /// window.
     pub fn last_field(&self) -> &FlowField {
         &self.field
     }
@@ -180,33 +182,32 @@ impl SlipEstimator {
                 min_side: 32 * k,
             });
         }
+        // The flow of the median window only (the same values as in the whole field).
+        let (xs, ys) = region(w, h, self.config.region);
+        let window = Region {
+            cols: xs.clone(),
+            rows: ys.clone(),
+        };
         if k == 1 {
-            self.flow.calc(prev, next, &mut self.field)?;
+            self.flow
+                .calc_window(prev, next, &window, &mut self.field)?;
         } else {
             let [a, b] = &mut self.small;
             shrink(prev, k, a);
             shrink(next, k, b);
             let (va, vb) = (GrayView::new(w, h, a)?, GrayView::new(w, h, b)?);
-            self.flow.calc(va, vb, &mut self.field)?;
+            self.flow.calc_window(va, vb, &window, &mut self.field)?;
         }
         let view = if k == 1 {
             prev
         } else {
             GrayView::new(w, h, &self.small[0])?
         };
-        let (xs, ys) = region(w, h, self.config.region);
         let d = self.field.data();
         self.values.clear();
-        self.values.reserve(2 * xs.len() * ys.len());
+        self.values.reserve(d.len());
         for c in 0..2 {
-            for y in ys.clone() {
-                self.values.extend(
-                    d[2 * (y * w + xs.start)..2 * (y * w + xs.end)]
-                        .iter()
-                        .skip(c)
-                        .step_by(2),
-                );
-            }
+            self.values.extend(d.iter().skip(c).step_by(2));
         }
         let n = xs.len() * ys.len();
         let (us, vs) = self.values.split_at_mut(n);
@@ -216,11 +217,9 @@ impl SlipEstimator {
         let radius = (self.config.inlier_px / k as f64).max(self.config.inlier_rel * mu.hypot(mv));
         let r2 = radius * radius;
         let mut inliers = 0usize;
-        for y in ys.clone() {
-            for p in d[2 * (y * w + xs.start)..2 * (y * w + xs.end)].chunks_exact(2) {
-                let (du, dv) = (p[0] as f64 - mu, p[1] as f64 - mv);
-                inliers += usize::from(du * du + dv * dv <= r2);
-            }
+        for p in d.chunks_exact(2) {
+            let (du, dv) = (p[0] as f64 - mu, p[1] as f64 - mv);
+            inliers += usize::from(du * du + dv * dv <= r2);
         }
         let inlier_share = inliers as f64 / n as f64;
         let g2 = gradient_energy(view, xs, ys);
@@ -264,15 +263,26 @@ fn median(v: &mut [f32]) -> f64 {
 
 /// Box-average reduction by `k` (rounded to nearest), into `out` (resized).
 fn shrink(src: GrayView<'_>, k: usize, out: &mut Vec<u8>) {
-    let (w, h) = (src.width() / k, src.height() / k);
+    match k {
+        2 => shrink_by::<2>(src, out),
+        4 => shrink_by::<4>(src, out),
+        _ => shrink_by::<1>(src, out),
+    }
+}
+
+/// [`shrink`] for a compile-time factor (a loop the compiler vectorizes).
+fn shrink_by<const K: usize>(src: GrayView<'_>, out: &mut Vec<u8>) {
+    let (w, h) = (src.width() / K, src.height() / K);
     out.resize(w * h, 0);
-    let area = (k * k) as u32;
-    for y in 0..h {
-        let rows: [&[u8]; 4] = std::array::from_fn(|j| src.row(y * k + j.min(k - 1)));
-        for (x, o) in out[y * w..(y + 1) * w].iter_mut().enumerate() {
+    let area = (K * K) as u32;
+    for (y, dst) in out.chunks_exact_mut(w.max(1)).enumerate().take(h) {
+        let rows: [&[u8]; K] = std::array::from_fn(|j| &src.row(y * K + j)[..w * K]);
+        for (x, o) in dst.iter_mut().enumerate() {
             let mut s = 0u32;
-            for row in &rows[..k] {
-                s += row[x * k..x * k + k].iter().map(|&v| v as u32).sum::<u32>();
+            for row in &rows {
+                for &v in &row[x * K..x * K + K] {
+                    s += v as u32;
+                }
             }
             *o = ((s + area / 2) / area) as u8;
         }

@@ -17,11 +17,13 @@
 //! starting from the previous flow, exactly as OpenCV continues).
 
 use std::ops::Range;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::bands::Scratch;
 use super::matrices::{update_row, RowInputs, M_CHANNELS};
 use super::poly_exp::{expand_row, PolyBasis, CHANNELS};
 use super::pyramid::border_weight;
+use super::region::{grow, samples_inside, Region};
 use super::team::Team;
 use super::window::{box_row, gauss_len, gauss_solve, planes_len, vsum_len, WindowKernel};
 
@@ -59,6 +61,11 @@ pub(crate) struct LevelInputs<'a> {
     pub r1: &'a [f32],
     /// Border weights per column.
     pub border_x: &'a [f32],
+    /// Where `r1` holds the expansion (the whole level, or the region of a windowed call).
+    pub r1_region: &'a Region,
+    /// Set when a displaced sample falls outside `r1_region` (the call must then be redone
+    /// with the whole expansion).
+    pub r1_short: &'a AtomicBool,
 }
 
 /// Rows in a band's ring of first-frame expansion rows: stage 0 expands row y when it first
@@ -84,8 +91,12 @@ pub(crate) fn scratch_len(window: &WindowKernel, w: usize) -> (usize, usize, usi
     (ring, f, d)
 }
 
-/// Runs `iterations` iterations of the level: `init` is the starting flow (overwritten when
-/// more than [`MAX_STAGES`] iterations need several passes), `out` receives the result.
+/// Runs `iterations` iterations of the level for the pixels of `region`: `init` is the
+/// starting flow, needed over `region` grown by iterations·m (overwritten there when more than
+/// [`MAX_STAGES`] iterations need several passes), `out` (the level's `2 w h` values) receives
+/// the result in `region` (and the earlier passes' around it); both keep the level's layout,
+/// and their values beyond are left as they are.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn solve_level(
     team: &Team<'_>,
     window: &WindowKernel,
@@ -94,28 +105,36 @@ pub(crate) fn solve_level(
     init: &mut [f32],
     out: &mut [f32],
     pool: &mut [Scratch],
+    region: &Region,
 ) {
     let (w, h) = (inp.w, inp.h);
+    let m = window.half();
     let mut done = 0;
     while done < iterations {
         let stages = (iterations - done).min(MAX_STAGES);
+        // This pass's output: what the remaining passes read.
+        let pass = region.grow((iterations - done - stages) * m, w, h);
+        let (y0, y1) = (pass.rows.start, pass.rows.end);
         let src = &*init;
         // One band per thread: every extra band boundary recomputes (stages − s)·m halo rows
         // on each side at every stage s (~12 % more matrix updates at 640×480 with four bands
         // on two threads than with two).
-        let bands = team.threads().min(h).max(1);
+        let bands = team.threads().min(y1 - y0).max(1);
         super::bands::par_rows(
             team,
-            out,
+            &mut out[2 * w * y0..2 * w * y1],
             2 * w,
-            h,
+            y1 - y0,
             pool,
-            h.div_ceil(bands),
-            |rows, dst, s| band(window, stages, inp, src, rows, dst, s),
+            (y1 - y0).div_ceil(bands),
+            |rows, dst, s| {
+                let rows = rows.start + y0..rows.end + y0;
+                band(window, stages, inp, src, rows, pass.cols.clone(), dst, s)
+            },
         );
         done += stages;
         if done < iterations {
-            init[..2 * w * h].copy_from_slice(&out[..2 * w * h]);
+            init[2 * w * y0..2 * w * y1].copy_from_slice(&out[2 * w * y0..2 * w * y1]);
         }
     }
 }
@@ -126,12 +145,15 @@ fn stage_rows(rows: &Range<usize>, s: usize, stages: usize, m: usize, h: usize) 
     rows.start.saturating_sub(halo)..(rows.end + halo).min(h)
 }
 
+/// One band of a pass: output rows `rows`, columns `cols` (into `dst`, the band's rows).
+#[allow(clippy::too_many_arguments)]
 fn band(
     window: &WindowKernel,
     stages: usize,
     inp: &LevelInputs<'_>,
     src: &[f32],
     rows: Range<usize>,
+    cols: Range<usize>,
     dst: &mut [f32],
     s: &mut Scratch,
 ) {
@@ -147,7 +169,19 @@ fn band(
             0..0
         }
     });
+    // Stage s computes the columns `cols` ± (stages − s)·m, as it does the rows.
+    let xs: [Range<usize>; MAX_STAGES + 1] =
+        std::array::from_fn(|i| grow(&cols, stages.saturating_sub(i) * m, w));
+    // The matrix updates run in whole blocks of 16 columns where the row allows (the vector
+    // code's unit; the extra columns' values are never read).
+    let blocks = |r: &Range<usize>| r.start..(r.start + r.len().next_multiple_of(16)).min(w);
     let mut next: [usize; MAX_STAGES + 1] = std::array::from_fn(|i| ranges[i].start);
+    // Reports a displaced sample outside the second frame's computed expansion.
+    let check = |flow: &[f32], cols: &Range<usize>, y: usize| {
+        if !samples_inside(flow, cols.clone(), y, (w, h), inp.r1_region) {
+            inp.r1_short.store(true, Ordering::Relaxed);
+        }
+    };
     let Scratch {
         f,
         d,
@@ -196,11 +230,14 @@ fn band(
             if st == 0 {
                 if let FirstExpansion::Expand { img, basis } = inp.r0 {
                     let o = (y % r0cap) * r0len;
-                    expand_row(img, w, h, y, basis, r0scratch, &mut r0ring[o..o + r0len]);
+                    let r0ring = &mut r0ring[o..o + r0len];
+                    expand_row(img, w, h, y, blocks(&xs[0]), basis, r0scratch, r0ring);
                 }
                 let r0 = first_row(inp, r0ring, r0cap, y);
+                let flow = &src[2 * y * w..2 * (y + 1) * w];
+                check(flow, &xs[0], y);
                 update_row(
-                    &row_inputs(inp, y, r0, &src[2 * y * w..2 * (y + 1) * w]),
+                    &row_inputs(inp, y, &blocks(&xs[0]), r0, flow),
                     &mut out_ring[slot..slot + row_len],
                 );
             } else {
@@ -218,14 +255,18 @@ fn band(
                     WindowKernel::Box { m, scale } => {
                         let vsum = &mut vsums[(st - 1) * vlen..st * vlen];
                         let start = y == ranges[st].start;
-                        box_row(vsum, (w, h, *m), y, start, &get, *scale, planes, flow);
+                        let x = xs[st].clone();
+                        box_row(vsum, (w, h, *m), y, x, start, &get, *scale, planes, flow);
                     }
-                    WindowKernel::Gaussian { k } => gauss_solve(k, w, h, y, &get, gtmp, flow),
+                    WindowKernel::Gaussian { k } => {
+                        gauss_solve(k, w, h, y, xs[st].clone(), &get, gtmp, flow)
+                    }
                 }
                 if st < stages {
                     let r0 = first_row(inp, r0ring, r0cap, y);
+                    check(flow, &xs[st], y);
                     update_row(
-                        &row_inputs(inp, y, r0, flow),
+                        &row_inputs(inp, y, &blocks(&xs[st]), r0, flow),
                         &mut out_ring[slot..slot + row_len],
                     );
                 }
@@ -255,6 +296,7 @@ fn first_row<'a>(inp: &LevelInputs<'a>, ring: &'a [f32], cap: usize, y: usize) -
 fn row_inputs<'a>(
     inp: &LevelInputs<'a>,
     y: usize,
+    cols: &Range<usize>,
     r0: &'a [f32],
     flow: &'a [f32],
 ) -> RowInputs<'a> {
@@ -268,6 +310,7 @@ fn row_inputs<'a>(
         r1: inp.r1,
         border_x: inp.border_x,
         border_y: border_weight(y, h),
+        cols: (cols.start, cols.end),
     }
 }
 
@@ -299,6 +342,7 @@ mod tests {
                     &row_inputs(
                         inp,
                         y,
+                        &(0..w),
                         &r0[y * CHANNELS * w..(y + 1) * CHANNELS * w],
                         &flow[2 * y * w..2 * (y + 1) * w],
                     ),
@@ -316,9 +360,21 @@ mod tests {
                 let f = &mut flow[2 * y * w..2 * (y + 1) * w];
                 match window {
                     WindowKernel::Box { m, scale } => {
-                        box_row(&mut vsum, (w, h, *m), y, true, &get, *scale, &mut planes, f);
+                        box_row(
+                            &mut vsum,
+                            (w, h, *m),
+                            y,
+                            0..w,
+                            true,
+                            &get,
+                            *scale,
+                            &mut planes,
+                            f,
+                        );
                     }
-                    WindowKernel::Gaussian { k } => gauss_solve(k, w, h, y, &get, &mut tmp, f),
+                    WindowKernel::Gaussian { k } => {
+                        gauss_solve(k, w, h, y, 0..w, &get, &mut tmp, f)
+                    }
                 }
             }
             if it + 1 < iterations {
@@ -344,12 +400,16 @@ mod tests {
         });
         let r1: Vec<f32> = r0.iter().map(|v| v + rnd()).collect();
         let border_x: Vec<f32> = (0..w).map(|x| border_weight(x, w)).collect();
+        let full = Region::full(w, h);
+        let short = AtomicBool::new(false);
         let inp = LevelInputs {
             w,
             h,
             r0: FirstExpansion::Stored(&r0),
             r1: &r1,
             border_x: &border_x,
+            r1_region: &full,
+            r1_short: &short,
         };
         // The same inputs with the first expansion made row by row inside the pipeline.
         let inline = LevelInputs {
@@ -374,21 +434,22 @@ mod tests {
                         .num_threads(bands)
                         .build()
                         .expect("pool");
-                    let mut solve = |inp: &LevelInputs<'_>| {
+                    let mut solve = |inp: &LevelInputs<'_>, region: &Region| {
                         let mut start = init.clone();
-                        let mut out = vec![0f32; 2 * w * h];
+                        let mut out = vec![f32::NAN; 2 * w * h];
                         threads.install(|| {
                             with_team(bands, |t| {
                                 assert_eq!(t.threads(), bands);
                                 solve_level(
                                     t, &window, iterations, inp, &mut start, &mut out, &mut pool,
+                                    region,
                                 )
                             })
                         });
                         out
                     };
-                    let out = solve(&inp);
-                    let fused = solve(&inline);
+                    let out = solve(&inp, &full);
+                    let fused = solve(&inline, &full);
                     assert!(
                         same_bits(&out, &fused),
                         "{window:?} iterations {iterations} bands {bands}: the inline expansion differs"
@@ -402,6 +463,64 @@ mod tests {
                         worst < 1e-4,
                         "{window:?} iterations {iterations} bands {bands}: {worst}"
                     );
+                    // A region of the level: the same values there (up to the rounding of the
+                    // box window's running sums), nothing written elsewhere; with the second
+                    // expansion limited to a margin around it, samples beyond are reported.
+                    for region in [
+                        Region {
+                            cols: 9..20,
+                            rows: 30..41,
+                        },
+                        Region {
+                            cols: 0..5,
+                            rows: 60..70,
+                        },
+                        Region {
+                            cols: 36..37,
+                            rows: 0..1,
+                        },
+                    ] {
+                        for (fused, inp) in [(false, &inp), (true, &inline)] {
+                            let part = solve(inp, &region);
+                            let passes = iterations.saturating_sub(MAX_STAGES) * window.half();
+                            let touched = region.grow(passes, w, h);
+                            for y in 0..h {
+                                for x in 0..w {
+                                    for j in 0..2 {
+                                        let i = 2 * (y * w + x) + j;
+                                        if region.cols.contains(&x) && region.rows.contains(&y) {
+                                            let d = (part[i] - out[i]).abs();
+                                            assert!(
+                                                d <= 1e-5 * out[i].abs().max(1.0),
+                                                "{window:?} it {iterations} bands {bands} {region:?} fused {fused}: ({x}, {y}) {} vs {}",
+                                                part[i],
+                                                out[i]
+                                            );
+                                        } else if !(touched.cols.contains(&x)
+                                            && touched.rows.contains(&y))
+                                        {
+                                            assert!(
+                                                part[i].is_nan(),
+                                                "{region:?} wrote ({x}, {y})"
+                                            );
+                                        }
+                                    }
+                                }
+                            }
+                        }
+                        assert!(!short.load(Ordering::Relaxed));
+                        let near = region.grow(iterations * window.half() + 2, w, h);
+                        let limited = LevelInputs {
+                            r1_region: &near,
+                            ..inp
+                        };
+                        let _ = solve(&limited, &region);
+                        // The starting flow is up to ±2 px: some samples leave a 2-px margin
+                        // unless the region reaches the frame's edges on every side.
+                        if near != full {
+                            assert!(short.swap(false, Ordering::Relaxed), "{region:?}");
+                        }
+                    }
                 }
             }
         }

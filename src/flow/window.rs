@@ -8,6 +8,8 @@
 //! row holds the five channel rows), so every pass runs over contiguous values. The rows come
 //! from a caller-provided function (a ring buffer in [`super::solver`]).
 
+use std::ops::Range;
+
 use super::matrices::M_CHANNELS;
 use super::simd::kernel;
 
@@ -75,17 +77,22 @@ kernel! {
     }
 }
 
-/// Solves `G d = h` for a row of window sums given as five planes `g11 … h2` (`w` values
-/// each), in f64 as OpenCV: the body of [`solve_planes`] (f64 sums, box path) and
-/// [`solve_planes_f32`] (f32 sums, Gaussian path).
+/// Solves `G d = h` for the columns `cols` of a row of window sums given as five planes
+/// `g11 … h2` (`w` values each), in f64 as OpenCV: the body of [`solve_planes`] (f64 sums, box
+/// path) and [`solve_planes_f32`] (f32 sums, Gaussian path).
 #[inline(always)]
-fn solve_row<T: Copy + Into<f64>>(s: &[T], w: usize, flow: &mut [f32]) {
+fn solve_row<T: Copy + Into<f64>>(s: &[T], w: usize, cols: Range<usize>, flow: &mut [f32]) {
     let (g11, rest) = s.split_at(w);
     let (g12, rest) = rest.split_at(w);
     let (g22, rest) = rest.split_at(w);
     let (h1, h2) = rest.split_at(w);
     let h2 = &h2[..w];
-    for (x, f) in flow[..2 * w].chunks_exact_mut(2).enumerate() {
+    let (g11, g12, g22) = (&g11[cols.clone()], &g12[cols.clone()], &g22[cols.clone()]);
+    let (h1, h2) = (&h1[cols.clone()], &h2[cols.clone()]);
+    for (x, f) in flow[2 * cols.start..2 * cols.end]
+        .chunks_exact_mut(2)
+        .enumerate()
+    {
         (f[0], f[1]) = solve_px(
             g11[x].into(),
             g12[x].into(),
@@ -98,16 +105,22 @@ fn solve_row<T: Copy + Into<f64>>(s: &[T], w: usize, flow: &mut [f32]) {
 
 kernel! {
     /// [`solve_row`] for f32 window sums (the Gaussian path).
-    fn solve_planes_f32(s: &[f32], w: usize, flow: &mut [f32]) {
-        solve_row(s, w, flow)
+    fn solve_planes_f32(s: &[f32], w: usize, cols: Range<usize>, flow: &mut [f32]) {
+        solve_row(s, w, cols, flow)
     }
 }
 
-/// Replicates the first and last of the `w` values at `seg[pad..pad + w]` into the pads.
-fn replicate<T: Copy>(seg: &mut [T], pad: usize, w: usize) {
-    let (first, last) = (seg[pad], seg[pad + w - 1]);
-    seg[..pad].fill(first);
-    seg[pad + w..pad + w + pad].fill(last);
+/// Replicates the first and last of the `w` values at `seg[pad..pad + w]` into the left and
+/// right pads (each only when its flag is set: the values there are computed).
+fn replicate<T: Copy>(seg: &mut [T], pad: usize, w: usize, (left, right): (bool, bool)) {
+    if left {
+        let first = seg[pad];
+        seg[..pad].fill(first);
+    }
+    if right {
+        let last = seg[pad + w - 1];
+        seg[pad + w..pad + w + pad].fill(last);
+    }
 }
 
 /// The flow of one pixel from its window sums `[g11, g12, g22, h1, h2]` (the 2×2 solve with
@@ -158,13 +171,15 @@ kernel! {
         for x in 0..head {
             out[x] = acc[x] * scale;
         }
-        slide4(
-            &mut acc,
-            &q[pad + LANES + m - 3..][..n],
-            &q[pad + LANES - m - 4..][..n],
-            scale,
-            &mut out[LANES.min(w)..LANES.min(w) + n],
-        );
+        if n > 0 {
+            slide4(
+                &mut acc,
+                &q[pad + LANES + m - 3..][..n],
+                &q[pad + LANES - m - 4..][..n],
+                scale,
+                &mut out[LANES..LANES + n],
+            );
+        }
         // The last w mod 4 pixels, lane by lane.
         for x in (LANES + n).max(head)..w {
             let j = x % LANES;
@@ -231,14 +246,15 @@ unsafe fn slide4_avx2(
 
 kernel! {
     /// [`solve_row`] for f64 window sums (the box path).
-    fn solve_planes(s: &[f64], w: usize, flow: &mut [f32]) {
-        solve_row(s, w, flow)
+    fn solve_planes(s: &[f64], w: usize, cols: Range<usize>, flow: &mut [f32]) {
+        solve_row(s, w, cols, flow)
     }
 }
 
-/// The f64 scratch of a box window's running vertical sum (five padded segments).
+/// The f64 scratch of a box window's running vertical sum (five padded segments and
+/// [`LANES`] values of slack).
 pub(crate) fn vsum_len(window: &WindowKernel, w: usize) -> usize {
-    C * (w + 2 * (window.half() + 1))
+    C * (w + 2 * (window.half() + 1)) + LANES
 }
 
 /// The f64 scratch `planes` of [`box_row`].
@@ -246,10 +262,12 @@ pub(crate) fn planes_len(window: &WindowKernel, w: usize) -> usize {
     C * w + w + 2 * (window.half() + 1)
 }
 
-/// Box window: the flow row `y` (`2 w` values). The running vertical sum `vsum` (five padded
-/// segments, [`vsum_len`]) starts afresh at row y when `start` (rows y−m ..= y+m, clamped),
-/// and otherwise moves from row y − 1 (adding row y + m, dropping row y − m − 1); `row(r)` gives
-/// the row-planar matrix row r for r in 0..h; `planes` is scratch of [`planes_len`] f64.
+/// Box window: the flow of the columns `cols` of row `y` (in the `2 w` values of `flow`). The
+/// running vertical sum `vsum` (five padded segments, [`vsum_len`]) starts afresh at row y when
+/// `start` (rows y−m ..= y+m, clamped), and otherwise moves from row y − 1 (adding row y + m,
+/// dropping row y − m − 1), over the columns `cols` ± m (clipped) that the horizontal sums read;
+/// `row(r)` gives the row-planar matrix row r for r in 0..h (only those columns are read);
+/// `planes` is scratch of [`planes_len`] f64.
 ///
 /// Channel by channel, the vertical update and the horizontal sums follow each other while the
 /// channel's segment is in the L1 cache; then the 2×2 solve.
@@ -258,12 +276,19 @@ pub(crate) fn box_row<'a>(
     vsum: &mut [f64],
     (w, h, m): (usize, usize, usize),
     y: usize,
+    cols: Range<usize>,
     start: bool,
     row: &dyn Fn(usize) -> &'a [f32],
     scale: f64,
     planes: &mut [f64],
     flow: &mut [f32],
 ) {
+    let (xa, xe) = (cols.start, cols.end.min(w));
+    if xa >= xe {
+        return;
+    }
+    let (ca, cb) = (xa.saturating_sub(m), (xe + m).min(w));
+    let n = xe - xa;
     let pad = m + 1;
     let seg = w + 2 * pad;
     let clamp = |r: i64| r.clamp(0, h as i64 - 1) as usize;
@@ -274,19 +299,23 @@ pub(crate) fn box_row<'a>(
     let (out, q) = planes.split_at_mut(C * w);
     for (c, plane) in out.chunks_exact_mut(w).enumerate() {
         let sg = &mut vsum[c * seg..(c + 1) * seg];
-        let acc = &mut sg[pad..pad + w];
+        let acc = &mut sg[pad + ca..pad + cb];
+        let chan = c * w + ca..c * w + cb;
         if start {
             acc.fill(0.0);
             for t in -(m as i64)..=(m as i64) {
-                add_row(acc, &row(clamp(y as i64 + t))[c * w..(c + 1) * w]);
+                add_row(acc, &row(clamp(y as i64 + t))[chan.clone()]);
             }
         } else {
-            slide_rows(acc, &new[c * w..(c + 1) * w], &old[c * w..(c + 1) * w]);
+            slide_rows(acc, &new[chan.clone()], &old[chan]);
         }
-        replicate(sg, pad, w);
-        box_rows(sg, w, m, pad, scale, q, plane);
+        replicate(sg, pad, w, (ca == 0, cb == w));
+        // The segment seen from column xa: its pixel i (column xa + i) at pad + i (the lanes of
+        // the first four sums may read up to LANES values past it, into unused lanes).
+        let s = &vsum[c * seg + xa..(c + 1) * seg + LANES];
+        box_rows(s, n, m, pad, scale, q, &mut plane[xa..xe]);
     }
-    solve_planes(out, w, flow);
+    solve_planes(out, w, xa..xe, flow);
 }
 
 /// The f32 scratch of [`gauss_solve`].
@@ -294,18 +323,26 @@ pub(crate) fn gauss_len(window: &WindowKernel, w: usize) -> usize {
     C * (w + 2 * (window.half() + 1)) + C * w
 }
 
-/// Gaussian window: the flow row `y` (`2 w` values) from the matrix rows around it; `tmp` holds
+/// Gaussian window: the flow of the columns `cols` of row `y` (in the `2 w` values of `flow`)
+/// from the matrix rows around it (columns `cols` ± m, clipped, are read); `tmp` holds
 /// [`gauss_len`] values.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn gauss_solve<'a>(
     k: &[f32],
     w: usize,
     h: usize,
     y: usize,
+    cols: Range<usize>,
     row: &dyn Fn(usize) -> &'a [f32],
     tmp: &mut [f32],
     flow: &mut [f32],
 ) {
     let m = k.len() - 1;
+    let (xa, xe) = (cols.start, cols.end.min(w));
+    if xa >= xe {
+        return;
+    }
+    let (ca, cb) = (xa.saturating_sub(m), (xe + m).min(w));
     let pad = m + 1;
     let seg = w + 2 * pad;
     let (vsum, hsum) = tmp.split_at_mut(C * seg);
@@ -313,17 +350,18 @@ pub(crate) fn gauss_solve<'a>(
     let centre = row(y);
     for c in 0..C {
         let sg = &mut vsum[c * seg..(c + 1) * seg];
-        let dst = &mut sg[pad..pad + w];
-        gauss_col_first(dst, k[0], &centre[c * w..(c + 1) * w]);
+        let dst = &mut sg[pad + ca..pad + cb];
+        let chan = c * w + ca..c * w + cb;
+        gauss_col_first(dst, k[0], &centre[chan.clone()]);
         for (t, &kt) in k.iter().enumerate().skip(1) {
             let hi = row(clamp(y as i64 + t as i64));
             let lo = row(clamp(y as i64 - t as i64));
-            gauss_col_add(dst, kt, &hi[c * w..(c + 1) * w], &lo[c * w..(c + 1) * w]);
+            gauss_col_add(dst, kt, &hi[chan.clone()], &lo[chan.clone()]);
         }
-        replicate(sg, pad, w);
-        gauss_row(sg, k, pad, &mut hsum[c * w..(c + 1) * w]);
+        replicate(sg, pad, w, (ca == 0, cb == w));
+        gauss_row(&sg[xa..], k, pad, &mut hsum[c * w + xa..c * w + xe]);
     }
-    solve_planes_f32(&hsum[..C * w], w, flow);
+    solve_planes_f32(&hsum[..C * w], w, xa..xe, flow);
 }
 
 kernel! {
@@ -403,6 +441,7 @@ mod tests {
             &mut vsum,
             (w, h, m),
             0,
+            0..w,
             true,
             &get,
             scale,
@@ -414,6 +453,7 @@ mod tests {
             &mut vsum,
             (w, h, m),
             1,
+            0..w,
             false,
             &get,
             scale,
@@ -426,7 +466,7 @@ mod tests {
             panic!()
         };
         let mut tmp = vec![0f32; gauss_len(&win, w)];
-        gauss_solve(k, w, h, 3, &get, &mut tmp, &mut flow);
+        gauss_solve(k, w, h, 3, 0..w, &get, &mut tmp, &mut flow);
         check(&flow);
     }
 
@@ -452,7 +492,7 @@ mod tests {
                 let seg = w + 2 * pad;
                 let mut v: Vec<f64> = (0..C * seg).map(|_| rnd() * 1e3).collect();
                 for c in 0..C {
-                    replicate(&mut v[c * seg..(c + 1) * seg], pad, w);
+                    replicate(&mut v[c * seg..(c + 1) * seg], pad, w, (true, true));
                 }
                 let _guard = simd::FORCE_LOCK.lock().unwrap_or_else(|e| e.into_inner());
                 let builds: Vec<Vec<f64>> = simd::available()
@@ -479,6 +519,90 @@ mod tests {
                         let s = &v[c * seg + pad + x - m..c * seg + pad + x + m + 1];
                         let direct: f64 = s.iter().sum::<f64>() * scale;
                         assert!((a - direct).abs() < 1e-9, "w {w} m {m} x {x}: {a} {direct}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// The flow of some columns of a row is that of the whole row there: the Gaussian bit for
+    /// bit, the box up to the rounding of its running sums (which start at another column).
+    #[test]
+    fn column_ranges_match_whole_rows() {
+        let (w, h) = (40usize, 30usize);
+        let mut rnd = crate::flow::synthetic::noise(5);
+        let mat: Vec<f32> = (0..C * w * h)
+            .map(|i| {
+                let c = (i / w) % C;
+                // Positive definite systems: large diagonal entries.
+                if c == 0 || c == 2 {
+                    20.0 + rnd() * 5.0
+                } else {
+                    rnd() * 5.0
+                }
+            })
+            .collect();
+        let get = |r: usize| -> &[f32] { &mat[r * C * w..(r + 1) * C * w] };
+        for winsize in [5usize, 15] {
+            let bx = WindowKernel::new(winsize, false);
+            let WindowKernel::Box { m, scale } = bx else {
+                panic!()
+            };
+            let gs = WindowKernel::new(winsize, true);
+            let WindowKernel::Gaussian { k } = &gs else {
+                panic!()
+            };
+            let mut vsum = vec![0f64; vsum_len(&bx, w)];
+            let mut planes = vec![0f64; planes_len(&bx, w)];
+            let mut tmp = vec![0f32; gauss_len(&gs, w)];
+            for y in [0usize, 9, 29] {
+                let mut whole = vec![0f32; 2 * w];
+                box_row(
+                    &mut vsum,
+                    (w, h, m),
+                    y,
+                    0..w,
+                    true,
+                    &get,
+                    scale,
+                    &mut planes,
+                    &mut whole,
+                );
+                let mut gwhole = vec![0f32; 2 * w];
+                gauss_solve(k, w, h, y, 0..w, &get, &mut tmp, &mut gwhole);
+                for cols in [0..7, 5..23, 30..40, 39..40, 12..13] {
+                    let mut part = vec![f32::NAN; 2 * w];
+                    box_row(
+                        &mut vsum,
+                        (w, h, m),
+                        y,
+                        cols.clone(),
+                        true,
+                        &get,
+                        scale,
+                        &mut planes,
+                        &mut part,
+                    );
+                    let mut gpart = vec![f32::NAN; 2 * w];
+                    gauss_solve(k, w, h, y, cols.clone(), &get, &mut tmp, &mut gpart);
+                    for x in 0..w {
+                        for j in 0..2 {
+                            let i = 2 * x + j;
+                            if cols.contains(&x) {
+                                let d = (part[i] - whole[i]).abs();
+                                assert!(d <= 1e-6 * whole[i].abs().max(1.0), "box {cols:?} x {x}");
+                                assert_eq!(
+                                    gpart[i].to_bits(),
+                                    gwhole[i].to_bits(),
+                                    "gauss {cols:?} x {x}"
+                                );
+                            } else {
+                                assert!(
+                                    part[i].is_nan() && gpart[i].is_nan(),
+                                    "{cols:?} wrote x {x}"
+                                );
+                            }
+                        }
                     }
                 }
             }
