@@ -960,8 +960,8 @@ mod tests {
     /// whole expansion: the values stay those of the whole field.
     #[test]
     fn a_large_motion_completes_the_expansion() {
-        // 40 px: within reach of a five-level pyramid, beyond the 32-px margin.
-        let (w, h) = (1024, 768);
+        // 40 px: within reach of a four-level pyramid, beyond the 20-px margin at 640×480.
+        let (w, h) = (640, 480);
         // Value noise of 48-px and 5-px cells (smoothly interpolated random values), moved by
         // 40 px.
         let mut rnd = crate::flow::synthetic::noise(4);
@@ -994,10 +994,7 @@ mod tests {
             GrayView::new(w, h, &a).unwrap(),
             GrayView::new(w, h, &b).unwrap(),
         );
-        let p = FarnebackParams {
-            levels: 4,
-            ..FarnebackParams::PAPER
-        };
+        let p = FarnebackParams::PAPER;
         let r = Region::central(w, h);
         let mut fb = Farneback::new(p).unwrap();
         let mut part = FlowField::default();

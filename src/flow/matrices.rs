@@ -46,28 +46,53 @@ pub(crate) struct RowInputs<'a> {
     /// The columns to update, `[start, end)` with `end ≤ w` (the other values of `m` are left
     /// as they are).
     pub cols: (usize, usize),
+    /// Only the cells of columns below this one are reported (the others' flow may be
+    /// meaningless: columns updated only to fill a vector block).
+    pub report_end: usize,
 }
 
-/// Matrix entries of the columns `inp.cols` of one row into `m` (row-planar, `5 w` values).
-pub(crate) fn update_row(inp: &RowInputs<'_>, m: &mut [f32]) {
+/// The bilinear cells of the second expansion that a row update sampled: `[min x₁, max x₁,
+/// min y₁, max y₁]` over the pixels whose cell lies inside the frame (each cell reads columns
+/// x₁, x₁ + 1 of rows y₁, y₁ + 1); `[∞, −∞, ∞, −∞]` when none did.
+pub(crate) type Cells = [f32; 4];
+
+/// No cell yet.
+pub(crate) const NO_CELLS: Cells = [
+    f32::INFINITY,
+    f32::NEG_INFINITY,
+    f32::INFINITY,
+    f32::NEG_INFINITY,
+];
+
+/// Matrix entries of the columns `inp.cols` of one row into `m` (row-planar, `5 w` values);
+/// returns the cells it sampled.
+pub(crate) fn update_row(inp: &RowInputs<'_>, m: &mut [f32]) -> Cells {
     #[cfg(target_arch = "x86_64")]
     if fits(inp) && m.len() >= M_CHANNELS * inp.w {
         let level = super::simd::level();
         if level >= super::simd::AVX512 {
             // SAFETY: `level()` has checked that the CPU supports AVX-512 F/VL/BW/DQ; `fits`
             // and the length test above are the buffer sizes `avx512::update_row` relies on.
-            let done = unsafe { avx512::update_row(inp, m) };
-            update_scalar(inp, done, m);
-            return;
+            let (done, cells) = unsafe { avx512::update_row(inp, m) };
+            return merge(cells, update_scalar(inp, done, m));
         }
         if level >= super::simd::AVX2 {
             // SAFETY: as above, for AVX2 + FMA and `avx2::update_row`.
-            let done = unsafe { avx2::update_row(inp, m) };
-            update_scalar(inp, done, m);
-            return;
+            let (done, cells) = unsafe { avx2::update_row(inp, m) };
+            return merge(cells, update_scalar(inp, done, m));
         }
     }
-    update_scalar(inp, inp.cols.0, m);
+    update_scalar(inp, inp.cols.0, m)
+}
+
+/// The cells of both.
+fn merge(a: Cells, b: Cells) -> Cells {
+    [
+        a[0].min(b[0]),
+        a[1].max(b[1]),
+        a[2].min(b[2]),
+        a[3].max(b[3]),
+    ]
 }
 
 /// Whether the buffers have the sizes the vector updates require and every offset fits in an
@@ -87,8 +112,9 @@ fn fits(inp: &RowInputs<'_>) -> bool {
         && CHANNELS * w * h < i32::MAX as usize
 }
 
-/// The portable update of pixels `x0..inp.cols.1` of the row.
-fn update_scalar(inp: &RowInputs<'_>, x0: usize, m: &mut [f32]) {
+/// The portable update of pixels `x0..inp.cols.1` of the row; returns the cells it sampled.
+fn update_scalar(inp: &RowInputs<'_>, x0: usize, m: &mut [f32]) -> Cells {
+    let mut cells = NO_CELLS;
     let (w, h) = (inp.w, inp.h);
     let step = CHANNELS * w;
     let (xmax, ymax) = ((w - 1) as f32, (h - 1) as f32);
@@ -102,6 +128,9 @@ fn update_scalar(inp: &RowInputs<'_>, x0: usize, m: &mut [f32]) {
         let (mut r2, mut r3, r4, r5, r6);
         // Written as `0 <= x1 < w−1` in floating point so that NaN falls outside.
         if x1 >= 0.0 && x1 < xmax && y1 >= 0.0 && y1 < ymax {
+            if x < inp.report_end {
+                cells = merge(cells, [x1, x1, y1, y1]);
+            }
             let (ax, ay) = (fx - x1, fy - y1);
             let a00 = (1.0 - ax) * (1.0 - ay);
             let a01 = ax * (1.0 - ay);
@@ -136,6 +165,7 @@ fn update_scalar(inp: &RowInputs<'_>, x0: usize, m: &mut [f32]) {
         m[3 * w + x] = r4 * r2 + r6 * r3;
         m[4 * w + x] = r6 * r2 + r5 * r3;
     }
+    cells
 }
 
 /// Writes one vector version of the update (`$lanes` pixels per block); the two instances differ
@@ -151,11 +181,12 @@ macro_rules! vector_update {
         addi: $addi:ident, mulloi: $mulloi:ident, lanes_f: $lanes_f:expr, lanes_i: $lanes_i:expr,
         split_flow: $split:expr, inside: $inside:expr, all: $all:expr, uniform: $uniform:expr,
         first: $first:expr, cvt: $cvt:expr, gather: $gather:expr, select: $select:expr,
-        zero_out: $zero_out:expr, plan: $plan:expr, window: $window:expr
+        zero_out: $zero_out:expr, plan: $plan:expr, window: $window:expr,
+        min: $min:ident, max: $max:ident, reduce: $reduce:expr, below: $below:expr
     ) => {
         /// Updates the pixels of `inp.cols` in whole blocks of L lanes into `m` (row-planar,
-        /// `5 w` values) and returns the first pixel not done; the caller finishes the columns
-        /// with the portable code.
+        /// `5 w` values) and returns the first pixel not done (the caller finishes the columns
+        /// with the portable code) and the cells sampled.
         ///
         /// # Safety
         /// The CPU must support the enabled features, `fits(inp)` must hold and `m` must hold
@@ -166,7 +197,7 @@ macro_rules! vector_update {
         /// gathers are masked to the lanes inside. All other accesses are loads and stores within the
         /// checked lengths.
         #[target_feature(enable = $feature)]
-        pub unsafe fn update_row(inp: &RowInputs<'_>, m: &mut [f32]) -> usize {
+        pub unsafe fn update_row(inp: &RowInputs<'_>, m: &mut [f32]) -> (usize, super::Cells) {
             let (w, h) = (inp.w, inp.h);
             let (xa, xe) = inp.cols;
             let nb = xa + (xe - xa) / $lanes * $lanes;
@@ -185,14 +216,24 @@ macro_rules! vector_update {
             let lane_i: $vi = $lanes_i;
             let by: $v = $set1(inp.border_y);
             let stepv: $vi = $set1i(step as i32);
+            let (pinf, ninf): ($v, $v) = ($set1(f32::INFINITY), $set1(f32::NEG_INFINITY));
+            let (mut lx, mut hx, mut ly, mut hy) = (pinf, ninf, pinf, ninf);
+            let report_end: $v = $set1(inp.report_end as f32);
             let mut x = xa;
             while x < nb {
                 let (dx, dy): ($v, $v) = $split(flow.add(2 * x));
-                let fx = $add($add($set1(x as f32), lane), dx);
+                let xs = $add($set1(x as f32), lane);
+                let fx = $add(xs, dx);
                 let fy = $add(yv, dy);
                 let x1: $v = $floor(fx);
                 let y1: $v = $floor(fy);
                 let inside: $mask = $inside(x1, y1, xmax, ymax);
+                // The cells sampled (the lanes inside, of the columns reported).
+                let seen: $mask = $below(inside, xs, report_end);
+                lx = $min(lx, $select(seen, x1, pinf));
+                hx = $max(hx, $select(seen, x1, ninf));
+                ly = $min(ly, $select(seen, y1, pinf));
+                hy = $max(hy, $select(seen, y1, ninf));
                 let ax = $sub(fx, x1);
                 let ay = $sub(fy, y1);
                 let bx = $sub(one, ax);
@@ -258,7 +299,19 @@ macro_rules! vector_update {
                 $store(out.add(4 * w + x), $add($mul(r6, r2), $mul(r5, r3)));
                 x += $lanes;
             }
-            nb
+            let r = |v: $v, f: fn(f32, f32) -> f32| -> f32 {
+                let a: [f32; $lanes] = $reduce(v);
+                a.iter().copied().fold(a[0], f)
+            };
+            (
+                nb,
+                [
+                    r(lx, f32::min),
+                    r(hx, f32::max),
+                    r(ly, f32::min),
+                    r(hy, f32::max),
+                ],
+            )
         }
     };
 }
@@ -328,7 +381,10 @@ pub(crate) mod avx2 {
         select: |m, a, b| _mm256_blendv_ps(b, a, m),
         zero_out: |m, v| _mm256_and_ps(v, m),
         plan: |_, _, _, _, _, _| None::<NoWindow>,
-        window: |_: &NoWindow, _, _, _, _| unreachable_window()
+        window: |_: &NoWindow, _, _, _, _| unreachable_window(),
+        min: _mm256_min_ps, max: _mm256_max_ps,
+        reduce: |v| std::mem::transmute::<__m256, [f32; 8]>(v),
+        below: |m, x, e| _mm256_and_ps(m, _mm256_cmp_ps::<_CMP_LT_OQ>(x, e))
     );
 
     /// AVX2 has no two-source permute of 16 lanes: every block that is not contiguous gathers.
@@ -405,7 +461,10 @@ pub(crate) mod avx512 {
         select: |m, a, b| _mm512_mask_blend_ps(m, b, a),
         zero_out: |m, v| _mm512_maskz_mov_ps(m, v),
         plan: |m, x1, y1, x, w, step| plan(m, x1, y1, x, w, step),
-        window: |p, r1, c, w, step| window(p, r1, c, w, step)
+        window: |p, r1, c, w, step| window(p, r1, c, w, step),
+        min: _mm512_min_ps, max: _mm512_max_ps,
+        reduce: |v| std::mem::transmute::<__m512, [f32; 16]>(v),
+        below: |m, x, e| m & _mm512_cmp_ps_mask::<_CMP_LT_OQ>(x, e)
     );
 
     /// A block whose 16 bilinear cells lie in columns `cb ..= cb + 31` of two or three
@@ -556,16 +615,41 @@ mod tests {
                 border_x: &border_x,
                 border_y: super::super::pyramid::border_weight(y, h),
                 cols: (0, w),
+                report_end: w - 3,
             };
             let mut portable = vec![0f32; M_CHANNELS * w];
-            update_scalar(&inp, 0, &mut portable);
+            let cells = update_scalar(&inp, 0, &mut portable);
+            // The cells reported are those of the pixels inside, left of report_end.
+            let mut want = NO_CELLS;
+            for x in 0..w - 3 {
+                let fx = (x as f32 + flow[2 * x]).floor();
+                let fy = (y as f32 + flow[2 * x + 1]).floor();
+                if fx >= 0.0 && fx < (w - 1) as f32 && fy >= 0.0 && fy < (h - 1) as f32 {
+                    want = merge(want, [fx, fx, fy, fy]);
+                }
+            }
+            assert_eq!(cells, want, "row {y}");
             let _guard = super::super::simd::FORCE_LOCK
                 .lock()
                 .unwrap_or_else(|e| e.into_inner());
             for level in super::super::simd::available() {
                 super::super::simd::force(level);
                 let mut fast = vec![0f32; M_CHANNELS * w];
-                update_row(&inp, &mut fast);
+                assert_eq!(update_row(&inp, &mut fast), cells, "level {level} row {y}");
+                // Some columns only: the same values there, the others untouched.
+                let mut part = vec![f32::NAN; M_CHANNELS * w];
+                let some = RowInputs {
+                    cols: (5, 44),
+                    ..inp
+                };
+                update_row(&some, &mut part);
+                for (i, (a, b)) in portable.iter().zip(&part).enumerate() {
+                    if (5..44).contains(&(i % w)) {
+                        assert_eq!(a.to_bits(), b.to_bits(), "level {level} row {y} value {i}");
+                    } else {
+                        assert!(b.is_nan(), "level {level} row {y} wrote value {i}");
+                    }
+                }
                 for (i, (a, b)) in portable.iter().zip(&fast).enumerate() {
                     assert_eq!(
                         a.to_bits(),

@@ -7,8 +7,8 @@
 //! starting flow is the upsampled flow of the next coarser level, whose window is the source
 //! pixels of those upsampling taps, and so on up the pyramid. The second frame's expansion is
 //! sampled at displaced positions: it is made over the starting region plus a margin
-//! ([`R1_MARGIN`]), and the matrix update reports any sample outside it, in which case the call
-//! is redone with complete expansions (exact whatever the motion).
+//! ([`r1_margin`]), and the matrix update reports the cells it sampled; if any lies outside,
+//! the call is redone with complete expansions (exact whatever the motion).
 //!
 //! Every pixel of the window is computed by the same operations as in the whole-frame
 //! computation; only the box window's running sums start at other rows and columns, which
@@ -19,9 +19,13 @@ use std::ops::Range;
 use super::pyramid::{Level, Tap};
 
 /// Margin (px at the level) around a level's starting region over which the second frame's
-/// expansion is made; flows whose displaced samples leave it (≈ 32 px per frame at full
-/// resolution, 16 at the next level, …) make the call fall back to complete expansions.
-pub(crate) const R1_MARGIN: [usize; 4] = [32, 16, 8, 8];
+/// expansion is made: 1/32 of the level's width, at least 8 px (20 px at 640×480, 10 at the
+/// next level, 8 above; 10 at 320×240). Displaced samples that leave it make the call fall
+/// back to complete expansions: in the paper's runs, never (`gazestab run --method none` of
+/// `combined`, `external-robot`, `gaze-shift`, 30 s each: 0 of 2,700 frames; with 1/40, 28).
+pub(crate) fn r1_margin(level_width: usize) -> usize {
+    (level_width / 32).max(8)
+}
 
 /// A rectangle of pixels: columns `cols` × rows `rows`.
 #[derive(Clone, Debug, PartialEq, Eq, Default)]
@@ -95,7 +99,7 @@ pub(crate) struct LevelPlan {
     /// Where the starting flow and the first frame's expansion are needed: `out` grown by
     /// iterations·m.
     pub start: Region,
-    /// Where the second frame's expansion is made: `start` grown by [`R1_MARGIN`] (the whole
+    /// Where the second frame's expansion is made: `start` grown by [`r1_margin`] (the whole
     /// level when `complete`).
     pub r1: Region,
 }
@@ -134,7 +138,7 @@ pub(crate) fn plan(
         let r1 = if complete {
             Region::full(w, h)
         } else {
-            start.grow(R1_MARGIN[k.min(R1_MARGIN.len() - 1)], w, h)
+            start.grow(r1_margin(w), w, h)
         };
         let next = levels.get(k + 1).map(|c| Region {
             cols: sources(&lv.up_x, &start.cols, c.width),
@@ -152,80 +156,19 @@ pub(crate) fn plan(
     }
 }
 
-/// Whether every bilinear cell that the matrix update samples in the second frame's
-/// expansion, for the flow `flow` (a row of `2 w` interleaved values) at the columns `cols` of
-/// row `y` of a `w × h` level, lies in `r1` (a conservative test: it may say no for a few
-/// samples just inside).
-pub(crate) fn samples_inside(
-    flow: &[f32],
-    cols: Range<usize>,
-    y: usize,
-    (w, h): (usize, usize),
-    r1: &Region,
-) -> bool {
-    if r1.contains(&Region::full(w, h)) || cols.is_empty() || w < 2 || h < 2 {
-        return true;
-    }
-    let mut ext = [
-        f32::INFINITY,
-        f32::NEG_INFINITY,
-        f32::INFINITY,
-        f32::NEG_INFINITY,
-    ];
-    extent(&flow[2 * cols.start..2 * cols.end], &mut ext);
-    let [lx, hx, ly, hy] = ext;
-    // A lane whose displacement is NaN samples nothing; if every lane's is, nothing is read.
+/// Whether the cells a row's matrix update sampled (see [`super::matrices::Cells`]) lie in
+/// `r1`: cell (x₁, y₁) reads columns x₁, x₁ + 1 of rows y₁, y₁ + 1.
+pub(crate) fn cells_inside(cells: [f32; 4], r1: &Region) -> bool {
+    let [lx, hx, ly, hy] = cells;
     if !(lx <= hx && ly <= hy) {
         return true;
     }
-    // Cells x₁ = ⌊x + dx⌋ with 0 ≤ x₁ < w − 1 read columns x₁ and x₁ + 1 (one more on each
-    // side for the rounding of x + dx in f32).
-    let needed = |lo: f64, hi: f64, n: usize| -> Option<Range<usize>> {
-        let lo = (lo.floor() - 1.0).max(0.0);
-        let hi = (hi.floor() + 1.0).min(n as f64 - 2.0);
-        (lo <= hi).then(|| lo as usize..hi as usize + 2)
+    // Cells are inside the frame, so these conversions are exact and in range.
+    let needed = Region {
+        cols: lx as usize..hx as usize + 2,
+        rows: ly as usize..hy as usize + 2,
     };
-    let xs = needed(
-        cols.start as f64 + lx as f64,
-        (cols.end - 1) as f64 + hx as f64,
-        w,
-    );
-    let ys = needed(y as f64 + ly as f64, y as f64 + hy as f64, h);
-    match (xs, ys) {
-        (Some(cols), Some(rows)) => r1.contains(&Region { cols, rows }),
-        _ => true,
-    }
-}
-
-super::simd::kernel! {
-    /// `[min u, max u, min v, max v]` of interleaved (u, v) values into `ext` (NaN ignored), in
-    /// 16 lanes (even lanes u, odd lanes v) that the compiler vectorizes.
-    fn extent(flow: &[f32], ext: &mut [f32; 4]) {
-        const L: usize = 16;
-        let mut lo = [f32::INFINITY; L];
-        let mut hi = [f32::NEG_INFINITY; L];
-        let mut blocks = flow.chunks_exact(L);
-        for b in &mut blocks {
-            let b: &[f32; L] = b.try_into().expect("a block of L values");
-            for j in 0..L {
-                lo[j] = if b[j] < lo[j] { b[j] } else { lo[j] };
-                hi[j] = if b[j] > hi[j] { b[j] } else { hi[j] };
-            }
-        }
-        // The rest has an even length: lane parity still tells u from v.
-        for (j, &v) in blocks.remainder().iter().enumerate() {
-            lo[j] = if v < lo[j] { v } else { lo[j] };
-            hi[j] = if v > hi[j] { v } else { hi[j] };
-        }
-        let [mut lx, mut hx, mut ly, mut hy] = *ext;
-        for j in (0..L).step_by(2) {
-            lx = lx.min(lo[j]);
-            hx = hx.max(hi[j]);
-            ly = ly.min(lo[j + 1]);
-            hy = hy.max(hi[j + 1]);
-        }
-        *ext = [lx, hx, ly, hy];
-    }
+    r1.contains(&needed)
 }
 
 #[cfg(test)]
@@ -242,7 +185,7 @@ mod tests {
         assert_eq!(plans[0].out, Region::central(640, 480));
         assert_eq!(plans[0].start.cols, 139..501);
         assert_eq!(plans[0].start.rows, 99..381);
-        assert_eq!(plans[0].r1.cols, 107..533);
+        assert_eq!(plans[0].r1.cols, 119..521);
         // Every level's output covers what the finer level's upsampling reads.
         for k in 0..3 {
             let lv = &levels[k];
@@ -287,44 +230,17 @@ mod tests {
     }
 
     #[test]
-    fn samples_are_checked_against_the_expansion_region() {
-        let (w, h) = (100usize, 80usize);
+    fn cells_are_checked_against_the_expansion_region() {
         let r1 = Region {
             cols: 20..80,
             rows: 10..70,
         };
-        let flow = |u: f32, v: f32| -> Vec<f32> { [u, v].repeat(w) };
-        let check = |f: &[f32], y| samples_inside(f, 30..60, y, (w, h), &r1);
-        assert!(check(&flow(0.0, 0.0), 40));
-        assert!(check(&flow(15.0, -20.0), 40));
-        assert!(!check(&flow(25.0, 0.0), 40));
-        assert!(!check(&flow(0.0, -35.0), 40));
-        assert!(!check(&flow(0.0, 0.0), 5));
-        // NaN samples nothing; one stray NaN does not hide the others.
-        assert!(check(&flow(f32::NAN, f32::NAN), 40));
-        let mut f = flow(0.0, 0.0);
-        f[2 * 40] = f32::NAN;
-        f[2 * 41] = 30.0;
-        assert!(!check(&f, 40));
-        // Displacements that leave the frame sample nothing there.
-        assert!(samples_inside(
-            &flow(0.0, 0.0),
-            30..60,
-            40,
-            (w, h),
-            &Region::full(w, h)
-        ));
-        let r1 = Region {
-            cols: 0..100,
-            rows: 60..80,
-        };
-        assert!(samples_inside(&flow(0.0, 1e6), 30..60, 70, (w, h), &r1));
-        assert!(samples_inside(
-            &flow(0.0, f32::INFINITY),
-            30..60,
-            70,
-            (w, h),
-            &r1
-        ));
+        assert!(cells_inside([20.0, 78.0, 10.0, 68.0], &r1));
+        assert!(!cells_inside([20.0, 79.0, 10.0, 68.0], &r1));
+        assert!(!cells_inside([19.0, 40.0, 10.0, 68.0], &r1));
+        assert!(!cells_inside([30.0, 40.0, 9.0, 20.0], &r1));
+        assert!(!cells_inside([30.0, 40.0, 30.0, 69.0], &r1));
+        // No cell sampled.
+        assert!(cells_inside(crate::flow::matrices::NO_CELLS, &r1));
     }
 }

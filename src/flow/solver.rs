@@ -23,7 +23,7 @@ use super::bands::Scratch;
 use super::matrices::{update_row, RowInputs, M_CHANNELS};
 use super::poly_exp::{expand_row, PolyBasis, CHANNELS};
 use super::pyramid::border_weight;
-use super::region::{grow, samples_inside, Region};
+use super::region::{cells_inside, grow, Region};
 use super::team::Team;
 use super::window::{box_row, gauss_len, gauss_solve, planes_len, vsum_len, WindowKernel};
 
@@ -177,8 +177,8 @@ fn band(
     let blocks = |r: &Range<usize>| r.start..(r.start + r.len().next_multiple_of(16)).min(w);
     let mut next: [usize; MAX_STAGES + 1] = std::array::from_fn(|i| ranges[i].start);
     // Reports a displaced sample outside the second frame's computed expansion.
-    let check = |flow: &[f32], cols: &Range<usize>, y: usize| {
-        if !samples_inside(flow, cols.clone(), y, (w, h), inp.r1_region) {
+    let check = |cells| {
+        if !cells_inside(cells, inp.r1_region) {
             inp.r1_short.store(true, Ordering::Relaxed);
         }
     };
@@ -235,11 +235,10 @@ fn band(
                 }
                 let r0 = first_row(inp, r0ring, r0cap, y);
                 let flow = &src[2 * y * w..2 * (y + 1) * w];
-                check(flow, &xs[0], y);
-                update_row(
-                    &row_inputs(inp, y, &blocks(&xs[0]), r0, flow),
+                check(update_row(
+                    &row_inputs(inp, y, &xs[0], r0, flow),
                     &mut out_ring[slot..slot + row_len],
-                );
+                ));
             } else {
                 let in_ring = &before[(st - 1) * ring_len..st * ring_len];
                 let get = |r: usize| -> &[f32] {
@@ -264,11 +263,10 @@ fn band(
                 }
                 if st < stages {
                     let r0 = first_row(inp, r0ring, r0cap, y);
-                    check(flow, &xs[st], y);
-                    update_row(
-                        &row_inputs(inp, y, &blocks(&xs[st]), r0, flow),
+                    check(update_row(
+                        &row_inputs(inp, y, &xs[st], r0, flow),
                         &mut out_ring[slot..slot + row_len],
-                    );
+                    ));
                 }
             }
             next[st] += 1;
@@ -310,7 +308,13 @@ fn row_inputs<'a>(
         r1: inp.r1,
         border_x: inp.border_x,
         border_y: border_weight(y, h),
-        cols: (cols.start, cols.end),
+        // Whole blocks of 16 columns where the row allows (the vector code's unit); only the
+        // columns asked for report their cells.
+        cols: (
+            cols.start,
+            (cols.start + cols.len().next_multiple_of(16)).min(w),
+        ),
+        report_end: cols.end,
     }
 }
 
@@ -509,14 +513,14 @@ mod tests {
                             }
                         }
                         assert!(!short.load(Ordering::Relaxed));
-                        let near = region.grow(iterations * window.half() + 2, w, h);
+                        let near = region.grow(iterations * window.half(), w, h);
                         let limited = LevelInputs {
                             r1_region: &near,
                             ..inp
                         };
                         let _ = solve(&limited, &region);
-                        // The starting flow is up to ±2 px: some samples leave a 2-px margin
-                        // unless the region reaches the frame's edges on every side.
+                        // The starting flow is up to ±2 px: some samples leave the starting
+                        // region unless it reaches the frame's edges on every side.
                         if near != full {
                             assert!(short.swap(false, Ordering::Relaxed), "{region:?}");
                         }
