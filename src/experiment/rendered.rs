@@ -62,10 +62,20 @@ pub struct RenderedCamera {
 
 impl RenderedCamera {
     /// A camera with the robot's intrinsics looking into the built-in kitchen.
+    ///
+    /// Its two flows (eq. 9's and the OKR's slip) run on one thread each: the flow's last bits
+    /// depend on its thread count, which the closed loop then carries into the trajectory, so
+    /// a fixed count gives every run the same numbers on every machine, whether alone
+    /// (`gazestab run`) or in a parallel batch (`gazestab paper`, where one thread per flow is
+    /// also the fastest).
     pub fn new(intrinsics: Intrinsics, rate_hz: f64) -> Result<RenderedCamera, String> {
         let camera = PinholeCamera::from(intrinsics);
         camera.validate().map_err(|e| e.to_string())?;
         let n = camera.width * camera.height;
+        let mut flow = Farneback::new(FarnebackParams::PAPER).map_err(|e| e.to_string())?;
+        flow.set_max_threads(1);
+        let mut slip = SlipEstimator::new(SlipConfig::default()).map_err(|e| e.to_string())?;
+        slip.set_max_threads(1);
         Ok(RenderedCamera {
             scene: kitchen(),
             renderer: Renderer::new(),
@@ -78,9 +88,9 @@ impl RenderedCamera {
             frame: vec![0; n],
             prev: vec![0; n],
             prev_t: None,
-            flow: Farneback::new(FarnebackParams::PAPER).map_err(|e| e.to_string())?,
+            flow,
             field: FlowField::default(),
-            slip: SlipEstimator::new(SlipConfig::default()).map_err(|e| e.to_string())?,
+            slip,
             metrics: Vec::with_capacity(16),
             recorder: None,
             errors: 0,

@@ -152,6 +152,7 @@ pub struct Farneback {
     window: WindowKernel,
     ws: Option<Workspace>,
     completed: u64,
+    max_threads: usize,
 }
 
 #[derive(Debug)]
@@ -196,12 +197,22 @@ impl Farneback {
             window: WindowKernel::new(params.winsize as usize, params.window == Window::Gaussian),
             ws: None,
             completed: 0,
+            max_threads: usize::MAX,
         })
     }
 
     /// The parameters.
     pub fn params(&self) -> &FarnebackParams {
         &self.params
+    }
+
+    /// Runs every call on at most `n` threads (≥ 1; default: all of the rayon pool's). The
+    /// field's last bits depend on the number of threads (see the module docs), so a fixed
+    /// count makes results the same on every machine; one thread is also the fastest choice
+    /// inside a parallel batch whose other threads are busy anyway.
+    pub fn set_max_threads(&mut self, n: usize) {
+        self.max_threads = n.max(1);
+        self.ws = None;
     }
 
     /// Computes the flow from `prev` to `next` into `flow`, so that
@@ -304,6 +315,7 @@ impl Farneback {
                 &self.params,
                 &self.basis,
                 &self.window,
+                self.max_threads,
             ));
         }
         let ws = self.ws.as_mut().expect("workspace was just created");
@@ -361,6 +373,7 @@ impl Workspace {
         p: &FarnebackParams,
         basis: &PolyBasis,
         window: &WindowKernel,
+        max_threads: usize,
     ) -> Self {
         let levels = plan_levels(w, h, p.pyr_scale, p.levels);
         let n = w * h;
@@ -371,7 +384,7 @@ impl Workspace {
             .max(wf)
             .max(4 * w);
         // One scratch per thread of the team that runs the stages.
-        let threads = rayon::current_num_threads().max(1);
+        let threads = rayon::current_num_threads().min(max_threads).max(1);
         let top = levels.last().expect("at least one level");
         let (area_x, area_y) = if p.use_initial_flow && levels.len() > 1 {
             (area_taps(w, top.width), area_taps(h, top.height))

@@ -137,6 +137,11 @@ impl SlipEstimator {
         &self.config
     }
 
+    /// Runs the flow on at most `n` threads ([`Farneback::set_max_threads`]).
+    pub fn set_max_threads(&mut self, n: usize) {
+        self.flow.set_max_threads(n);
+    }
+
     /// The flow of the last estimate over its centred window (at the working resolution,
     /// px/frame there): pixel (i, j) is the working image's pixel (x₀ + i, y₀ + j) of the
     /// window.
