@@ -414,11 +414,18 @@ struct RowRing<'a> {
 }
 
 impl RowRing<'_> {
-    /// Row-filters the source rows `y − r ..= y + r` (clamped) that the ring lacks; rows are
-    /// requested in increasing order of `y`.
-    fn fill(&mut self, src: GrayView<'_>, k: &[f32], pad: &mut [f32], y: usize) {
-        let (w, h) = (src.width(), src.height());
-        let r = k.len() - 1;
+    /// Row-filters the source rows `y − r ..= y + r` (clamped) that the ring lacks with
+    /// `blur(source row, ring row)` (ring rows of `len` values); rows are requested in
+    /// increasing order of `y`.
+    fn fill(
+        &mut self,
+        src: GrayView<'_>,
+        r: usize,
+        len: usize,
+        y: usize,
+        blur: &mut dyn FnMut(&[u8], &mut [f32]),
+    ) {
+        let h = src.height();
         let (lo, hi) = (y.saturating_sub(r), (y + r).min(h - 1));
         if y < self.last {
             // Out of order (not the case for OpenCV's taps): start afresh.
@@ -431,23 +438,73 @@ impl RowRing<'_> {
         };
         for yy in from..=hi {
             let slot = yy % self.cap;
-            blur_row(src.row(yy), k, pad, &mut self.buf[slot * w..(slot + 1) * w]);
+            blur(src.row(yy), &mut self.buf[slot * len..(slot + 1) * len]);
         }
         self.hi = Some(self.hi.map_or(hi, |top| top.max(hi)));
+    }
+}
+
+kernel! {
+    /// [`blur_row`] at the columns a strided resize reads only: `S·x + S/2 − 1` into the first
+    /// half of `dst` and `S·x + S/2` into the second (x < `dst.len()/2`, S = `stride`, with
+    /// `src.len() = S·dst.len()/2`), the same operations per value. The padded row is split
+    /// into its S phases (`phases`: `src.len() + 2r + S` values) so that every tap is a
+    /// contiguous run: 2/S of the full row pass.
+    fn blur_row_pairs(src: &[u8], k: &[f32], stride: usize, pad: &mut [f32], phases: &mut [f32], dst: &mut [f32]) {
+        let n = src.len();
+        let r = k.len() - 1;
+        let sz = stride;
+        let padded = n + 2 * r;
+        let pad = &mut pad[..padded];
+        for (p, &v) in pad[r..r + n].iter_mut().zip(src) {
+            *p = v as f32;
+        }
+        for j in 0..r {
+            pad[r - 1 - j] = src[reflect101(-(j as i64) - 1, n)] as f32;
+            pad[r + n + j] = src[reflect101((n + j) as i64, n)] as f32;
+        }
+        // Phase q holds pad[S·i + q].
+        let np = padded.div_ceil(sz);
+        let phases = &mut phases[..sz * np];
+        for q in 0..sz {
+            let ph = &mut phases[q * np..(q + 1) * np];
+            for (i, v) in ph.iter_mut().enumerate() {
+                *v = pad.get(sz * i + q).copied().unwrap_or(0.0);
+            }
+        }
+        let lw = dst.len() / 2;
+        // pad[S·x + off] for x < lw.
+        let at = |off: usize| {
+            let (q, base) = (off % sz, off / sz);
+            &phases[q * np + base..q * np + base + lw]
+        };
+        let k0 = k[0];
+        for (j, out) in dst.chunks_exact_mut(lw.max(1)).enumerate().take(2) {
+            let b = sz / 2 - 1 + j + r;
+            for (d, &c) in out.iter_mut().zip(at(b)) {
+                *d = c * k0;
+            }
+            for (t, &kt) in k.iter().enumerate().skip(1) {
+                for ((d, &a), &e) in out.iter_mut().zip(at(b - t)).zip(at(b + t)) {
+                    *d += kt * (a + e);
+                }
+            }
+        }
     }
 }
 
 /// f32 scratch per band that [`build_band`] needs for frames `w` wide and kernels of
 /// half-width up to `max_r`.
 pub(crate) fn level_scratch_len(w: usize, max_r: usize) -> usize {
-    (2 * max_r + 1) * w + (w + 2 * max_r) + 3 * w
+    (2 * max_r + 1) * w + 2 * (w + 2 * max_r + 16) + 3 * w
 }
 
 /// Rows `rows` of level `level` of `src` into `dst` (`level.width` values a row): the band
 /// row-filters the source rows it needs into a ring ([`RowRing`]), column-filters each source
 /// row the resize reads from there and resizes it at once. At level 0 (no resize) the column
-/// pass writes `dst` directly. Each band recomputes 2r rows at its edges, so a level is cut
-/// into one band per thread.
+/// pass writes `dst` directly. With the strided taps of the 1/2ᵏ levels (k ≥ 2) only the two
+/// columns of every 2ᵏ that the resize reads are filtered ([`blur_row_pairs`]). Each band
+/// recomputes 2r rows at its edges, so a level is cut into one band per thread.
 pub(crate) fn build_band(
     src: GrayView<'_>,
     level: &Level,
@@ -462,7 +519,8 @@ pub(crate) fn build_band(
     let lw = level.width;
     let identity = lw == w && level.height == h;
     let (ring, rest) = s.f.split_at_mut(cap * w);
-    let (pad, rest) = rest.split_at_mut(w + 2 * r);
+    let (pad, rest) = rest.split_at_mut(w + 2 * r + 16);
+    let (phases, rest) = rest.split_at_mut(w + 2 * r + 16);
     let mut ring = RowRing {
         buf: ring,
         cap,
@@ -470,19 +528,38 @@ pub(crate) fn build_band(
         last: 0,
     };
     if identity {
+        let mut blur = |row: &[u8], out: &mut [f32]| blur_row(row, k, pad, out);
         for (i, y) in rows.enumerate() {
-            ring.fill(src, k, pad, y);
+            ring.fill(src, r, w, y, &mut blur);
             blur_col(ring.buf, cap, w, h, y, k, &mut dst[i * w..(i + 1) * w]);
         }
         return;
     }
     let (col, rest) = rest.split_at_mut(w);
     let (ca, cb) = rest.split_at_mut(lw);
+    let stride = level.down_x_stride;
+    if stride >= 4 {
+        // The two columns of every `stride` that the resize reads, as two planes.
+        let len = 2 * lw;
+        let mut blur =
+            |row: &[u8], out: &mut [f32]| blur_row_pairs(row, k, stride, pad, phases, out);
+        let mut fill = |yy: usize, slot: &mut [f32]| {
+            ring.fill(src, r, len, yy, &mut blur);
+            blur_col(ring.buf, cap, len, h, yy, k, &mut col[..len]);
+            let (a, b) = col[..len].split_at(lw);
+            for ((d, &p), &q) in slot.iter_mut().zip(a).zip(b) {
+                *d = p * 0.5 + q * 0.5;
+            }
+        };
+        resize_rows(&mut fill, &level.down_y, lw, 1.0, rows, (ca, cb), dst);
+        return;
+    }
+    let mut blur = |row: &[u8], out: &mut [f32]| blur_row(row, k, pad, out);
     let mut fill = |yy: usize, slot: &mut [f32]| {
-        ring.fill(src, k, pad, yy);
+        ring.fill(src, r, w, yy, &mut blur);
         blur_col(ring.buf, cap, w, h, yy, k, col);
-        if level.down_x_stride > 0 {
-            hresize_pairs(col, level.down_x_stride, slot);
+        if stride > 0 {
+            hresize_pairs(col, stride, slot);
         } else {
             hresize(col, &level.down_x, 1, slot);
         }
@@ -637,6 +714,44 @@ mod tests {
 
     /// The table-free horizontal resizes give the table's values bit for bit, in every SIMD
     /// build, and are chosen only where the table has their shape.
+    /// The levels whose row pass filters only the columns the resize reads are those of the
+    /// full row pass, bit for bit, in every SIMD build.
+    #[test]
+    fn strided_levels_match_the_full_row_pass() {
+        let _guard = super::super::simd::FORCE_LOCK
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
+        for (w, h, levels) in [(640usize, 480usize, 3u32), (320, 240, 3), (1024, 768, 4)] {
+            let img: Vec<u8> = (0..w * h).map(|i| ((i * 7919) % 251) as u8).collect();
+            let src = GrayView::new(w, h, &img).unwrap();
+            let fast = plan_levels(w, h, 0.5, levels);
+            let mut table = plan_levels(w, h, 0.5, levels);
+            for lv in &mut table {
+                lv.down_x_stride = 0;
+            }
+            let max_r = fast.iter().map(|l| l.blur.len()).max().unwrap();
+            for simd in super::super::simd::available() {
+                super::super::simd::force(simd);
+                for (a, b) in fast.iter().zip(&table).skip(1) {
+                    let n = a.width * a.height;
+                    let mut out = [vec![f32::NAN; n], vec![f32::NAN; n]];
+                    for (lv, o) in [a, b].into_iter().zip(out.iter_mut()) {
+                        let mut s = Scratch::new(level_scratch_len(w, max_r), 0, 0);
+                        build_band(src, lv, 0..lv.height, o, &mut s);
+                    }
+                    assert!(
+                        same_bits(&out[0], &out[1]),
+                        "{w}×{h} level {}×{} stride {} (SIMD {simd})",
+                        a.width,
+                        a.height,
+                        a.down_x_stride
+                    );
+                }
+            }
+            super::super::simd::force(0);
+        }
+    }
+
     #[test]
     fn fixed_resizes_match_the_table() {
         let _guard = super::super::simd::FORCE_LOCK
