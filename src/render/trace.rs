@@ -27,7 +27,9 @@
 //! bounding rectangles. Samples are traced in packets of 8 (16 with AVX-512)
 //! written as loops over lane arrays with selects, min/max and bit masks only,
 //! which the compiler vectorizes; texels are stored as packed 2×2 quads of
-//! 8-bit values, so a trilinear lookup is two 4-byte loads. The per-row
+//! 8-bit values, so a trilinear lookup is two 4-byte loads (masked vector
+//! gathers in the AVX2 / AVX-512 copies, which the compiler does not emit by
+//! itself; the loaded words are the same). The per-row
 //! functions are compiled a second and third time with AVX2 and AVX-512
 //! enabled and chosen at run time (`is_x86_feature_detected!`); the
 //! environment variable `GAZESTAB_RENDER_SIMD=portable|avx2` caps the choice.
@@ -310,13 +312,13 @@ impl Renderer {
             return;
         }
         let _ = simd;
-        self.pass1_row_impl::<LANES>(tex, j, row, id_row);
+        self.pass1_row_impl::<LANES, _>(ScalarGather, tex, j, row, id_row);
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn pass1_row_avx2(&self, tex: &FlatTextures<'_>, j: usize, row: &mut [u8], id_row: &mut [u16]) {
-        self.pass1_row_impl::<LANES>(tex, j, row, id_row);
+        self.pass1_row_impl::<LANES, _>(Avx2Gather(()), tex, j, row, id_row);
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -328,14 +330,15 @@ impl Renderer {
         row: &mut [u8],
         id_row: &mut [u16],
     ) {
-        self.pass1_row_impl::<LANES_AVX512>(tex, j, row, id_row);
+        self.pass1_row_impl::<LANES_AVX512, _>(Avx512Gather(()), tex, j, row, id_row);
     }
 
     /// One sample per pixel of row `j`, in packets of `LANES` (`TILE` is a
     /// multiple of `LANES`, so a packet never straddles two tiles).
     #[inline(always)]
-    fn pass1_row_impl<const L: usize>(
+    fn pass1_row_impl<const L: usize, G: Gather>(
         &self,
+        g: G,
         tex: &FlatTextures<'_>,
         j: usize,
         row: &mut [u8],
@@ -357,7 +360,7 @@ impl Renderer {
             }
             let cands = self.candidates(ty, i0 / TILE);
             self.frame
-                .trace_packet(tex, &u, &v, cands, &mut vals, &mut sids);
+                .trace_packet(g, tex, &u, &v, cands, &mut vals, &mut sids);
             let mut bytes = [0u8; L];
             for l in 0..L {
                 bytes[l] = to_u8(vals[l]);
@@ -391,7 +394,7 @@ impl Renderer {
             return unsafe { self.pass2_row_avx2(tex, ids, base, j, h, row) };
         }
         let _ = simd;
-        self.pass2_row_impl(tex, ids, base, j, h, row)
+        self.pass2_row_impl(ScalarGather, tex, ids, base, j, h, row)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -405,7 +408,7 @@ impl Renderer {
         h: usize,
         row: &mut [u8],
     ) -> usize {
-        self.pass2_row_impl(tex, ids, base, j, h, row)
+        self.pass2_row_impl(Avx2Gather(()), tex, ids, base, j, h, row)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -419,7 +422,7 @@ impl Renderer {
         h: usize,
         row: &mut [u8],
     ) -> usize {
-        self.pass2_row_impl(tex, ids, base, j, h, row)
+        self.pass2_row_impl(Avx2Gather(()), tex, ids, base, j, h, row)
     }
 
     /// Copies row `j` of the pass-1 image `base` into `row` and re-renders
@@ -427,8 +430,9 @@ impl Renderer {
     /// another surface and of visibly different brightness. Two edge pixels
     /// of the same tile share one packet.
     #[inline(always)]
-    fn pass2_row_impl(
+    fn pass2_row_impl<G: Gather>(
         &self,
+        g: G,
         tex: &FlatTextures<'_>,
         ids: &[u16],
         base: &[u8],
@@ -490,11 +494,11 @@ impl Renderer {
                 n += 1;
                 match pending {
                     Some(p) if p / TILE == i / TILE => {
-                        self.supersample_pair(tex, cands(p), p, i, j, row);
+                        self.supersample_pair(g, tex, cands(p), p, i, j, row);
                         pending = None;
                     }
                     Some(p) => {
-                        self.supersample_pair(tex, cands(p), p, p, j, row);
+                        self.supersample_pair(g, tex, cands(p), p, p, j, row);
                         pending = Some(i);
                     }
                     None => pending = Some(i),
@@ -502,7 +506,7 @@ impl Renderer {
             }
         }
         if let Some(p) = pending {
-            self.supersample_pair(tex, cands(p), p, p, j, row);
+            self.supersample_pair(g, tex, cands(p), p, p, j, row);
         }
         n
     }
@@ -510,8 +514,9 @@ impl Renderer {
     /// Supersamples pixels `a` and `b` (possibly equal) of row `j`, which
     /// share the candidate list `cands`, in one packet.
     #[inline(always)]
-    fn supersample_pair(
+    fn supersample_pair<G: Gather>(
         &self,
+        g: G,
         tex: &FlatTextures<'_>,
         cands: &[u16],
         a: usize,
@@ -531,7 +536,7 @@ impl Renderer {
         let mut vals = [0.0f32; LANES];
         let mut sids = [0u16; LANES];
         self.frame
-            .trace_packet(tex, &u, &v, cands, &mut vals, &mut sids);
+            .trace_packet(g, tex, &u, &v, cands, &mut vals, &mut sids);
         let scale = 1.0 / K as f32;
         if let Some(p) = row.get_mut(a) {
             *p = to_u8(vals[..K].iter().sum::<f32>() * scale);
@@ -794,6 +799,119 @@ fn quad_index(s: f32, q: f32, lev: i32, n_log2: i32, base: u32) -> (u32, f32, f3
     (idx, x - fx, y - fy)
 }
 
+/// Texel-quad loads of a packet: `data[idx[l]]` for every lane, 0 where the
+/// index is out of bounds. The loaded words are the same whatever the
+/// implementation; only the instructions differ.
+trait Gather: Copy {
+    fn gather<const L: usize>(self, data: &[u32], idx: &[u32; L]) -> [u32; L];
+}
+
+/// Lane-by-lane loads (any CPU).
+#[derive(Clone, Copy)]
+struct ScalarGather;
+
+impl Gather for ScalarGather {
+    #[inline(always)]
+    fn gather<const L: usize>(self, data: &[u32], idx: &[u32; L]) -> [u32; L] {
+        let mut out = [0u32; L];
+        for l in 0..L {
+            out[l] = data.get(idx[l] as usize).copied().unwrap_or(0);
+        }
+        out
+    }
+}
+
+/// AVX2 masked gathers, 8 lanes per instruction. A value of this type is a
+/// proof that the CPU supports AVX2: it is only created inside functions
+/// compiled with `#[target_feature(enable = "avx2")]` (or a superset), which
+/// are only called after run-time detection.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+struct Avx2Gather(());
+
+#[cfg(target_arch = "x86_64")]
+impl Gather for Avx2Gather {
+    #[inline(always)]
+    fn gather<const L: usize>(self, data: &[u32], idx: &[u32; L]) -> [u32; L] {
+        if !L.is_multiple_of(8) || data.len() > i32::MAX as usize {
+            return ScalarGather.gather(data, idx);
+        }
+        let mut out = [0u32; L];
+        for (o, i) in out.chunks_exact_mut(8).zip(idx.chunks_exact(8)) {
+            // SAFETY: `self` proves AVX2 support (see the type). The 8-lane
+            // loads and stores stay inside the 8-element chunks `i` and `o`;
+            // the gather reads `data[i[l]]` only for the lanes whose mask is
+            // set, i.e. `i[l] < data.len()` (unsigned; `data.len() ≤ i32::MAX`
+            // so the gather's signed 32-bit index is the same value).
+            unsafe { gather8_avx2(data, i, o) };
+        }
+        out
+    }
+}
+
+/// AVX-512 masked gathers, 16 lanes per instruction (8-lane packets use
+/// [`Avx2Gather`]). Like `Avx2Gather`, a value proves AVX-512 F support: it is
+/// only created inside functions compiled with AVX-512 enabled.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+struct Avx512Gather(());
+
+#[cfg(target_arch = "x86_64")]
+impl Gather for Avx512Gather {
+    #[inline(always)]
+    fn gather<const L: usize>(self, data: &[u32], idx: &[u32; L]) -> [u32; L] {
+        if !L.is_multiple_of(16) || data.len() > i32::MAX as usize {
+            return Avx2Gather(()).gather(data, idx);
+        }
+        let mut out = [0u32; L];
+        for (o, i) in out.chunks_exact_mut(16).zip(idx.chunks_exact(16)) {
+            // SAFETY: `self` proves AVX-512 F support (and so AVX2); as in
+            // `Avx2Gather`, only in-bounds lanes are read.
+            unsafe { gather16_avx512(data, i, o) };
+        }
+        out
+    }
+}
+
+/// `o[l] = data[i[l]]` if `i[l] < data.len()`, else 0, for 16 lanes.
+///
+/// # Safety
+/// The CPU must support AVX-512 F; `i` and `o` must have 16 elements and
+/// `data.len() ≤ i32::MAX`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline]
+unsafe fn gather16_avx512(data: &[u32], i: &[u32], o: &mut [u32]) {
+    use std::arch::x86_64::*;
+    debug_assert!(i.len() == 16 && o.len() == 16 && data.len() <= i32::MAX as usize);
+    let vi = _mm512_loadu_si512(i.as_ptr().cast());
+    let mask = _mm512_cmplt_epu32_mask(vi, _mm512_set1_epi32(data.len() as i32));
+    let v =
+        _mm512_mask_i32gather_epi32::<4>(_mm512_setzero_si512(), mask, vi, data.as_ptr().cast());
+    _mm512_storeu_si512(o.as_mut_ptr().cast(), v);
+}
+
+/// `o[l] = data[i[l]]` if `i[l] < data.len()`, else 0, for 8 lanes.
+///
+/// # Safety
+/// The CPU must support AVX2; `i` and `o` must have 8 elements and
+/// `data.len() ≤ i32::MAX`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn gather8_avx2(data: &[u32], i: &[u32], o: &mut [u32]) {
+    use std::arch::x86_64::*;
+    debug_assert!(i.len() == 8 && o.len() == 8 && data.len() <= i32::MAX as usize);
+    let vi = _mm256_loadu_si256(i.as_ptr().cast());
+    // Unsigned `i < len` as a signed compare of both sides shifted by 2^31.
+    let bias = _mm256_set1_epi32(i32::MIN);
+    let len = _mm256_set1_epi32(data.len() as i32);
+    let mask = _mm256_cmpgt_epi32(_mm256_xor_si256(len, bias), _mm256_xor_si256(vi, bias));
+    let v =
+        _mm256_mask_i32gather_epi32::<4>(_mm256_setzero_si256(), data.as_ptr().cast(), vi, mask);
+    _mm256_storeu_si256(o.as_mut_ptr().cast(), v);
+}
+
 /// Bilinear interpolation of a packed quad (see [`FlatTextures`]), in `[0, 1]`.
 #[inline(always)]
 fn bilinear_quad(w: u32, ax: f32, ay: f32) -> f32 {
@@ -811,8 +929,9 @@ impl Frame {
     /// `(u[l], v[l])` against the room and the candidate boxes `cands`; writes
     /// the brightness (0–1) and the surface id of each sample.
     #[inline(always)]
-    fn trace_packet<const L: usize>(
+    fn trace_packet<const L: usize, G: Gather>(
         &self,
+        g: G,
         tex: &FlatTextures<'_>,
         u: &[f32; L],
         v: &[f32; L],
@@ -989,12 +1108,8 @@ impl Frame {
             fr[2][l] = ax1;
             fr[3][l] = ay1;
         }
-        let mut quad0 = [0u32; L];
-        let mut quad1 = [0u32; L];
-        for l in 0..L {
-            quad0[l] = tex.data.get(idx0[l] as usize).copied().unwrap_or(0);
-            quad1[l] = tex.data.get(idx1[l] as usize).copied().unwrap_or(0);
-        }
+        let quad0 = g.gather(tex.data, &idx0);
+        let quad1 = g.gather(tex.data, &idx1);
         // Masks as bit patterns (all ones / zero), so that the selects below
         // are bitwise operations the compiler always vectorizes.
         let mut okm = [0u32; L];
