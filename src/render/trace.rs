@@ -75,6 +75,9 @@ const EDGE_OFFSETS: [(f32, f32); 4] = [
 ];
 const _: () = assert!(LANES == 2 * EDGE_OFFSETS.len());
 
+/// Most edge pixels in one supersampling packet (`LANES_AVX512 / 4`).
+const MAX_EDGE_PIXELS_PER_PACKET: usize = 4;
+
 /// Smallest brightness step (8-bit levels) across a geometric edge that is
 /// supersampled: 4 levels (1.6 %). Fainter edges (e.g. creases between two
 /// faces of similar shade) cannot produce visible aliasing.
@@ -394,7 +397,7 @@ impl Renderer {
             return unsafe { self.pass2_row_avx2(tex, ids, base, j, h, row) };
         }
         let _ = simd;
-        self.pass2_row_impl(ScalarGather, tex, ids, base, j, h, row)
+        self.pass2_row_impl::<LANES, _>(ScalarGather, tex, ids, base, j, h, row)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -408,7 +411,7 @@ impl Renderer {
         h: usize,
         row: &mut [u8],
     ) -> usize {
-        self.pass2_row_impl(Avx2Gather(()), tex, ids, base, j, h, row)
+        self.pass2_row_impl::<LANES, _>(Avx2Gather(()), tex, ids, base, j, h, row)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -422,15 +425,16 @@ impl Renderer {
         h: usize,
         row: &mut [u8],
     ) -> usize {
-        self.pass2_row_impl(Avx2Gather(()), tex, ids, base, j, h, row)
+        self.pass2_row_impl::<LANES_AVX512, _>(Avx512Gather(()), tex, ids, base, j, h, row)
     }
 
     /// Copies row `j` of the pass-1 image `base` into `row` and re-renders
     /// with `EDGE_OFFSETS.len()` samples the pixels with a 4-neighbour on
-    /// another surface and of visibly different brightness. Two edge pixels
-    /// of the same tile share one packet.
+    /// another surface and of visibly different brightness. Edge pixels with
+    /// the same candidate list (same tile, or tiles with equal lists) share
+    /// packets of `L` samples, `L / EDGE_OFFSETS.len()` pixels each.
     #[inline(always)]
-    fn pass2_row_impl<G: Gather>(
+    fn pass2_row_impl<const L: usize, G: Gather>(
         &self,
         g: G,
         tex: &FlatTextures<'_>,
@@ -441,6 +445,7 @@ impl Renderer {
         row: &mut [u8],
     ) -> usize {
         const CHUNK: usize = 64;
+        let per_packet = (L / EDGE_OFFSETS.len()).clamp(1, MAX_EDGE_PIXELS_PER_PACKET);
         let w = row.len();
         if ids.len() < w * h || base.len() < w * h || w == 0 {
             return 0;
@@ -452,13 +457,18 @@ impl Renderer {
         let (up, bup) = if j > 0 { rows(j - 1) } else { (cur, bcur) };
         let (down, bdown) = if j + 1 < h { rows(j + 1) } else { (cur, bcur) };
         let mut n = 0;
-        let mut pending: Option<usize> = None;
-        let cands = |i: usize| self.candidates(ty, i / TILE);
+        // Pending edge pixels, all of tile column `pend_tile` or of tiles with
+        // the same candidate list `pend_cands`.
+        let mut pend = [0usize; MAX_EDGE_PIXELS_PER_PACKET];
+        let mut np = 0;
+        let mut pend_tile = usize::MAX;
+        let mut pend_cands: &[u16] = &[];
         for c0 in (0..w).step_by(CHUNK) {
             let m = CHUNK.min(w - c0);
-            // Edge mask of the chunk: a neighbour on another surface whose
-            // pass-1 brightness differs by more than EDGE_MIN_CONTRAST.
-            let mut edge = [false; CHUNK];
+            // Edge mask of the chunk (1 = edge): a neighbour on another
+            // surface whose pass-1 brightness differs by more than
+            // EDGE_MIN_CONTRAST.
+            let mut edge = [0u8; CHUNK];
             let differs = |c: u16, bc: u8, id: u16, b: u8| {
                 (id != c) & ((i16::from(b) - i16::from(bc)).abs() > EDGE_MIN_CONTRAST)
             };
@@ -470,79 +480,95 @@ impl Renderer {
                 let (u, bu) = (&up[c0..c0 + m], &bup[c0..c0 + m]);
                 let (d, bd) = (&down[c0..c0 + m], &bdown[c0..c0 + m]);
                 for k in 0..m {
-                    edge[k] = differs(c[k], bc[k], l[k], bl[k])
-                        | differs(c[k], bc[k], r[k], br[k])
-                        | differs(c[k], bc[k], u[k], bu[k])
-                        | differs(c[k], bc[k], d[k], bd[k]);
+                    edge[k] = u8::from(
+                        differs(c[k], bc[k], l[k], bl[k])
+                            | differs(c[k], bc[k], r[k], br[k])
+                            | differs(c[k], bc[k], u[k], bu[k])
+                            | differs(c[k], bc[k], d[k], bd[k]),
+                    );
                 }
             } else {
                 for k in 0..m {
                     let i = c0 + k;
                     let (il, ir) = (i.saturating_sub(1), (i + 1).min(w - 1));
                     let (c, bc) = (cur[i], bcur[i]);
-                    edge[k] = differs(c, bc, cur[il], bcur[il])
-                        | differs(c, bc, cur[ir], bcur[ir])
-                        | differs(c, bc, up[i], bup[i])
-                        | differs(c, bc, down[i], bdown[i]);
+                    edge[k] = u8::from(
+                        differs(c, bc, cur[il], bcur[il])
+                            | differs(c, bc, cur[ir], bcur[ir])
+                            | differs(c, bc, up[i], bup[i])
+                            | differs(c, bc, down[i], bdown[i]),
+                    );
                 }
             }
-            for (k, &e) in edge.iter().enumerate().take(m) {
-                if !e {
-                    continue;
-                }
-                let i = c0 + k;
-                n += 1;
-                match pending {
-                    Some(p) if p / TILE == i / TILE => {
-                        self.supersample_pair(g, tex, cands(p), p, i, j, row);
-                        pending = None;
+            // Visit the edge pixels 8 mask bytes at a time (most are 0).
+            for (wi, bytes) in edge.chunks_exact(8).enumerate() {
+                let mut word = u64::from_le_bytes(bytes.try_into().unwrap_or([0; 8]));
+                while word != 0 {
+                    // Each mask byte is 0 or 1: the lowest set bit is bit 0 of
+                    // the first edge byte.
+                    let i = c0 + 8 * wi + (word.trailing_zeros() / 8) as usize;
+                    word &= word - 1;
+                    n += 1;
+                    let tile = i / TILE;
+                    if tile != pend_tile {
+                        let cands = self.candidates(ty, tile);
+                        if np > 0 && cands != pend_cands {
+                            self.supersample::<L, G>(g, tex, pend_cands, &pend[..np], j, row);
+                            np = 0;
+                        }
+                        pend_tile = tile;
+                        pend_cands = cands;
                     }
-                    Some(p) => {
-                        self.supersample_pair(g, tex, cands(p), p, p, j, row);
-                        pending = Some(i);
+                    pend[np] = i;
+                    np += 1;
+                    if np == per_packet {
+                        self.supersample::<L, G>(g, tex, pend_cands, &pend[..np], j, row);
+                        np = 0;
                     }
-                    None => pending = Some(i),
                 }
             }
         }
-        if let Some(p) = pending {
-            self.supersample_pair(g, tex, cands(p), p, p, j, row);
+        if np > 0 {
+            self.supersample::<L, G>(g, tex, pend_cands, &pend[..np], j, row);
         }
         n
     }
 
-    /// Supersamples pixels `a` and `b` (possibly equal) of row `j`, which
-    /// share the candidate list `cands`, in one packet.
+    /// Supersamples the pixels `pixels` (1 to `L / EDGE_OFFSETS.len()`) of
+    /// row `j`, which share the candidate list `cands`, in one packet of `L`
+    /// samples (unused lanes repeat the last pixel).
     #[inline(always)]
-    fn supersample_pair<G: Gather>(
+    fn supersample<const L: usize, G: Gather>(
         &self,
         g: G,
         tex: &FlatTextures<'_>,
         cands: &[u16],
-        a: usize,
-        b: usize,
+        pixels: &[usize],
         j: usize,
         row: &mut [u8],
     ) {
         const K: usize = EDGE_OFFSETS.len();
-        let mut u = [0.0f32; LANES];
-        let mut v = [0.0f32; LANES];
-        for (l, &(du, dv)) in EDGE_OFFSETS.iter().enumerate() {
-            u[l] = a as f32 + du;
-            v[l] = j as f32 + dv;
-            u[l + K] = b as f32 + du;
-            v[l + K] = j as f32 + dv;
+        let Some(&last) = pixels.last() else {
+            return;
+        };
+        let mut u = [0.0f32; L];
+        let mut v = [0.0f32; L];
+        for slot in 0..L / K {
+            let p = pixels.get(slot).copied().unwrap_or(last);
+            for (o, &(du, dv)) in EDGE_OFFSETS.iter().enumerate() {
+                u[slot * K + o] = p as f32 + du;
+                v[slot * K + o] = j as f32 + dv;
+            }
         }
-        let mut vals = [0.0f32; LANES];
-        let mut sids = [0u16; LANES];
+        let mut vals = [0.0f32; L];
+        let mut sids = [0u16; L];
         self.frame
             .trace_packet(g, tex, &u, &v, cands, &mut vals, &mut sids);
         let scale = 1.0 / K as f32;
-        if let Some(p) = row.get_mut(a) {
-            *p = to_u8(vals[..K].iter().sum::<f32>() * scale);
-        }
-        if let Some(p) = row.get_mut(b) {
-            *p = to_u8(vals[K..].iter().sum::<f32>() * scale);
+        for (slot, &p) in pixels.iter().enumerate().take(L / K) {
+            if let Some(px) = row.get_mut(p) {
+                *px = to_u8(vals[slot * K..slot * K + K].iter().sum::<f32>() * scale);
+            }
         }
     }
 
@@ -837,13 +863,14 @@ impl Gather for Avx2Gather {
             return ScalarGather.gather(data, idx);
         }
         let mut out = [0u32; L];
-        for (o, i) in out.chunks_exact_mut(8).zip(idx.chunks_exact(8)) {
+        for c in (0..L).step_by(8) {
             // SAFETY: `self` proves AVX2 support (see the type). The 8-lane
-            // loads and stores stay inside the 8-element chunks `i` and `o`;
+            // loads and stores stay inside the 8-element chunks of `idx` and
+            // `out`;
             // the gather reads `data[i[l]]` only for the lanes whose mask is
             // set, i.e. `i[l] < data.len()` (unsigned; `data.len() ≤ i32::MAX`
             // so the gather's signed 32-bit index is the same value).
-            unsafe { gather8_avx2(data, i, o) };
+            unsafe { gather8_avx2(data, &idx[c..c + 8], &mut out[c..c + 8]) };
         }
         out
     }
@@ -864,10 +891,10 @@ impl Gather for Avx512Gather {
             return Avx2Gather(()).gather(data, idx);
         }
         let mut out = [0u32; L];
-        for (o, i) in out.chunks_exact_mut(16).zip(idx.chunks_exact(16)) {
+        for c in (0..L).step_by(16) {
             // SAFETY: `self` proves AVX-512 F support (and so AVX2); as in
             // `Avx2Gather`, only in-bounds lanes are read.
-            unsafe { gather16_avx512(data, i, o) };
+            unsafe { gather16_avx512(data, &idx[c..c + 16], &mut out[c..c + 16]) };
         }
         out
     }
