@@ -368,9 +368,15 @@ impl Renderer {
             for l in 0..L {
                 bytes[l] = to_u8(vals[l]);
             }
-            let n = L.min(w - i0);
-            row[i0..i0 + n].copy_from_slice(&bytes[..n]);
-            id_row[i0..i0 + n].copy_from_slice(&sids[..n]);
+            if i0 + L <= w {
+                // Full packet: fixed-size copies (no `memcpy` call).
+                row[i0..i0 + L].copy_from_slice(&bytes);
+                id_row[i0..i0 + L].copy_from_slice(&sids);
+            } else {
+                let n = w - i0;
+                row[i0..i0 + n].copy_from_slice(&bytes[..n]);
+                id_row[i0..i0 + n].copy_from_slice(&sids[..n]);
+            }
         }
     }
 
@@ -1065,7 +1071,13 @@ impl Frame {
         let mut tpm = [0.0f32; L];
         let mut base = [0u32; L];
         let mut screen = [false; L];
-        if mat_idx.iter().all(|&m| m == mat_idx[0]) {
+        // (An OR of XORs rather than `all`: one vector reduction, no early
+        // exit through lane-by-lane reloads.)
+        let mut mixed = 0u32;
+        for l in 0..L {
+            mixed |= mat_idx[l] ^ mat_idx[0];
+        }
+        if mixed == 0 {
             let m = self
                 .mats
                 .get(mat_idx[0] as usize)
