@@ -478,27 +478,33 @@ impl Renderer {
             let differs = |c: u16, bc: u8, id: u16, b: u8| {
                 (id != c) & ((i16::from(b) - i16::from(bc)).abs() > EDGE_MIN_CONTRAST)
             };
-            if c0 >= 1 && c0 + m < w {
-                // Interior chunk: contiguous, equal-length slices (vectorizes).
-                let (c, bc) = (&cur[c0..c0 + m], &bcur[c0..c0 + m]);
-                let (l, bl) = (&cur[c0 - 1..c0 - 1 + m], &bcur[c0 - 1..c0 - 1 + m]);
-                let (r, br) = (&cur[c0 + 1..c0 + 1 + m], &bcur[c0 + 1..c0 + 1 + m]);
-                let (u, bu) = (&up[c0..c0 + m], &bup[c0..c0 + m]);
-                let (d, bd) = (&down[c0..c0 + m], &bdown[c0..c0 + m]);
-                for k in 0..m {
-                    edge[k] = u8::from(
+            // Pixels with both horizontal neighbours in the row, `lo..hi`:
+            // contiguous, equal-length slices (vectorizes); the first and
+            // last pixel of the row clamp their missing neighbour to
+            // themselves (never "another surface").
+            let (lo, hi) = (c0.max(1), (c0 + m).min(w - 1));
+            if lo < hi {
+                let n = hi - lo;
+                let (c, bc) = (&cur[lo..hi], &bcur[lo..hi]);
+                let (l, bl) = (&cur[lo - 1..hi - 1], &bcur[lo - 1..hi - 1]);
+                let (r, br) = (&cur[lo + 1..hi + 1], &bcur[lo + 1..hi + 1]);
+                let (u, bu) = (&up[lo..hi], &bup[lo..hi]);
+                let (d, bd) = (&down[lo..hi], &bdown[lo..hi]);
+                let e = &mut edge[lo - c0..hi - c0];
+                for k in 0..n {
+                    e[k] = u8::from(
                         differs(c[k], bc[k], l[k], bl[k])
                             | differs(c[k], bc[k], r[k], br[k])
                             | differs(c[k], bc[k], u[k], bu[k])
                             | differs(c[k], bc[k], d[k], bd[k]),
                     );
                 }
-            } else {
-                for k in 0..m {
-                    let i = c0 + k;
+            }
+            for i in [0, w - 1] {
+                if (c0..c0 + m).contains(&i) && !(lo..hi).contains(&i) {
                     let (il, ir) = (i.saturating_sub(1), (i + 1).min(w - 1));
                     let (c, bc) = (cur[i], bcur[i]);
-                    edge[k] = u8::from(
+                    edge[i - c0] = u8::from(
                         differs(c, bc, cur[il], bcur[il])
                             | differs(c, bc, cur[ir], bcur[ir])
                             | differs(c, bc, up[i], bup[i])
@@ -732,6 +738,23 @@ impl Renderer {
             ..Self::default()
         }
     }
+}
+
+/// `Some((a, b))` if every lane of `x` is `a = x[0]` or `b` (`b` = the
+/// last lane different from `a`, or `a` itself), `None` if there are more
+/// than two values.
+#[inline(always)]
+fn two_values<const L: usize>(x: &[u32; L]) -> Option<(u32, u32)> {
+    let a = x[0];
+    let mut b = a;
+    for l in 0..L {
+        b = if x[l] != a { x[l] } else { b };
+    }
+    let mut third = 0u32;
+    for l in 0..L {
+        third |= u32::from((x[l] != a) & (x[l] != b));
+    }
+    (third == 0).then_some((a, b))
 }
 
 /// Brightness (0–1) to an 8-bit level, rounded, saturating, NaN → 0.
@@ -1102,6 +1125,35 @@ impl Frame {
             tpm = [m.texels_per_m; L];
             base = [m.tex_base; L];
             screen = [m.screen; L];
+        } else if let Some((i0, i1)) = two_values(&mat_idx).filter(|_| L >= 16) {
+            // Two faces (the common case on edges): per-lane selects between
+            // two materials, the same arithmetic as the general case below.
+            // (Only with 16 lanes: with 8, the loop below is as fast.)
+            let get = |i: u32| self.mats.get(i as usize).copied().unwrap_or_default();
+            let (m0, m1) = (get(i0), get(i1));
+            for l in 0..L {
+                let c = mat_idx[l] == i0;
+                let sel = |x: f32, y: f32| if c { x } else { y };
+                let (a, b, t) = (
+                    sel(m0.a, m1.a),
+                    sel(m0.b, m1.b),
+                    sel(m0.texels_per_m, m1.texels_per_m),
+                );
+                let (o0, o1) = (
+                    sel(m0.offset[0], m1.offset[0]),
+                    sel(m0.offset[1], m1.offset[1]),
+                );
+                let swap = if c { m0.swap } else { m1.swap };
+                ma[l] = a;
+                mb[l] = b;
+                let (s0, q0) = (pb[l] + o0, pc[l] + o1);
+                let (s0, q0) = if swap { (q0, s0) } else { (s0, q0) };
+                s[l] = s0 * t;
+                q[l] = q0 * t;
+                tpm[l] = t;
+                base[l] = if c { m0.tex_base } else { m1.tex_base };
+                screen[l] = if c { m0.screen } else { m1.screen };
+            }
         } else {
             for l in 0..L {
                 let m = self
