@@ -24,8 +24,8 @@
 //! # Performance
 //!
 //! The scene's boxes are culled per 16×16-pixel tile from their projected
-//! bounding rectangles. Samples are traced in packets of 8 (16 with AVX-512)
-//! written as loops over lane arrays with selects, min/max and bit masks only,
+//! bounding rectangles. Samples are traced in packets of 8 (portable) or
+//! 16 (AVX2: two registers per lane array; AVX-512: one) written as loops over lane arrays with selects, min/max and bit masks only,
 //! which the compiler vectorizes; texels are stored as packed 2×2 quads of
 //! 8-bit values, so a trilinear lookup is two 4-byte loads (masked vector
 //! gathers in the AVX2 / AVX-512 copies, which the compiler does not emit by
@@ -134,6 +134,12 @@ pub struct RenderStats {
 /// Number of samples traced together (SIMD-friendly packets; the inner loops
 /// run over the lanes and auto-vectorize).
 const LANES: usize = 8;
+
+/// Packet width of the AVX2 path: two 256-bit registers per lane array,
+/// i.e. two independent 8-lane streams of work (faster than 8 lanes: more
+/// instruction-level parallelism around the gathers and divisions).
+#[cfg(target_arch = "x86_64")]
+const LANES_AVX2: usize = 16;
 
 /// Packet width of the AVX-512 path (one 512-bit register of f32).
 #[cfg(target_arch = "x86_64")]
@@ -321,7 +327,7 @@ impl Renderer {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn pass1_row_avx2(&self, tex: &FlatTextures<'_>, j: usize, row: &mut [u8], id_row: &mut [u16]) {
-        self.pass1_row_impl::<LANES, _>(Avx2Gather(()), tex, j, row, id_row);
+        self.pass1_row_impl::<LANES_AVX2, _>(Avx2Gather(()), tex, j, row, id_row);
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -417,7 +423,7 @@ impl Renderer {
         h: usize,
         row: &mut [u8],
     ) -> usize {
-        self.pass2_row_impl::<LANES, _>(Avx2Gather(()), tex, ids, base, j, h, row)
+        self.pass2_row_impl::<LANES_AVX2, _>(Avx2Gather(()), tex, ids, base, j, h, row)
     }
 
     #[cfg(target_arch = "x86_64")]
