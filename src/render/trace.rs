@@ -24,8 +24,9 @@
 //! # Performance
 //!
 //! The scene's boxes are culled per 16×16-pixel tile from their projected
-//! bounding rectangles. Samples are traced in packets of 8 (portable) or
-//! 16 (AVX2: two registers per lane array; AVX-512: one) written as loops over lane arrays with selects, min/max and bit masks only,
+//! bounding rectangles. Samples are traced in packets of 8 (portable), 16
+//! (AVX2, two registers per lane array) or 16 and 32 (AVX-512: 32 over two
+//! tiles with equal candidate lists, and in pass 2) written as loops over lane arrays with selects, min/max and bit masks only,
 //! which the compiler vectorizes; texels are stored as packed 2×2 quads of
 //! 8-bit values, so a trilinear lookup is two 4-byte loads (masked vector
 //! gathers in the AVX2 / AVX-512 copies, which the compiler does not emit by
@@ -75,8 +76,8 @@ const EDGE_OFFSETS: [(f32, f32); 4] = [
 ];
 const _: () = assert!(LANES == 2 * EDGE_OFFSETS.len());
 
-/// Most edge pixels in one supersampling packet (`LANES_AVX512 / 4`).
-const MAX_EDGE_PIXELS_PER_PACKET: usize = 4;
+/// Most edge pixels in one supersampling packet (`LANES_AVX512_WIDE / 4`).
+const MAX_EDGE_PIXELS_PER_PACKET: usize = 8;
 
 /// Smallest brightness step (8-bit levels) across a geometric edge that is
 /// supersampled: 4 levels (1.6 %). Fainter edges (e.g. creases between two
@@ -144,6 +145,12 @@ const LANES_AVX2: usize = 16;
 /// Packet width of the AVX-512 path (one 512-bit register of f32).
 #[cfg(target_arch = "x86_64")]
 const LANES_AVX512: usize = 16;
+
+/// Wide packets of the AVX-512 path (two registers per lane array): pass 1
+/// over two neighbouring tiles with equal candidate lists, and pass 2 (8 edge
+/// pixels). Faster than 16 lanes; 64 is slower again (register spills).
+#[cfg(target_arch = "x86_64")]
+const LANES_AVX512_WIDE: usize = 32;
 
 /// A box relative to the camera centre (m, world axes, f32).
 #[derive(Debug, Clone, Copy, Default)]
@@ -321,13 +328,13 @@ impl Renderer {
             return;
         }
         let _ = simd;
-        self.pass1_row_impl::<LANES, _>(ScalarGather, tex, j, row, id_row);
+        self.pass1_row_impl::<LANES, LANES, _>(ScalarGather, tex, j, row, id_row);
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn pass1_row_avx2(&self, tex: &FlatTextures<'_>, j: usize, row: &mut [u8], id_row: &mut [u16]) {
-        self.pass1_row_impl::<LANES_AVX2, _>(Avx2Gather(()), tex, j, row, id_row);
+        self.pass1_row_impl::<LANES_AVX2, LANES_AVX2, _>(Avx2Gather(()), tex, j, row, id_row);
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -339,13 +346,20 @@ impl Renderer {
         row: &mut [u8],
         id_row: &mut [u16],
     ) {
-        self.pass1_row_impl::<LANES_AVX512, _>(Avx512Gather(()), tex, j, row, id_row);
+        self.pass1_row_impl::<LANES_AVX512, LANES_AVX512_WIDE, _>(
+            Avx512Gather(()),
+            tex,
+            j,
+            row,
+            id_row,
+        );
     }
 
-    /// One sample per pixel of row `j`, in packets of `LANES` (`TILE` is a
-    /// multiple of `LANES`, so a packet never straddles two tiles).
+    /// One sample per pixel of row `j`, in packets of `L` (`TILE` is a
+    /// multiple of `L`, so a packet never straddles two tiles), or of `W = 2L
+    /// = 2 TILE` over two tiles with equal candidate lists when `W > L`.
     #[inline(always)]
-    fn pass1_row_impl<const L: usize, G: Gather>(
+    fn pass1_row_impl<const L: usize, const W: usize, G: Gather>(
         &self,
         g: G,
         tex: &FlatTextures<'_>,
@@ -355,34 +369,58 @@ impl Renderer {
     ) {
         let w = row.len().min(id_row.len());
         let ty = j / TILE;
+        let wide = W > L && L == TILE && W.is_multiple_of(TILE);
+        let mut i0 = 0;
+        while i0 < w {
+            let cands = self.candidates(ty, i0 / TILE);
+            if wide
+                && i0 + W <= w
+                && (1..W / TILE).all(|k| cands == self.candidates(ty, i0 / TILE + k))
+            {
+                self.pass1_packet::<W, G>(g, tex, i0, j, cands, row, id_row);
+                i0 += W;
+            } else {
+                self.pass1_packet::<L, G>(g, tex, i0, j, cands, row, id_row);
+                i0 += L;
+            }
+        }
+    }
+
+    /// One sample per pixel of pixels `i0..i0 + L` (clipped to the row) of
+    /// row `j`, all with the candidate list `cands`.
+    #[inline(always)]
+    fn pass1_packet<const L: usize, G: Gather>(
+        &self,
+        g: G,
+        tex: &FlatTextures<'_>,
+        i0: usize,
+        j: usize,
+        cands: &[u16],
+        row: &mut [u8],
+        id_row: &mut [u16],
+    ) {
+        let w = row.len().min(id_row.len());
         let v = [j as f32; L];
+        let mut u = [0.0f32; L];
+        for l in 0..L {
+            u[l] = i0 as f32 + l as f32;
+        }
         let mut vals = [0.0f32; L];
         let mut sids = [0u16; L];
-        let mut lane = [0.0f32; L];
-        for (l, x) in lane.iter_mut().enumerate() {
-            *x = l as f32;
+        self.frame
+            .trace_packet(g, tex, &u, &v, cands, &mut vals, &mut sids);
+        let mut bytes = [0u8; L];
+        for l in 0..L {
+            bytes[l] = to_u8(vals[l]);
         }
-        for i0 in (0..w).step_by(L) {
-            let mut u = [0.0f32; L];
-            for l in 0..L {
-                u[l] = i0 as f32 + lane[l];
-            }
-            let cands = self.candidates(ty, i0 / TILE);
-            self.frame
-                .trace_packet(g, tex, &u, &v, cands, &mut vals, &mut sids);
-            let mut bytes = [0u8; L];
-            for l in 0..L {
-                bytes[l] = to_u8(vals[l]);
-            }
-            if i0 + L <= w {
-                // Full packet: fixed-size copies (no `memcpy` call).
-                row[i0..i0 + L].copy_from_slice(&bytes);
-                id_row[i0..i0 + L].copy_from_slice(&sids);
-            } else {
-                let n = w - i0;
-                row[i0..i0 + n].copy_from_slice(&bytes[..n]);
-                id_row[i0..i0 + n].copy_from_slice(&sids[..n]);
-            }
+        if i0 + L <= w {
+            // Full packet: fixed-size copies (no `memcpy` call).
+            row[i0..i0 + L].copy_from_slice(&bytes);
+            id_row[i0..i0 + L].copy_from_slice(&sids);
+        } else if i0 < w {
+            let n = w - i0;
+            row[i0..i0 + n].copy_from_slice(&bytes[..n]);
+            id_row[i0..i0 + n].copy_from_slice(&sids[..n]);
         }
     }
 
@@ -437,7 +475,7 @@ impl Renderer {
         h: usize,
         row: &mut [u8],
     ) -> usize {
-        self.pass2_row_impl::<LANES_AVX512, _>(Avx512Gather(()), tex, ids, base, j, h, row)
+        self.pass2_row_impl::<LANES_AVX512_WIDE, _>(Avx512Gather(()), tex, ids, base, j, h, row)
     }
 
     /// Copies row `j` of the pass-1 image `base` into `row` and re-renders
