@@ -24,17 +24,30 @@
 //! # Performance
 //!
 //! The scene's boxes are culled per 16×16-pixel tile from their projected
-//! bounding rectangles. Samples are traced in packets of 8 (portable), 16
-//! (AVX2, two registers per lane array) or 16 and 32 (AVX-512: 32 over two
-//! tiles with equal candidate lists, and in pass 2) written as loops over lane arrays with selects, min/max and bit masks only,
-//! which the compiler vectorizes; texels are stored as packed 2×2 quads of
-//! 8-bit values, so a trilinear lookup is two 4-byte loads (masked vector
-//! gathers in the AVX2 / AVX-512 copies, which the compiler does not emit by
-//! itself; the loaded words are the same). The per-row
-//! functions are compiled a second and third time with AVX2 and AVX-512
-//! enabled and chosen at run time (`is_x86_feature_detected!`); the
+//! bounding rectangles. Samples are traced in packets written as loops over
+//! lane arrays with selects, min/max and bit masks only, which the compiler
+//! vectorizes; each lane's operations do not depend on the other lanes, so
+//! the packet width and the packing of samples change no result. Packets
+//! are 8 samples wide (portable), 16 (AVX2: two registers per lane array,
+//! more instruction-level parallelism), or 16 and 32 (AVX-512: 32 over two
+//! neighbouring tiles with equal candidate lists, and in pass 2). Packets on
+//! two faces (edges) select each lane's material from the two instead of a
+//! lane-by-lane table lookup (16 lanes and more). Texels are stored as
+//! packed 2×2 quads of 8-bit values, so a trilinear lookup is two 4-byte
+//! loads: masked vector gathers in the AVX2 / AVX-512 copies (which the
+//! compiler does not emit by itself; the loaded words are the same).
+//!
+//! Pass 2 scans the id buffer in vectorized chunks of 64 pixels into a byte
+//! mask, visits only its nonzero 8-byte words, and packs the edge pixels of
+//! a row that share a candidate list (same tile, or neighbouring tiles with
+//! equal lists) into full packets: 2, 4 or 8 pixels of 4 samples each.
+//!
+//! The per-row functions are compiled a second and third time with AVX2 and
+//! AVX-512 enabled and chosen at run time (`is_x86_feature_detected!`); the
 //! environment variable `GAZESTAB_RENDER_SIMD=portable|avx2` caps the choice.
-//! No allocation per frame: all buffers live in the [`Renderer`].
+//! No allocation per frame: all buffers live in the [`Renderer`]. The test
+//! `golden::kitchen_images_match_golden_hashes` pins the bytes of 15 views at
+//! every level.
 
 // The inner loops index several lane arrays with one lane index on purpose:
 // that is the shape the auto-vectorizer turns into SIMD code.
