@@ -24,14 +24,30 @@
 //! # Performance
 //!
 //! The scene's boxes are culled per 16×16-pixel tile from their projected
-//! bounding rectangles. Samples are traced in packets of 8 (16 with AVX-512)
-//! written as loops over lane arrays with selects, min/max and bit masks only,
-//! which the compiler vectorizes; texels are stored as packed 2×2 quads of
-//! 8-bit values, so a trilinear lookup is two 4-byte loads. The per-row
-//! functions are compiled a second and third time with AVX2 and AVX-512
-//! enabled and chosen at run time (`is_x86_feature_detected!`); the
+//! bounding rectangles. Samples are traced in packets written as loops over
+//! lane arrays with selects, min/max and bit masks only, which the compiler
+//! vectorizes; each lane's operations do not depend on the other lanes, so
+//! the packet width and the packing of samples change no result. Packets
+//! are 8 samples wide (portable), 16 (AVX2: two registers per lane array,
+//! more instruction-level parallelism), or 16 and 32 (AVX-512: 32 over two
+//! neighbouring tiles with equal candidate lists, and in pass 2). Packets on
+//! two faces (edges) select each lane's material from the two instead of a
+//! lane-by-lane table lookup (16 lanes and more). Texels are stored as
+//! packed 2×2 quads of 8-bit values, so a trilinear lookup is two 4-byte
+//! loads: masked vector gathers in the AVX2 / AVX-512 copies (which the
+//! compiler does not emit by itself; the loaded words are the same).
+//!
+//! Pass 2 scans the id buffer in vectorized chunks of 64 pixels into a byte
+//! mask, visits only its nonzero 8-byte words, and packs the edge pixels of
+//! a row that share a candidate list (same tile, or neighbouring tiles with
+//! equal lists) into full packets: 2, 4 or 8 pixels of 4 samples each.
+//!
+//! The per-row functions are compiled a second and third time with AVX2 and
+//! AVX-512 enabled and chosen at run time (`is_x86_feature_detected!`); the
 //! environment variable `GAZESTAB_RENDER_SIMD=portable|avx2` caps the choice.
-//! No allocation per frame: all buffers live in the [`Renderer`].
+//! No allocation per frame: all buffers live in the [`Renderer`]. The test
+//! `golden::kitchen_images_match_golden_hashes` pins the bytes of 15 views at
+//! every level.
 
 // The inner loops index several lane arrays with one lane index on purpose:
 // that is the shape the auto-vectorizer turns into SIMD code.
@@ -72,6 +88,9 @@ const EDGE_OFFSETS: [(f32, f32); 4] = [
     (-0.375, 0.125),
 ];
 const _: () = assert!(LANES == 2 * EDGE_OFFSETS.len());
+
+/// Most edge pixels in one supersampling packet (`LANES_AVX512_WIDE / 4`).
+const MAX_EDGE_PIXELS_PER_PACKET: usize = 8;
 
 /// Smallest brightness step (8-bit levels) across a geometric edge that is
 /// supersampled: 4 levels (1.6 %). Fainter edges (e.g. creases between two
@@ -130,9 +149,21 @@ pub struct RenderStats {
 /// run over the lanes and auto-vectorize).
 const LANES: usize = 8;
 
+/// Packet width of the AVX2 path: two 256-bit registers per lane array,
+/// i.e. two independent 8-lane streams of work (faster than 8 lanes: more
+/// instruction-level parallelism around the gathers and divisions).
+#[cfg(target_arch = "x86_64")]
+const LANES_AVX2: usize = 16;
+
 /// Packet width of the AVX-512 path (one 512-bit register of f32).
 #[cfg(target_arch = "x86_64")]
 const LANES_AVX512: usize = 16;
+
+/// Wide packets of the AVX-512 path (two registers per lane array): pass 1
+/// over two neighbouring tiles with equal candidate lists, and pass 2 (8 edge
+/// pixels). Faster than 16 lanes; 64 is slower again (register spills).
+#[cfg(target_arch = "x86_64")]
+const LANES_AVX512_WIDE: usize = 32;
 
 /// A box relative to the camera centre (m, world axes, f32).
 #[derive(Debug, Clone, Copy, Default)]
@@ -310,13 +341,13 @@ impl Renderer {
             return;
         }
         let _ = simd;
-        self.pass1_row_impl::<LANES>(tex, j, row, id_row);
+        self.pass1_row_impl::<LANES, LANES, _>(ScalarGather, tex, j, row, id_row);
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn pass1_row_avx2(&self, tex: &FlatTextures<'_>, j: usize, row: &mut [u8], id_row: &mut [u16]) {
-        self.pass1_row_impl::<LANES>(tex, j, row, id_row);
+        self.pass1_row_impl::<LANES_AVX2, LANES_AVX2, _>(Avx2Gather(()), tex, j, row, id_row);
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -328,14 +359,22 @@ impl Renderer {
         row: &mut [u8],
         id_row: &mut [u16],
     ) {
-        self.pass1_row_impl::<LANES_AVX512>(tex, j, row, id_row);
+        self.pass1_row_impl::<LANES_AVX512, LANES_AVX512_WIDE, _>(
+            Avx512Gather(()),
+            tex,
+            j,
+            row,
+            id_row,
+        );
     }
 
-    /// One sample per pixel of row `j`, in packets of `LANES` (`TILE` is a
-    /// multiple of `LANES`, so a packet never straddles two tiles).
+    /// One sample per pixel of row `j`, in packets of `L` (`TILE` is a
+    /// multiple of `L`, so a packet never straddles two tiles), or of `W = 2L
+    /// = 2 TILE` over two tiles with equal candidate lists when `W > L`.
     #[inline(always)]
-    fn pass1_row_impl<const L: usize>(
+    fn pass1_row_impl<const L: usize, const W: usize, G: Gather>(
         &self,
+        g: G,
         tex: &FlatTextures<'_>,
         j: usize,
         row: &mut [u8],
@@ -343,26 +382,56 @@ impl Renderer {
     ) {
         let w = row.len().min(id_row.len());
         let ty = j / TILE;
+        let wide = W > L && L == TILE && W.is_multiple_of(TILE);
+        let mut i0 = 0;
+        while i0 < w {
+            let cands = self.candidates(ty, i0 / TILE);
+            if wide
+                && i0 + W <= w
+                && (1..W / TILE).all(|k| cands == self.candidates(ty, i0 / TILE + k))
+            {
+                self.pass1_packet::<W, G>(g, tex, i0, j, cands, row, id_row);
+                i0 += W;
+            } else {
+                self.pass1_packet::<L, G>(g, tex, i0, j, cands, row, id_row);
+                i0 += L;
+            }
+        }
+    }
+
+    /// One sample per pixel of pixels `i0..i0 + L` (clipped to the row) of
+    /// row `j`, all with the candidate list `cands`.
+    #[inline(always)]
+    fn pass1_packet<const L: usize, G: Gather>(
+        &self,
+        g: G,
+        tex: &FlatTextures<'_>,
+        i0: usize,
+        j: usize,
+        cands: &[u16],
+        row: &mut [u8],
+        id_row: &mut [u16],
+    ) {
+        let w = row.len().min(id_row.len());
         let v = [j as f32; L];
+        let mut u = [0.0f32; L];
+        for l in 0..L {
+            u[l] = i0 as f32 + l as f32;
+        }
         let mut vals = [0.0f32; L];
         let mut sids = [0u16; L];
-        let mut lane = [0.0f32; L];
-        for (l, x) in lane.iter_mut().enumerate() {
-            *x = l as f32;
+        self.frame
+            .trace_packet(g, tex, &u, &v, cands, &mut vals, &mut sids);
+        let mut bytes = [0u8; L];
+        for l in 0..L {
+            bytes[l] = to_u8(vals[l]);
         }
-        for i0 in (0..w).step_by(L) {
-            let mut u = [0.0f32; L];
-            for l in 0..L {
-                u[l] = i0 as f32 + lane[l];
-            }
-            let cands = self.candidates(ty, i0 / TILE);
-            self.frame
-                .trace_packet(tex, &u, &v, cands, &mut vals, &mut sids);
-            let mut bytes = [0u8; L];
-            for l in 0..L {
-                bytes[l] = to_u8(vals[l]);
-            }
-            let n = L.min(w - i0);
+        if i0 + L <= w {
+            // Full packet: fixed-size copies (no `memcpy` call).
+            row[i0..i0 + L].copy_from_slice(&bytes);
+            id_row[i0..i0 + L].copy_from_slice(&sids);
+        } else if i0 < w {
+            let n = w - i0;
             row[i0..i0 + n].copy_from_slice(&bytes[..n]);
             id_row[i0..i0 + n].copy_from_slice(&sids[..n]);
         }
@@ -391,7 +460,7 @@ impl Renderer {
             return unsafe { self.pass2_row_avx2(tex, ids, base, j, h, row) };
         }
         let _ = simd;
-        self.pass2_row_impl(tex, ids, base, j, h, row)
+        self.pass2_row_impl::<LANES, _>(ScalarGather, tex, ids, base, j, h, row)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -405,7 +474,7 @@ impl Renderer {
         h: usize,
         row: &mut [u8],
     ) -> usize {
-        self.pass2_row_impl(tex, ids, base, j, h, row)
+        self.pass2_row_impl::<LANES_AVX2, _>(Avx2Gather(()), tex, ids, base, j, h, row)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -419,16 +488,18 @@ impl Renderer {
         h: usize,
         row: &mut [u8],
     ) -> usize {
-        self.pass2_row_impl(tex, ids, base, j, h, row)
+        self.pass2_row_impl::<LANES_AVX512_WIDE, _>(Avx512Gather(()), tex, ids, base, j, h, row)
     }
 
     /// Copies row `j` of the pass-1 image `base` into `row` and re-renders
     /// with `EDGE_OFFSETS.len()` samples the pixels with a 4-neighbour on
-    /// another surface and of visibly different brightness. Two edge pixels
-    /// of the same tile share one packet.
+    /// another surface and of visibly different brightness. Edge pixels with
+    /// the same candidate list (same tile, or tiles with equal lists) share
+    /// packets of `L` samples, `L / EDGE_OFFSETS.len()` pixels each.
     #[inline(always)]
-    fn pass2_row_impl(
+    fn pass2_row_impl<const L: usize, G: Gather>(
         &self,
+        g: G,
         tex: &FlatTextures<'_>,
         ids: &[u16],
         base: &[u8],
@@ -437,6 +508,7 @@ impl Renderer {
         row: &mut [u8],
     ) -> usize {
         const CHUNK: usize = 64;
+        let per_packet = (L / EDGE_OFFSETS.len()).clamp(1, MAX_EDGE_PIXELS_PER_PACKET);
         let w = row.len();
         if ids.len() < w * h || base.len() < w * h || w == 0 {
             return 0;
@@ -448,96 +520,124 @@ impl Renderer {
         let (up, bup) = if j > 0 { rows(j - 1) } else { (cur, bcur) };
         let (down, bdown) = if j + 1 < h { rows(j + 1) } else { (cur, bcur) };
         let mut n = 0;
-        let mut pending: Option<usize> = None;
-        let cands = |i: usize| self.candidates(ty, i / TILE);
+        // Pending edge pixels, all of tile column `pend_tile` or of tiles with
+        // the same candidate list `pend_cands`.
+        let mut pend = [0usize; MAX_EDGE_PIXELS_PER_PACKET];
+        let mut np = 0;
+        let mut pend_tile = usize::MAX;
+        let mut pend_cands: &[u16] = &[];
         for c0 in (0..w).step_by(CHUNK) {
             let m = CHUNK.min(w - c0);
-            // Edge mask of the chunk: a neighbour on another surface whose
-            // pass-1 brightness differs by more than EDGE_MIN_CONTRAST.
-            let mut edge = [false; CHUNK];
+            // Edge mask of the chunk (1 = edge): a neighbour on another
+            // surface whose pass-1 brightness differs by more than
+            // EDGE_MIN_CONTRAST.
+            let mut edge = [0u8; CHUNK];
             let differs = |c: u16, bc: u8, id: u16, b: u8| {
                 (id != c) & ((i16::from(b) - i16::from(bc)).abs() > EDGE_MIN_CONTRAST)
             };
-            if c0 >= 1 && c0 + m < w {
-                // Interior chunk: contiguous, equal-length slices (vectorizes).
-                let (c, bc) = (&cur[c0..c0 + m], &bcur[c0..c0 + m]);
-                let (l, bl) = (&cur[c0 - 1..c0 - 1 + m], &bcur[c0 - 1..c0 - 1 + m]);
-                let (r, br) = (&cur[c0 + 1..c0 + 1 + m], &bcur[c0 + 1..c0 + 1 + m]);
-                let (u, bu) = (&up[c0..c0 + m], &bup[c0..c0 + m]);
-                let (d, bd) = (&down[c0..c0 + m], &bdown[c0..c0 + m]);
-                for k in 0..m {
-                    edge[k] = differs(c[k], bc[k], l[k], bl[k])
-                        | differs(c[k], bc[k], r[k], br[k])
-                        | differs(c[k], bc[k], u[k], bu[k])
-                        | differs(c[k], bc[k], d[k], bd[k]);
-                }
-            } else {
-                for k in 0..m {
-                    let i = c0 + k;
-                    let (il, ir) = (i.saturating_sub(1), (i + 1).min(w - 1));
-                    let (c, bc) = (cur[i], bcur[i]);
-                    edge[k] = differs(c, bc, cur[il], bcur[il])
-                        | differs(c, bc, cur[ir], bcur[ir])
-                        | differs(c, bc, up[i], bup[i])
-                        | differs(c, bc, down[i], bdown[i]);
+            // Pixels with both horizontal neighbours in the row, `lo..hi`:
+            // contiguous, equal-length slices (vectorizes); the first and
+            // last pixel of the row clamp their missing neighbour to
+            // themselves (never "another surface").
+            let (lo, hi) = (c0.max(1), (c0 + m).min(w - 1));
+            if lo < hi {
+                let n = hi - lo;
+                let (c, bc) = (&cur[lo..hi], &bcur[lo..hi]);
+                let (l, bl) = (&cur[lo - 1..hi - 1], &bcur[lo - 1..hi - 1]);
+                let (r, br) = (&cur[lo + 1..hi + 1], &bcur[lo + 1..hi + 1]);
+                let (u, bu) = (&up[lo..hi], &bup[lo..hi]);
+                let (d, bd) = (&down[lo..hi], &bdown[lo..hi]);
+                let e = &mut edge[lo - c0..hi - c0];
+                for k in 0..n {
+                    e[k] = u8::from(
+                        differs(c[k], bc[k], l[k], bl[k])
+                            | differs(c[k], bc[k], r[k], br[k])
+                            | differs(c[k], bc[k], u[k], bu[k])
+                            | differs(c[k], bc[k], d[k], bd[k]),
+                    );
                 }
             }
-            for (k, &e) in edge.iter().enumerate().take(m) {
-                if !e {
-                    continue;
+            for i in [0, w - 1] {
+                if (c0..c0 + m).contains(&i) && !(lo..hi).contains(&i) {
+                    let (il, ir) = (i.saturating_sub(1), (i + 1).min(w - 1));
+                    let (c, bc) = (cur[i], bcur[i]);
+                    edge[i - c0] = u8::from(
+                        differs(c, bc, cur[il], bcur[il])
+                            | differs(c, bc, cur[ir], bcur[ir])
+                            | differs(c, bc, up[i], bup[i])
+                            | differs(c, bc, down[i], bdown[i]),
+                    );
                 }
-                let i = c0 + k;
-                n += 1;
-                match pending {
-                    Some(p) if p / TILE == i / TILE => {
-                        self.supersample_pair(tex, cands(p), p, i, j, row);
-                        pending = None;
+            }
+            // Visit the edge pixels 8 mask bytes at a time (most are 0).
+            for (wi, bytes) in edge.chunks_exact(8).enumerate() {
+                let mut word = u64::from_le_bytes(bytes.try_into().unwrap_or([0; 8]));
+                while word != 0 {
+                    // Each mask byte is 0 or 1: the lowest set bit is bit 0 of
+                    // the first edge byte.
+                    let i = c0 + 8 * wi + (word.trailing_zeros() / 8) as usize;
+                    word &= word - 1;
+                    n += 1;
+                    let tile = i / TILE;
+                    if tile != pend_tile {
+                        let cands = self.candidates(ty, tile);
+                        if np > 0 && cands != pend_cands {
+                            self.supersample::<L, G>(g, tex, pend_cands, &pend[..np], j, row);
+                            np = 0;
+                        }
+                        pend_tile = tile;
+                        pend_cands = cands;
                     }
-                    Some(p) => {
-                        self.supersample_pair(tex, cands(p), p, p, j, row);
-                        pending = Some(i);
+                    pend[np] = i;
+                    np += 1;
+                    if np == per_packet {
+                        self.supersample::<L, G>(g, tex, pend_cands, &pend[..np], j, row);
+                        np = 0;
                     }
-                    None => pending = Some(i),
                 }
             }
         }
-        if let Some(p) = pending {
-            self.supersample_pair(tex, cands(p), p, p, j, row);
+        if np > 0 {
+            self.supersample::<L, G>(g, tex, pend_cands, &pend[..np], j, row);
         }
         n
     }
 
-    /// Supersamples pixels `a` and `b` (possibly equal) of row `j`, which
-    /// share the candidate list `cands`, in one packet.
+    /// Supersamples the pixels `pixels` (1 to `L / EDGE_OFFSETS.len()`) of
+    /// row `j`, which share the candidate list `cands`, in one packet of `L`
+    /// samples (unused lanes repeat the last pixel).
     #[inline(always)]
-    fn supersample_pair(
+    fn supersample<const L: usize, G: Gather>(
         &self,
+        g: G,
         tex: &FlatTextures<'_>,
         cands: &[u16],
-        a: usize,
-        b: usize,
+        pixels: &[usize],
         j: usize,
         row: &mut [u8],
     ) {
         const K: usize = EDGE_OFFSETS.len();
-        let mut u = [0.0f32; LANES];
-        let mut v = [0.0f32; LANES];
-        for (l, &(du, dv)) in EDGE_OFFSETS.iter().enumerate() {
-            u[l] = a as f32 + du;
-            v[l] = j as f32 + dv;
-            u[l + K] = b as f32 + du;
-            v[l + K] = j as f32 + dv;
+        let Some(&last) = pixels.last() else {
+            return;
+        };
+        let mut u = [0.0f32; L];
+        let mut v = [0.0f32; L];
+        for slot in 0..L / K {
+            let p = pixels.get(slot).copied().unwrap_or(last);
+            for (o, &(du, dv)) in EDGE_OFFSETS.iter().enumerate() {
+                u[slot * K + o] = p as f32 + du;
+                v[slot * K + o] = j as f32 + dv;
+            }
         }
-        let mut vals = [0.0f32; LANES];
-        let mut sids = [0u16; LANES];
+        let mut vals = [0.0f32; L];
+        let mut sids = [0u16; L];
         self.frame
-            .trace_packet(tex, &u, &v, cands, &mut vals, &mut sids);
+            .trace_packet(g, tex, &u, &v, cands, &mut vals, &mut sids);
         let scale = 1.0 / K as f32;
-        if let Some(p) = row.get_mut(a) {
-            *p = to_u8(vals[..K].iter().sum::<f32>() * scale);
-        }
-        if let Some(p) = row.get_mut(b) {
-            *p = to_u8(vals[K..].iter().sum::<f32>() * scale);
+        for (slot, &p) in pixels.iter().enumerate().take(L / K) {
+            if let Some(px) = row.get_mut(p) {
+                *px = to_u8(vals[slot * K..slot * K + K].iter().sum::<f32>() * scale);
+            }
         }
     }
 
@@ -697,6 +797,23 @@ impl Renderer {
     }
 }
 
+/// `Some((a, b))` if every lane of `x` is `a = x[0]` or `b` (`b` = the
+/// last lane different from `a`, or `a` itself), `None` if there are more
+/// than two values.
+#[inline(always)]
+fn two_values<const L: usize>(x: &[u32; L]) -> Option<(u32, u32)> {
+    let a = x[0];
+    let mut b = a;
+    for l in 0..L {
+        b = if x[l] != a { x[l] } else { b };
+    }
+    let mut third = 0u32;
+    for l in 0..L {
+        third |= u32::from((x[l] != a) & (x[l] != b));
+    }
+    (third == 0).then_some((a, b))
+}
+
 /// Brightness (0–1) to an 8-bit level, rounded, saturating, NaN → 0.
 #[inline(always)]
 fn to_u8(v: f32) -> u8 {
@@ -794,6 +911,120 @@ fn quad_index(s: f32, q: f32, lev: i32, n_log2: i32, base: u32) -> (u32, f32, f3
     (idx, x - fx, y - fy)
 }
 
+/// Texel-quad loads of a packet: `data[idx[l]]` for every lane, 0 where the
+/// index is out of bounds. The loaded words are the same whatever the
+/// implementation; only the instructions differ.
+trait Gather: Copy {
+    fn gather<const L: usize>(self, data: &[u32], idx: &[u32; L]) -> [u32; L];
+}
+
+/// Lane-by-lane loads (any CPU).
+#[derive(Clone, Copy)]
+struct ScalarGather;
+
+impl Gather for ScalarGather {
+    #[inline(always)]
+    fn gather<const L: usize>(self, data: &[u32], idx: &[u32; L]) -> [u32; L] {
+        let mut out = [0u32; L];
+        for l in 0..L {
+            out[l] = data.get(idx[l] as usize).copied().unwrap_or(0);
+        }
+        out
+    }
+}
+
+/// AVX2 masked gathers, 8 lanes per instruction. A value of this type is a
+/// proof that the CPU supports AVX2: it is only created inside functions
+/// compiled with `#[target_feature(enable = "avx2")]` (or a superset), which
+/// are only called after run-time detection.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+struct Avx2Gather(());
+
+#[cfg(target_arch = "x86_64")]
+impl Gather for Avx2Gather {
+    #[inline(always)]
+    fn gather<const L: usize>(self, data: &[u32], idx: &[u32; L]) -> [u32; L] {
+        if !L.is_multiple_of(8) || data.len() > i32::MAX as usize {
+            return ScalarGather.gather(data, idx);
+        }
+        let mut out = [0u32; L];
+        for c in (0..L).step_by(8) {
+            // SAFETY: `self` proves AVX2 support (see the type). The 8-lane
+            // loads and stores stay inside the 8-element chunks of `idx` and
+            // `out`;
+            // the gather reads `data[i[l]]` only for the lanes whose mask is
+            // set, i.e. `i[l] < data.len()` (unsigned; `data.len() ≤ i32::MAX`
+            // so the gather's signed 32-bit index is the same value).
+            unsafe { gather8_avx2(data, &idx[c..c + 8], &mut out[c..c + 8]) };
+        }
+        out
+    }
+}
+
+/// AVX-512 masked gathers, 16 lanes per instruction (8-lane packets use
+/// [`Avx2Gather`]). Like `Avx2Gather`, a value proves AVX-512 F support: it is
+/// only created inside functions compiled with AVX-512 enabled.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+struct Avx512Gather(());
+
+#[cfg(target_arch = "x86_64")]
+impl Gather for Avx512Gather {
+    #[inline(always)]
+    fn gather<const L: usize>(self, data: &[u32], idx: &[u32; L]) -> [u32; L] {
+        if !L.is_multiple_of(16) || data.len() > i32::MAX as usize {
+            return Avx2Gather(()).gather(data, idx);
+        }
+        let mut out = [0u32; L];
+        for c in (0..L).step_by(16) {
+            // SAFETY: `self` proves AVX-512 F support (and so AVX2); as in
+            // `Avx2Gather`, only in-bounds lanes are read.
+            unsafe { gather16_avx512(data, &idx[c..c + 16], &mut out[c..c + 16]) };
+        }
+        out
+    }
+}
+
+/// `o[l] = data[i[l]]` if `i[l] < data.len()`, else 0, for 16 lanes.
+///
+/// # Safety
+/// The CPU must support AVX-512 F; `i` and `o` must have 16 elements and
+/// `data.len() ≤ i32::MAX`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline]
+unsafe fn gather16_avx512(data: &[u32], i: &[u32], o: &mut [u32]) {
+    use std::arch::x86_64::*;
+    debug_assert!(i.len() == 16 && o.len() == 16 && data.len() <= i32::MAX as usize);
+    let vi = _mm512_loadu_si512(i.as_ptr().cast());
+    let mask = _mm512_cmplt_epu32_mask(vi, _mm512_set1_epi32(data.len() as i32));
+    let v =
+        _mm512_mask_i32gather_epi32::<4>(_mm512_setzero_si512(), mask, vi, data.as_ptr().cast());
+    _mm512_storeu_si512(o.as_mut_ptr().cast(), v);
+}
+
+/// `o[l] = data[i[l]]` if `i[l] < data.len()`, else 0, for 8 lanes.
+///
+/// # Safety
+/// The CPU must support AVX2; `i` and `o` must have 8 elements and
+/// `data.len() ≤ i32::MAX`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn gather8_avx2(data: &[u32], i: &[u32], o: &mut [u32]) {
+    use std::arch::x86_64::*;
+    debug_assert!(i.len() == 8 && o.len() == 8 && data.len() <= i32::MAX as usize);
+    let vi = _mm256_loadu_si256(i.as_ptr().cast());
+    // Unsigned `i < len` as a signed compare of both sides shifted by 2^31.
+    let bias = _mm256_set1_epi32(i32::MIN);
+    let len = _mm256_set1_epi32(data.len() as i32);
+    let mask = _mm256_cmpgt_epi32(_mm256_xor_si256(len, bias), _mm256_xor_si256(vi, bias));
+    let v =
+        _mm256_mask_i32gather_epi32::<4>(_mm256_setzero_si256(), data.as_ptr().cast(), vi, mask);
+    _mm256_storeu_si256(o.as_mut_ptr().cast(), v);
+}
+
 /// Bilinear interpolation of a packed quad (see [`FlatTextures`]), in `[0, 1]`.
 #[inline(always)]
 fn bilinear_quad(w: u32, ax: f32, ay: f32) -> f32 {
@@ -811,8 +1042,9 @@ impl Frame {
     /// `(u[l], v[l])` against the room and the candidate boxes `cands`; writes
     /// the brightness (0–1) and the surface id of each sample.
     #[inline(always)]
-    fn trace_packet<const L: usize>(
+    fn trace_packet<const L: usize, G: Gather>(
         &self,
+        g: G,
         tex: &FlatTextures<'_>,
         u: &[f32; L],
         v: &[f32; L],
@@ -919,7 +1151,13 @@ impl Frame {
         let mut tpm = [0.0f32; L];
         let mut base = [0u32; L];
         let mut screen = [false; L];
-        if mat_idx.iter().all(|&m| m == mat_idx[0]) {
+        // (An OR of XORs rather than `all`: one vector reduction, no early
+        // exit through lane-by-lane reloads.)
+        let mut mixed = 0u32;
+        for l in 0..L {
+            mixed |= mat_idx[l] ^ mat_idx[0];
+        }
+        if mixed == 0 {
             let m = self
                 .mats
                 .get(mat_idx[0] as usize)
@@ -944,6 +1182,35 @@ impl Frame {
             tpm = [m.texels_per_m; L];
             base = [m.tex_base; L];
             screen = [m.screen; L];
+        } else if let Some((i0, i1)) = two_values(&mat_idx).filter(|_| L >= 16) {
+            // Two faces (the common case on edges): per-lane selects between
+            // two materials, the same arithmetic as the general case below.
+            // (Only with 16 lanes: with 8, the loop below is as fast.)
+            let get = |i: u32| self.mats.get(i as usize).copied().unwrap_or_default();
+            let (m0, m1) = (get(i0), get(i1));
+            for l in 0..L {
+                let c = mat_idx[l] == i0;
+                let sel = |x: f32, y: f32| if c { x } else { y };
+                let (a, b, t) = (
+                    sel(m0.a, m1.a),
+                    sel(m0.b, m1.b),
+                    sel(m0.texels_per_m, m1.texels_per_m),
+                );
+                let (o0, o1) = (
+                    sel(m0.offset[0], m1.offset[0]),
+                    sel(m0.offset[1], m1.offset[1]),
+                );
+                let swap = if c { m0.swap } else { m1.swap };
+                ma[l] = a;
+                mb[l] = b;
+                let (s0, q0) = (pb[l] + o0, pc[l] + o1);
+                let (s0, q0) = if swap { (q0, s0) } else { (s0, q0) };
+                s[l] = s0 * t;
+                q[l] = q0 * t;
+                tpm[l] = t;
+                base[l] = if c { m0.tex_base } else { m1.tex_base };
+                screen[l] = if c { m0.screen } else { m1.screen };
+            }
         } else {
             for l in 0..L {
                 let m = self
@@ -989,12 +1256,8 @@ impl Frame {
             fr[2][l] = ax1;
             fr[3][l] = ay1;
         }
-        let mut quad0 = [0u32; L];
-        let mut quad1 = [0u32; L];
-        for l in 0..L {
-            quad0[l] = tex.data.get(idx0[l] as usize).copied().unwrap_or(0);
-            quad1[l] = tex.data.get(idx1[l] as usize).copied().unwrap_or(0);
-        }
+        let quad0 = g.gather(tex.data, &idx0);
+        let quad1 = g.gather(tex.data, &idx1);
         // Masks as bit patterns (all ones / zero), so that the selects below
         // are bitwise operations the compiler always vectorizes.
         let mut okm = [0u32; L];
@@ -1089,5 +1352,202 @@ mod tests {
             "edge centre is mid-grey"
         );
         assert!((square_filtered(-0.035, 1e-4, q) + 1.0).abs() < 1e-3);
+    }
+}
+
+/// Bit-identity guard of the renderer: FNV-1a hashes of the kitchen rendered
+/// at a set of poses and scene states, recorded from the reference
+/// implementation. Any optimization of the ray caster must keep every byte
+/// of these images (they feed the published optical-flow tables).
+#[cfg(test)]
+mod golden {
+    use super::*;
+    use crate::render::camera::{left_camera_position_zero_pose, optical_pose};
+    use nalgebra::{Point3, UnitQuaternion};
+
+    /// FNV-1a, 64 bits.
+    fn fnv1a64(bytes: &[u8]) -> u64 {
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        for &b in bytes {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        h
+    }
+
+    /// A named case: camera, pose (position, link roll/pitch/yaw), scene state.
+    struct Case {
+        name: &'static str,
+        camera: PinholeCamera,
+        position: Point3<f64>,
+        rpy: (f64, f64, f64),
+        state: SceneState,
+    }
+
+    fn cases() -> Vec<Case> {
+        let wide = PinholeCamera::wide_default();
+        let eye = left_camera_position_zero_pose();
+        let rest = SceneState::default();
+        let moved = SceneState {
+            tv_azimuth_rad: 0.07,
+            tv_elevation_rad: -0.03,
+            tv_roll_rad: 0.2,
+        };
+        let case = |name, camera, position, rpy, state| Case {
+            name,
+            camera,
+            position,
+            rpy,
+            state,
+        };
+        vec![
+            case("zero", wide, eye, (0.0, 0.0, 0.0), rest),
+            case("bench_turned", wide, eye, (0.05, 0.1, 0.4), rest),
+            case("yaw_left", wide, eye, (0.0, 0.0, 0.9), rest),
+            case("yaw_right", wide, eye, (0.0, 0.0, -0.8), rest),
+            case("pitch_down", wide, eye, (0.0, 0.45, 0.0), rest),
+            case("pitch_up", wide, eye, (0.0, -0.5, 0.1), rest),
+            case("rolled", wide, eye, (0.35, 0.02, -0.05), rest),
+            case("tv_displaced", wide, eye, (0.0, 0.01, 0.02), moved),
+            case(
+                "near_left_wall",
+                wide,
+                Point3::new(0.5, 2.3, 1.4),
+                (0.0, 0.1, 1.5),
+                rest,
+            ),
+            case(
+                "near_front_wall",
+                wide,
+                Point3::new(2.85, 0.3, 1.2),
+                (0.1, 0.2, 0.3),
+                rest,
+            ),
+            case(
+                "ceiling_corner",
+                wide,
+                Point3::new(2.0, 1.6, 2.2),
+                (0.2, -0.4, 0.7),
+                rest,
+            ),
+            case(
+                "many_edges",
+                wide,
+                Point3::new(0.6, 0.1, 1.9),
+                (0.0, 0.55, -0.45),
+                moved,
+            ),
+            case(
+                "island_straddles",
+                wide,
+                Point3::new(1.45, 1.0, 1.05),
+                (0.0, 0.3, 0.2),
+                rest,
+            ),
+            case(
+                "backwards",
+                wide,
+                eye,
+                (0.1, -0.1, std::f64::consts::PI - 0.2),
+                rest,
+            ),
+            case(
+                "odd_size",
+                PinholeCamera::from_hfov(203, 117, 65.0).unwrap(),
+                eye,
+                (0.05, 0.1, 0.4),
+                moved,
+            ),
+        ]
+    }
+
+    /// (name, FNV-1a 64 of the image, edge-pixel count) of the reference code.
+    const GOLDEN: &[(&str, u64, usize)] = &[
+        ("zero", 0x28e0435d2d90f5d9, 12689),
+        ("bench_turned", 0x828a90e756d76542, 12246),
+        ("yaw_left", 0x61ca5beef757434b, 9042),
+        ("yaw_right", 0xd88c44e7c7e905e3, 9479),
+        ("pitch_down", 0x26cea1f91adfb3a3, 12865),
+        ("pitch_up", 0x616c0825a5c29d3f, 5968),
+        ("rolled", 0xb5d454d7847b887d, 12736),
+        ("tv_displaced", 0x391b35d7ae1cc20f, 12846),
+        ("near_left_wall", 0xa49d728d3682b307, 938),
+        ("near_front_wall", 0x1f8df802cc94f94f, 0),
+        ("ceiling_corner", 0x646c42797a6c5aed, 2344),
+        ("many_edges", 0xf6cdf5df7a1834a9, 11849),
+        ("island_straddles", 0xec29b7e83e6337b0, 3124),
+        ("backwards", 0xf7c889afc7426928, 1812),
+        ("odd_size", 0xcbb9b48171374021, 2869),
+    ];
+
+    fn levels() -> Vec<Simd> {
+        #[allow(unused_mut)]
+        let mut levels = vec![Simd::Portable];
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            if has!("avx2") {
+                levels.push(Simd::Avx2);
+            }
+            if has!("avx512f") && has!("avx512vl") && has!("avx512bw") && has!("avx512dq") {
+                levels.push(Simd::Avx512);
+            }
+        }
+        levels
+    }
+
+    /// Renders every case with the run-time choice of instruction set (capped
+    /// by `GAZESTAB_RENDER_SIMD`) and with every level this CPU supports, twice
+    /// with the same renderer (buffer reuse), and compares with the golden
+    /// hashes. With `GAZESTAB_GOLDEN_DUMP=<dir>` the images are also written
+    /// there as PNG files (to look at a failing case).
+    #[test]
+    fn kitchen_images_match_golden_hashes() {
+        let scene = Scene::kitchen();
+        let mut found = vec![];
+        let mut renderers: Vec<(String, Renderer)> = vec![("detected".into(), Renderer::new())];
+        for simd in levels() {
+            renderers.push((format!("{simd:?}"), Renderer::with_simd(simd)));
+        }
+        let mut failures = vec![];
+        for pass in 0..2 {
+            for c in cases() {
+                let pose = optical_pose(
+                    c.position,
+                    UnitQuaternion::from_euler_angles(c.rpy.0, c.rpy.1, c.rpy.2),
+                );
+                for (label, r) in renderers.iter_mut() {
+                    let mut img = vec![0u8; c.camera.pixel_count()];
+                    let stats = r
+                        .render(&scene, &c.state, &c.camera, &pose, &mut img)
+                        .unwrap();
+                    let got = (fnv1a64(&img), stats.edge_pixels);
+                    if let Ok(dir) = std::env::var("GAZESTAB_GOLDEN_DUMP") {
+                        crate::render::png::save_gray_png(
+                            std::path::Path::new(&format!("{dir}/{}.png", c.name)),
+                            c.camera.width,
+                            c.camera.height,
+                            &img,
+                        )
+                        .unwrap();
+                    }
+                    if pass == 0 && label == "detected" {
+                        found.push(format!(
+                            "    (\"{}\", 0x{:016x}, {}),",
+                            c.name, got.0, got.1
+                        ));
+                    }
+                    let want = GOLDEN.iter().find(|g| g.0 == c.name).map(|g| (g.1, g.2));
+                    if want != Some(got) {
+                        failures.push(format!("{} [{label}, pass {pass}]", c.name));
+                    }
+                }
+            }
+        }
+        assert!(
+            failures.is_empty(),
+            "images differ from the golden hashes: {failures:?}\nfound:\n{}",
+            found.join("\n")
+        );
     }
 }
