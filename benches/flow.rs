@@ -1,7 +1,8 @@
 //! Farnebäck timing at 640×480 and 320×240 with the paper's parameters (pyr_scale 0.5,
 //! levels 3, winsize 15, iterations 3, poly_n 5, poly_sigma 1.2), box and Gaussian windows,
-//! a stream of alternating frames (box), plus the retinal-slip estimator.
-//! `cargo bench --bench flow`.
+//! a stream of alternating frames (box), the stream on one thread for the whole field and for
+//! eq. 9's centred window alone (`calc_window`, as the rendered camera runs it), plus the
+//! retinal-slip estimator. `cargo bench --bench flow`.
 //!
 //! Frames: the reference `trans` pair (320×240) and its 2× bilinear enlargement (640×480);
 //! a synthetic texture shifted by (1.7, −0.8) px if the reference data is absent.
@@ -11,7 +12,7 @@ use std::path::PathBuf;
 use criterion::{criterion_group, criterion_main, Criterion};
 use gazestab::flow::synthetic::benchmark_pair;
 use gazestab::flow::{
-    Farneback, FarnebackParams, FlowField, GrayImage, SlipConfig, SlipEstimator, Window,
+    Farneback, FarnebackParams, FlowField, GrayImage, Region, SlipConfig, SlipEstimator, Window,
 };
 
 fn frames() -> [(GrayImage, GrayImage); 2] {
@@ -50,6 +51,37 @@ fn bench(c: &mut Criterion) {
                     odd = !odd;
                     fb.calc(p.view(), q.view(), &mut flow).expect("flow")
                 })
+            })
+        });
+        // One thread, as in the paper's parallel batch: the whole field against eq. 9's
+        // centred window alone (`calc_window`), both in a stream.
+        let central = Region::central(a.width, a.height);
+        for (tag, window) in [("whole", None), ("window", Some(&central))] {
+            let mut fb = Farneback::new(FarnebackParams::PAPER).expect("valid parameters");
+            fb.set_max_threads(1);
+            let mut flow = FlowField::default();
+            let mut odd = false;
+            c.bench_function(&format!("stream_1thread_{tag}_{size}"), |bench| {
+                bench.iter(|| {
+                    let (p, q) = if odd { (&b, &a) } else { (&a, &b) };
+                    odd = !odd;
+                    match window {
+                        None => fb.calc(p.view(), q.view(), &mut flow),
+                        Some(r) => fb.calc_window(p.view(), q.view(), r, &mut flow),
+                    }
+                    .expect("flow")
+                })
+            });
+        }
+        let mut slip = SlipEstimator::new(SlipConfig::default()).expect("valid config");
+        slip.set_max_threads(1);
+        let mut odd = false;
+        c.bench_function(&format!("slip_stream_1thread_{size}"), |bench| {
+            bench.iter(|| {
+                let (p, q) = if odd { (&b, &a) } else { (&a, &b) };
+                odd = !odd;
+                slip.estimate(p.view(), q.view(), 500.0, 1.0 / 30.0)
+                    .expect("slip")
             })
         });
         let mut slip = SlipEstimator::new(SlipConfig::default()).expect("valid config");

@@ -463,14 +463,16 @@ kernel! {
             pad[r - 1 - j] = src[reflect101(-(j as i64) - 1, n)] as f32;
             pad[r + n + j] = src[reflect101((n + j) as i64, n)] as f32;
         }
-        // Phase q holds pad[S·i + q].
+        // Phase q holds pad[S·i + q] (the last, partial block padded with zeros, never read).
         let np = padded.div_ceil(sz);
         let phases = &mut phases[..sz * np];
-        for q in 0..sz {
-            let ph = &mut phases[q * np..(q + 1) * np];
-            for (i, v) in ph.iter_mut().enumerate() {
-                *v = pad.get(sz * i + q).copied().unwrap_or(0.0);
-            }
+        let (whole, part) = pad.split_at(padded / sz * sz);
+        let mut last = [0f32; 16];
+        last[..part.len()].copy_from_slice(part);
+        match sz {
+            4 => split_phases::<4>(whole, &last, np, phases),
+            8 => split_phases::<8>(whole, &last, np, phases),
+            _ => split_phases::<16>(whole, &last, np, phases),
         }
         let lw = dst.len() / 2;
         // pad[S·x + off] for x < lw.
@@ -489,6 +491,19 @@ kernel! {
                     *d += kt * (a + e);
                 }
             }
+        }
+    }
+}
+
+/// `phases[q·np + i] = src[S·i + q]` for the whole blocks of `src`, then block `i = src.len()/S`
+/// from `last` (if `np` has room for it).
+#[inline(always)]
+fn split_phases<const S: usize>(src: &[f32], last: &[f32; 16], np: usize, phases: &mut [f32]) {
+    let blocks = src.chunks_exact(S).chain(std::iter::once(&last[..S]));
+    for (i, b) in blocks.enumerate().take(np) {
+        let b: &[f32; S] = b.try_into().expect("a block of S values");
+        for (q, &v) in b.iter().enumerate() {
+            phases[q * np + i] = v;
         }
     }
 }
