@@ -13,12 +13,18 @@
 //!    needs it — or, in a video stream, reads the expansion the previous call made of this
 //!    frame.
 //!
+//! [`Farneback::calc_window`] computes the flow of a window of the frame only (eq. 9 and the
+//! OKR's slip read the centred half): steps 2–3 then run, at every level, only over the
+//! pixels the window depends on ([`super::Region`]); at 640×480 that is a third of the finest
+//! level and 2.5× less time for the centred window.
+//!
 //! Every stage is row-parallel over bands with preallocated scratch, run by a team of the
 //! rayon pool's threads that stays awake for the whole call ([`super::team`]): a stage is
 //! often only a few hundred µs, shorter than waking a sleeping worker on a virtual machine.
-//! The field is the same for every run with the same thread count; between thread counts it
-//! differs in the last bits only (each band of the solve starts the box window's running sums
-//! afresh, ~10⁻⁷ px: 1 and 2 threads give centre flows 3.3678021 and 3.3678024 px).
+//! The field is the same for every run with the same thread count
+//! ([`Farneback::set_max_threads`]) and window; between thread counts or windows it differs in
+//! the last bits only (each band of the solve starts the box window's running sums afresh,
+//! ~10⁻⁷ px: 1 and 2 threads give centre flows 3.3678021 and 3.3678024 px).
 
 use super::bands::{par_bands, Part, Scratch, MAX_BANDS};
 use super::error::invalid;

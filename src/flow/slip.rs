@@ -29,7 +29,10 @@
 //! more accurate, because the 11×11 expansion then sees more structure. Levels 2 and 3 give the
 //! same results at ½ (320×240 allows only 2 anyway), so 2 is the default. A central crop was
 //! rejected: it saves as much as downscaling but removes the context the pyramid needs for
-//! large slips. Limits: slips beyond the pyramid's reach (≈ 15 px per frame at the working
+//! large slips. (What is computed now is the window's flow with all of that context:
+//! [`Farneback::calc_window`] gives the values of the whole field there, for about half its
+//! cost: 1.6 vs 2.9 ms at 320×240 on one thread, `cargo bench --bench flow -- stream_1thread`.)
+//! Limits: slips beyond the pyramid's reach (≈ 15 px per frame at the working
 //! resolution) or aliasing on periodic texture give a consistently wrong field that the
 //! confidence cannot detect.
 
