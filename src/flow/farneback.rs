@@ -723,6 +723,13 @@ mod tests {
         crate::flow::synthetic::sine_texture(w, h, dx, dy, [0.31, 0.23, 0.11]).data
     }
 
+    /// Four frames of the texture moving by `step` px a frame.
+    fn moving(w: usize, h: usize, (dx, dy): (f64, f64)) -> Vec<Vec<u8>> {
+        (0..4)
+            .map(|i| texture(w, h, dx * i as f64, dy * i as f64))
+            .collect()
+    }
+
     #[test]
     fn recovers_a_shift() {
         let (w, h) = (96, 80);
@@ -855,9 +862,7 @@ mod tests {
     #[test]
     fn stream_reuse_is_bit_identical() {
         let (w, h) = (130, 97);
-        let frames: Vec<Vec<u8>> = (0..4)
-            .map(|i| texture(w, h, 0.7 * i as f64, -0.4 * i as f64))
-            .collect();
+        let frames = moving(w, h, (0.7, -0.4));
         let view = |i: usize| GrayView::new(w, h, &frames[i]).unwrap();
         for window in [Window::Box, Window::Gaussian] {
             let p = FarnebackParams {
@@ -923,9 +928,7 @@ mod tests {
     #[test]
     fn a_window_has_the_whole_fields_values() {
         let (w, h) = (150, 110);
-        let frames: Vec<Vec<u8>> = (0..4)
-            .map(|i| texture(w, h, 1.3 * i as f64, -0.6 * i as f64))
-            .collect();
+        let frames = moving(w, h, (1.3, -0.6));
         let view = |i: usize| GrayView::new(w, h, &frames[i]).unwrap();
         let windows = [
             Region::central(w, h),
