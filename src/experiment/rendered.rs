@@ -65,9 +65,9 @@ impl RenderedCamera {
     ///
     /// Its two flows (eq. 9's and the OKR's slip) run on one thread each: the flow's last bits
     /// depend on its thread count, which the closed loop then carries into the trajectory, so
-    /// a fixed count gives every run the same numbers on every machine, whether alone
-    /// (`gazestab run`) or in a parallel batch (`gazestab paper`, where one thread per flow is
-    /// also the fastest).
+    /// a fixed count gives every run the same numbers whatever the machine's core count,
+    /// whether alone (`gazestab run`) or in a parallel batch (`gazestab paper`, where one thread
+    /// per flow is also the fastest).
     pub fn new(intrinsics: Intrinsics, rate_hz: f64) -> Result<RenderedCamera, String> {
         let camera = PinholeCamera::from(intrinsics);
         camera.validate().map_err(|e| e.to_string())?;

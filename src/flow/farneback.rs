@@ -214,8 +214,8 @@ impl Farneback {
 
     /// Runs every call on at most `n` threads (≥ 1; default: all of the rayon pool's). The
     /// field's last bits depend on the number of threads (see the module docs), so a fixed
-    /// count makes results the same on every machine; one thread is also the fastest choice
-    /// inside a parallel batch whose other threads are busy anyway.
+    /// count makes results independent of the machine's core count; one thread is also the
+    /// fastest choice inside a parallel batch whose other threads are busy anyway.
     pub fn set_max_threads(&mut self, n: usize) {
         self.max_threads = n.max(1);
         self.ws = None;
