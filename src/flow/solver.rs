@@ -14,7 +14,9 @@
 //!
 //! A band of rows [y₀, y₁) recomputes a halo of (stages − s)·m rows on each side at stage s; at
 //! most [`MAX_STAGES`] iterations share one pipeline (more run as successive passes, each
-//! starting from the previous flow, exactly as OpenCV continues).
+//! starting from the previous flow, exactly as OpenCV continues). For a region of the level
+//! (a windowed call, [`super::Region`]) the columns shrink the same way: stage s computes the
+//! region's columns ± (stages − s)·m.
 
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -172,7 +174,7 @@ fn band(
     // Stage s computes the columns `cols` ± (stages − s)·m, as it does the rows.
     let xs: [Range<usize>; MAX_STAGES + 1] =
         std::array::from_fn(|i| grow(&cols, stages.saturating_sub(i) * m, w));
-    // The matrix updates run in whole blocks of 16 columns where the row allows (the vector
+    // The inline expansion runs in whole blocks of 16 columns where the row allows (the vector
     // code's unit; the extra columns' values are never read).
     let blocks = |r: &Range<usize>| r.start..(r.start + r.len().next_multiple_of(16)).min(w);
     let mut next: [usize; MAX_STAGES + 1] = std::array::from_fn(|i| ranges[i].start);
