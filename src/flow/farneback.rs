@@ -33,7 +33,7 @@ use super::pyramid::{
     area_resize_flow, area_taps, build_band, level_scratch_len, plan_levels, upsample_flow,
     AreaTap, Level, MIN_SIDE,
 };
-use super::region::{plan, LevelPlan, Region};
+use super::region::{plan, whole_blocks, LevelPlan, Region};
 use super::solver::{self, solve_level, FirstExpansion, LevelInputs};
 use super::team::{with_team, Team};
 use super::window::WindowKernel;
@@ -625,9 +625,7 @@ fn images(
 ) {
     let first_frame = usize::from(reuse);
     let threads = team.threads();
-    let mut hi = levels.len();
-    while hi > 0 {
-        let lo = hi.saturating_sub(GROUP);
+    for (lo, hi) in groups(levels.len()) {
         let count = hi - lo;
         let mut parts: [Part<'_, f32>; 2 * GROUP] = std::array::from_fn(|_| Part::empty());
         let mut which = [(0usize, 0usize); 2 * GROUP];
@@ -658,8 +656,16 @@ fn images(
             let (f, k) = which[p];
             build_band(frames[f], &levels[k], rows, dst, s)
         });
-        hi = lo;
     }
+}
+
+/// The levels `0..n` in groups of at most [`GROUP`], `(lo, hi)` for levels `lo..hi`, the
+/// coarsest group first (one stage each).
+fn groups(n: usize) -> impl Iterator<Item = (usize, usize)> {
+    (0..n.div_ceil(GROUP)).map(move |g| {
+        let hi = n - g * GROUP;
+        (hi.saturating_sub(GROUP), hi)
+    })
 }
 
 /// The second frame's expansion of every level over the regions `plans[k].r1`, as stages of
@@ -674,9 +680,7 @@ fn expansions(
     scratch: &mut [Scratch],
 ) {
     let threads = team.threads();
-    let mut hi = levels.len();
-    while hi > 0 {
-        let lo = hi.saturating_sub(GROUP);
+    for (lo, hi) in groups(levels.len()) {
         let count = hi - lo;
         let mut parts: [Part<'_, f32>; 2 * GROUP] = std::array::from_fn(|_| Part::empty());
         let mut which = [0usize; 2 * GROUP];
@@ -702,12 +706,9 @@ fn expansions(
             let src = &img1[k][..lv.width * lv.height];
             let y0 = region.rows.start;
             let rows = rows.start + y0..rows.end + y0;
-            // Whole blocks of 16 columns where the row allows (the vector code's unit).
-            let c = &region.cols;
-            let cols = c.start..(c.start + c.len().next_multiple_of(16)).min(lv.width);
+            let cols = whole_blocks(&region.cols, lv.width);
             expand_band(src, lv.width, lv.height, basis, rows, cols, out, s)
         });
-        hi = lo;
     }
 }
 
@@ -728,6 +729,13 @@ mod tests {
         (0..4)
             .map(|i| texture(w, h, dx * i as f64, dy * i as f64))
             .collect()
+    }
+
+    #[test]
+    fn levels_go_in_groups_coarse_first() {
+        assert_eq!(groups(4).collect::<Vec<_>>(), [(0, 4)]);
+        assert_eq!(groups(20).collect::<Vec<_>>(), [(4, 20), (0, 4)]);
+        assert_eq!(groups(32).collect::<Vec<_>>(), [(16, 32), (0, 16)]);
     }
 
     #[test]

@@ -85,6 +85,12 @@ impl Region {
     }
 }
 
+/// Columns of the vector code's blocks: `r` extended to a whole number of 16-column blocks
+/// where the row (`0..n`) allows. The extra columns' values are computed but never read.
+pub(crate) fn whole_blocks(r: &Range<usize>, n: usize) -> Range<usize> {
+    r.start..(r.start + r.len().next_multiple_of(16)).min(n)
+}
+
 /// `r` grown by `by` on both sides, clipped to `0..n`.
 pub(crate) fn grow(r: &Range<usize>, by: usize, n: usize) -> Range<usize> {
     r.start.saturating_sub(by)..(r.end + by).min(n)

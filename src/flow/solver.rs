@@ -25,7 +25,7 @@ use super::bands::Scratch;
 use super::matrices::{update_row, RowInputs, M_CHANNELS};
 use super::poly_exp::{expand_row, PolyBasis, CHANNELS};
 use super::pyramid::border_weight;
-use super::region::{cells_inside, grow, Region};
+use super::region::{cells_inside, grow, whole_blocks, Region};
 use super::team::Team;
 use super::window::{box_row, gauss_len, gauss_solve, planes_len, vsum_len, WindowKernel};
 
@@ -174,9 +174,6 @@ fn band(
     // Stage s computes the columns `cols` ± (stages − s)·m, as it does the rows.
     let xs: [Range<usize>; MAX_STAGES + 1] =
         std::array::from_fn(|i| grow(&cols, stages.saturating_sub(i) * m, w));
-    // The inline expansion runs in whole blocks of 16 columns where the row allows (the vector
-    // code's unit; the extra columns' values are never read).
-    let blocks = |r: &Range<usize>| r.start..(r.start + r.len().next_multiple_of(16)).min(w);
     let mut next: [usize; MAX_STAGES + 1] = std::array::from_fn(|i| ranges[i].start);
     // Reports a displaced sample outside the second frame's computed expansion.
     let check = |cells| {
@@ -233,7 +230,16 @@ fn band(
                 if let FirstExpansion::Expand { img, basis } = inp.r0 {
                     let o = (y % r0cap) * r0len;
                     let r0ring = &mut r0ring[o..o + r0len];
-                    expand_row(img, w, h, y, blocks(&xs[0]), basis, r0scratch, r0ring);
+                    expand_row(
+                        img,
+                        w,
+                        h,
+                        y,
+                        whole_blocks(&xs[0], w),
+                        basis,
+                        r0scratch,
+                        r0ring,
+                    );
                 }
                 let r0 = first_row(inp, r0ring, r0cap, y);
                 let flow = &src[2 * y * w..2 * (y + 1) * w];
@@ -310,12 +316,11 @@ fn row_inputs<'a>(
         r1: inp.r1,
         border_x: inp.border_x,
         border_y: border_weight(y, h),
-        // Whole blocks of 16 columns where the row allows (the vector code's unit); only the
-        // columns asked for report their cells.
-        cols: (
-            cols.start,
-            (cols.start + cols.len().next_multiple_of(16)).min(w),
-        ),
+        // Whole vector blocks; only the columns asked for report their cells.
+        cols: {
+            let b = whole_blocks(cols, w);
+            (b.start, b.end)
+        },
         report_end: cols.end,
     }
 }
