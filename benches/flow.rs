@@ -1,8 +1,10 @@
 //! Farnebäck timing at 640×480 and 320×240 with the paper's parameters (pyr_scale 0.5,
 //! levels 3, winsize 15, iterations 3, poly_n 5, poly_sigma 1.2), box and Gaussian windows,
 //! a stream of alternating frames (box), the stream on one thread for the whole field and for
-//! eq. 9's centred window alone (`calc_window`, as the rendered camera runs it), plus the
-//! retinal-slip estimator. `cargo bench --bench flow`.
+//! eq. 9's centred window alone (`calc_window`, as the rendered camera runs it), the
+//! retinal-slip estimator, and a rendered camera's frame (eq. 9's flow plus the slip, computed
+//! separately or read from eq. 9's flow: `frame_eq9_slip_{separate,shared}_*`).
+//! `cargo bench --bench flow`.
 //!
 //! Frames: the reference `trans` pair (320×240) and its 2× bilinear enlargement (640×480);
 //! a synthetic texture shifted by (1.7, −0.8) px if the reference data is absent.
@@ -84,6 +86,34 @@ fn bench(c: &mut Criterion) {
                     .expect("slip")
             })
         });
+        // A rendered camera's frame, one thread: eq. 9's window flow and the OKR's slip, the
+        // slip computed on its own (`separate`) or read from eq. 9's flow (`shared`).
+        for tag in ["separate", "shared"] {
+            let mut slip = SlipEstimator::new(SlipConfig::default()).expect("valid config");
+            slip.set_max_threads(1);
+            let mut eq9 = Farneback::new(slip.config().params).expect("valid parameters");
+            eq9.set_max_threads(1);
+            if tag == "shared" {
+                let tap = slip.tap_for(a.width, a.height).expect("a tap");
+                eq9.set_level_tap(Some(tap)).expect("valid tap");
+            }
+            let mut flow = FlowField::default();
+            let mut odd = false;
+            c.bench_function(&format!("frame_eq9_slip_{tag}_{size}"), |bench| {
+                bench.iter(|| {
+                    let (p, q) = if odd { (&b, &a) } else { (&a, &b) };
+                    odd = !odd;
+                    eq9.calc_window(p.view(), q.view(), &central, &mut flow)
+                        .expect("flow");
+                    if tag == "shared" {
+                        slip.estimate_from(&eq9, 500.0, 1.0 / 30.0)
+                    } else {
+                        slip.estimate(p.view(), q.view(), 500.0, 1.0 / 30.0)
+                    }
+                    .expect("slip")
+                })
+            });
+        }
         let mut slip = SlipEstimator::new(SlipConfig::default()).expect("valid config");
         c.bench_function(&format!("slip_{size}"), |bench| {
             pool.install(|| {

@@ -1,7 +1,8 @@
 //! A small driver for load-independent measurements of the Farnebäck flow (e.g. instruction
 //! counts under `valgrind --tool=callgrind`): `cargo run --release --example flow_driver --
-//! [640|320] [repeat] [box|gauss|slip|stream]` (`stream`: box window, frames alternated
-//! so that each call's first frame is the previous call's second one).
+//! [640|320] [repeat] [box|gauss|slip|stream|window]` (`stream`: box window, frames
+//! alternated so that each call's first frame is the previous call's second one; `window`:
+//! the same for the centred half window only, eq. 9's `Farneback::calc_window`).
 //!
 //! Frames: the reference `trans` pair (320×240), enlarged 2× bilinearly for 640×480; a
 //! synthetic texture shifted by (1.7, −0.8) px if the reference data is absent.
@@ -9,7 +10,9 @@
 use std::path::PathBuf;
 
 use gazestab::flow::synthetic::benchmark_pair;
-use gazestab::flow::{Farneback, FarnebackParams, FlowField, SlipConfig, SlipEstimator, Window};
+use gazestab::flow::{
+    Farneback, FarnebackParams, FlowField, Region, SlipConfig, SlipEstimator, Window,
+};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -32,7 +35,8 @@ fn main() {
             }
             return;
         }
-        let stream = mode == "stream";
+        let windowed = mode == "window";
+        let stream = mode == "stream" || windowed;
         let window = if mode == "gauss" {
             Window::Gaussian
         } else {
@@ -54,13 +58,19 @@ fn main() {
             } else {
                 (&a, &b)
             };
-            fb.calc(p.view(), q.view(), &mut flow).expect("flow");
+            if windowed {
+                let region = Region::central(p.width, p.height);
+                fb.calc_window(p.view(), q.view(), &region, &mut flow)
+                    .expect("flow");
+            } else {
+                fb.calc(p.view(), q.view(), &mut flow).expect("flow");
+            }
             times.push(t.elapsed().as_secs_f64() * 1e3);
         }
         let mean = times.iter().sum::<f64>() / repeat.max(1) as f64;
         times.sort_by(f64::total_cmp);
         let (min, median) = (times[0], times[times.len() / 2]);
-        let c = flow.get(a.width / 2, a.height / 2).expect("centre");
+        let c = flow.get(flow.width() / 2, flow.height() / 2).expect("centre");
         println!(
             "{}x{} {mode} ({}, {} threads): min {min:.2} / median {median:.2} / mean {mean:.2} ms per call, centre flow {c:?}",
             a.width,

@@ -136,5 +136,22 @@ fn steady_state_allocates_nothing() {
             slip.estimate(va, vb, 200.0, 1.0 / 30.0).unwrap();
         });
         assert_eq!(n, 0, "slip: {n} allocations in 10 calls");
+        // The simulation's pair: eq. 9's window flow keeping the slip's level, and the slip
+        // read from it.
+        let mut eq9 = Farneback::new(slip.config().params).unwrap();
+        eq9.set_level_tap(Some(slip.tap_for(w, h).unwrap()))
+            .unwrap();
+        let central = Region::central(w, h);
+        let mut forward = true;
+        let n = allocations_per_run(10, || {
+            let (p, q) = if forward { (va, vb) } else { (vb, va) };
+            forward = !forward;
+            eq9.calc_window(p, q, &central, &mut flow).unwrap();
+            slip.estimate_from(&eq9, 200.0, 1.0 / 30.0).unwrap();
+        });
+        assert_eq!(
+            n, 0,
+            "eq. 9 flow + shared slip: {n} allocations in 10 calls"
+        );
     });
 }

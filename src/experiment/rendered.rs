@@ -1,12 +1,13 @@
 //! The paper's evaluation camera: frames rendered by [`crate::render`] from the simulated
-//! camera pose, the OKR's slip from [`SlipEstimator`] (what the robot perceives), and eq. (9)
-//! from OpenCV-exact Farnebäck flow of consecutive full-resolution frames (what the paper
-//! measured).
+//! camera pose, eq. (9) from OpenCV-exact Farnebäck flow of consecutive full-resolution frames
+//! (what the paper measured), and the OKR's slip from [`SlipEstimator`] (what the robot
+//! perceives: the same flow's half-resolution level, see [`SlipEstimator::estimate_from`]; one
+//! computation serves both).
 
 use super::EvaluationCamera;
 use crate::flow::{
-    stabilization_index_of_window, Farneback, FarnebackParams, FlowField, GrayView, Region,
-    SlipConfig, SlipEstimator,
+    stabilization_index_of_window, Farneback, FlowField, GrayView, Region, SlipConfig,
+    SlipEstimator,
 };
 use std::sync::{Arc, OnceLock};
 
@@ -63,19 +64,23 @@ pub struct RenderedCamera {
 impl RenderedCamera {
     /// A camera with the robot's intrinsics looking into the built-in kitchen.
     ///
-    /// Its two flows (eq. 9's and the OKR's slip) run on one thread each: the flow's last bits
-    /// depend on its thread count, which the closed loop then carries into the trajectory, so
-    /// a fixed count gives every run the same numbers whatever the machine's core count,
-    /// whether alone (`gazestab run`) or in a parallel batch (`gazestab paper`, where one thread
-    /// per flow is also the fastest).
+    /// Its flow (eq. 9's, whose half-resolution level is the OKR's slip) runs on one thread:
+    /// the flow's last bits depend on its thread count, which the closed loop then carries into
+    /// the trajectory, so a fixed count gives every run the same numbers whatever the machine's
+    /// core count, whether alone (`gazestab run`) or in a parallel batch (`gazestab paper`,
+    /// where one thread per flow is also the fastest).
     pub fn new(intrinsics: Intrinsics, rate_hz: f64) -> Result<RenderedCamera, String> {
         let camera = PinholeCamera::from(intrinsics);
         camera.validate().map_err(|e| e.to_string())?;
         let n = camera.width * camera.height;
-        let mut flow = Farneback::new(FarnebackParams::PAPER).map_err(|e| e.to_string())?;
+        let slip = SlipEstimator::new(SlipConfig::default()).map_err(|e| e.to_string())?;
+        let mut flow = Farneback::new(slip.config().params).map_err(|e| e.to_string())?;
         flow.set_max_threads(1);
-        let mut slip = SlipEstimator::new(SlipConfig::default()).map_err(|e| e.to_string())?;
-        slip.set_max_threads(1);
+        // Eq. 9's flow also keeps the level and window the slip reads.
+        let tap = slip
+            .tap_for(camera.width, camera.height)
+            .map_err(|e| e.to_string())?;
+        flow.set_level_tap(Some(tap)).map_err(|e| e.to_string())?;
         Ok(RenderedCamera {
             scene: kitchen(),
             renderer: Renderer::new(),
@@ -193,15 +198,16 @@ impl SlipSource for RenderedCamera {
                         {
                             self.metrics.push((frame.t, phi));
                         }
-                    }
-                    Err(_) => self.errors += 1,
-                }
-                match self.slip.estimate(prev, next, self.camera.fx, dt) {
-                    Ok(s) => {
-                        out = Some(SlipEstimate {
-                            rate: s.rate_rad_s,
-                            confidence: s.confidence,
-                        })
+                        // The slip from the same call's half-resolution level.
+                        match self.slip.estimate_from(&self.flow, self.camera.fx, dt) {
+                            Ok(s) => {
+                                out = Some(SlipEstimate {
+                                    rate: s.rate_rad_s,
+                                    confidence: s.confidence,
+                                })
+                            }
+                            Err(_) => self.errors += 1,
+                        }
                     }
                     Err(_) => self.errors += 1,
                 }

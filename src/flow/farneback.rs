@@ -159,6 +159,8 @@ pub struct Farneback {
     ws: Option<Workspace>,
     completed: u64,
     max_threads: usize,
+    /// The level and region whose flow every call also keeps ([`Farneback::set_level_tap`]).
+    tap: Option<(usize, Region)>,
 }
 
 #[derive(Debug)]
@@ -191,6 +193,12 @@ struct Workspace {
     area_x: Vec<AreaTap>,
     area_y: Vec<AreaTap>,
     area_row: Vec<f32>,
+    /// The finest level of `plans` (0, or that of [`Farneback::calc_window_at`]).
+    finest: usize,
+    /// The tapped level's flow of the last call ([`Farneback::set_level_tap`]), valid when
+    /// `tap_ok`.
+    tap_field: FlowField,
+    tap_ok: bool,
 }
 
 impl Farneback {
@@ -204,6 +212,7 @@ impl Farneback {
             ws: None,
             completed: 0,
             max_threads: usize::MAX,
+            tap: None,
         })
     }
 
@@ -242,7 +251,7 @@ impl Farneback {
         } else if (flow.width(), flow.height()) != (w, h) {
             flow.resize(w, h);
         }
-        self.calc_in(prev, next, &Region::full(w, h), flow);
+        self.calc_in(prev, next, 0, &Region::full(w, h), flow);
         Ok(())
     }
 
@@ -271,6 +280,37 @@ impl Farneback {
         window: &Region,
         flow: &mut FlowField,
     ) -> Result<(), FlowError> {
+        self.calc_window_at(prev, next, 0, window, flow)
+    }
+
+    /// The flow of pyramid level `level` (frames reduced by `pyr_scale^level`: half size at
+    /// level 1 with the paper's parameters) at the pixels of `window` (pixels of that level),
+    /// into `flow` (resized to the window): OpenCV's coarse-to-fine computation stopped after
+    /// that level, i.e. the estimate from which the finer levels would start, for the cost of
+    /// the coarser levels only. Level 0 is [`Farneback::calc_window`]. The levels are made from
+    /// the full-resolution frames as OpenCV makes them (pre-blur, then bilinear resize), so
+    /// the values are those the level has inside a full computation, up to the rounding of
+    /// the box window's running sums (see [`Farneback::set_level_tap`]).
+    ///
+    /// ```
+    /// use gazestab::flow::{Farneback, FarnebackParams, FlowField, GrayView, Region};
+    /// let (w, h) = (128, 96);
+    /// let a: Vec<u8> = (0..w * h).map(|i| ((i % w) * 5 + (i / w) * 3) as u8).collect();
+    /// let mut fb = Farneback::new(FarnebackParams::PAPER).unwrap();
+    /// let mut flow = FlowField::default();
+    /// let view = GrayView::new(w, h, &a).unwrap();
+    /// // The centred half window of level 1 (64 × 48).
+    /// fb.calc_window_at(view, view, 1, &Region::central(w / 2, h / 2), &mut flow).unwrap();
+    /// assert_eq!((flow.width(), flow.height()), (32, 24));
+    /// ```
+    pub fn calc_window_at(
+        &mut self,
+        prev: GrayView<'_>,
+        next: GrayView<'_>,
+        level: usize,
+        window: &Region,
+        flow: &mut FlowField,
+    ) -> Result<(), FlowError> {
         let (w, h) = check_pair(prev, next)?;
         if self.params.use_initial_flow {
             return Err(invalid(
@@ -279,18 +319,111 @@ impl Farneback {
                 "is not supported by calc_window (use calc)",
             ));
         }
-        if window.is_empty() || window.cols.end > w || window.rows.end > h {
+        let (lw, lh) = self.level_size(w, h, level)?;
+        if window.is_empty() || window.cols.end > lw || window.rows.end > lh {
             return Err(invalid(
                 "window",
-                format_args!("{:?} × {:?}", window.cols, window.rows),
-                "must be a non-empty part of the frame",
+                format_args!(
+                    "{:?} × {:?} (level {level} is {lw} × {lh})",
+                    window.cols, window.rows
+                ),
+                "must be a non-empty part of the level",
             ));
         }
         if (flow.width(), flow.height()) != (window.width(), window.height()) {
             flow.resize(window.width(), window.height());
         }
-        self.calc_in(prev, next, window, flow);
+        self.calc_in(prev, next, level, window, flow);
         Ok(())
+    }
+
+    /// The size of pyramid level `level` for `w × h` frames; an error if the pyramid of such
+    /// frames has no such level (OpenCV stops early for small frames).
+    pub fn level_size(
+        &self,
+        w: usize,
+        h: usize,
+        level: usize,
+    ) -> Result<(usize, usize), FlowError> {
+        // The workspace's levels when it serves this size (no allocation in a stream).
+        let planned;
+        let levels = match &self.ws {
+            Some(ws) if (ws.width, ws.height) == (w, h) => &ws.levels,
+            _ => {
+                planned = plan_levels(w, h, self.params.pyr_scale, self.params.levels);
+                &planned
+            }
+        };
+        match levels.get(level) {
+            Some(l) => Ok((l.width, l.height)),
+            None => Err(invalid(
+                "level",
+                format_args!(
+                    "{level} (the pyramid of {w} × {h} frames has levels 0 ..= {})",
+                    levels.len() - 1
+                ),
+                "must be a level of the pyramid",
+            )),
+        }
+    }
+
+    /// Also keep, after every call, the flow of the coarser pyramid level `level` (≥ 1) over
+    /// `region` (pixels of that level), the estimate from which the finer levels start: a
+    /// half-resolution flow for free, e.g. for the OKR's slip ([`super::SlipEstimator::estimate_from`])
+    /// while the full-resolution call serves eq. 9. `None` stops it. Read it with
+    /// [`Farneback::level_tap`]. The values are those [`Farneback::calc_window_at`] gives for
+    /// that level and region, up to the rounding of the box window's running sums (~10⁻⁷ px;
+    /// bit for bit with the Gaussian window).
+    pub fn set_level_tap(&mut self, tap: Option<(usize, Region)>) -> Result<(), FlowError> {
+        if let Some((level, region)) = &tap {
+            if *level == 0 || *level > self.params.levels as usize {
+                return Err(invalid(
+                    "level_tap",
+                    format_args!("level {level} (levels = {})", self.params.levels),
+                    "must be a coarser level, 1 ..= levels",
+                ));
+            }
+            if region.is_empty() {
+                return Err(invalid(
+                    "level_tap",
+                    format_args!("{:?} × {:?}", region.cols, region.rows),
+                    "must be a non-empty region",
+                ));
+            }
+        }
+        self.tap = tap;
+        if let Some(ws) = self.ws.as_mut() {
+            ws.tap_ok = false;
+        }
+        Ok(())
+    }
+
+    /// The tapped level's flow over the tap's region from the last call
+    /// ([`Farneback::set_level_tap`]): pixel (i, j) is the level's pixel (x₀ + i, y₀ + j).
+    /// `None` without a tap, before the first call, or when the last call did not compute the
+    /// whole region at that level (it computes only what its window needs: the region must lie
+    /// within the part of the level that the window depends on, as eq. 9's window at level 0
+    /// covers the centred half of level 1).
+    pub fn level_tap(&self) -> Option<&FlowField> {
+        self.ws
+            .as_ref()
+            .filter(|ws| ws.tap_ok)
+            .map(|ws| &ws.tap_field)
+    }
+
+    /// Pyramid level `level` of the last call's second frame (`width × height` grey levels,
+    /// row-major, as OpenCV's pre-blurred, resized level), if that call computed the level.
+    pub fn last_level_image(&self, level: usize) -> Option<(usize, usize, &[f32])> {
+        let ws = self
+            .ws
+            .as_ref()
+            .filter(|ws| ws.cached && level >= ws.finest)?;
+        let lv = ws.levels.get(level)?;
+        Some((
+            lv.width,
+            lv.height,
+            &ws.img[1][level][..lv.width * lv.height],
+        ))
     }
 
     /// Calls of [`Farneback::calc_window`] so far that had to be redone with the second frame's
@@ -306,6 +439,7 @@ impl Farneback {
         &mut self,
         prev: GrayView<'_>,
         next: GrayView<'_>,
+        finest: usize,
         window: &Region,
         flow: &mut FlowField,
     ) {
@@ -325,18 +459,37 @@ impl Farneback {
             ));
         }
         let ws = self.ws.as_mut().expect("workspace was just created");
-        if ws.window != *window || ws.plans.is_empty() {
+        if ws.window != *window || ws.finest != finest || ws.plans.is_empty() {
             let (m, it) = (self.window.half(), self.params.iterations as usize);
-            plan(&ws.levels, window, m, it, false, &mut ws.plans);
-            plan(&ws.levels, window, m, it, true, &mut ws.complete);
+            let levels = &ws.levels[finest..];
+            plan(levels, window, m, it, false, &mut ws.plans);
+            plan(levels, window, m, it, true, &mut ws.complete);
             ws.window = window.clone();
+            if ws.finest != finest {
+                // The expansions kept cover other levels' plans.
+                ws.cached = false;
+                ws.finest = finest;
+            }
+        }
+        // The tap, as a level of this call's plans (`None` if it is not one of them).
+        let tap = self.tap.as_ref().and_then(|(level, region)| {
+            let k = level
+                .checked_sub(finest)
+                .filter(|&k| k > 0 && k < ws.plans.len())?;
+            ws.plans[k].out.contains(region).then_some((k, region))
+        });
+        ws.tap_ok = false;
+        if let Some((_, region)) = tap {
+            if (ws.tap_field.width(), ws.tap_field.height()) != (region.width(), region.height()) {
+                ws.tap_field.resize(region.width(), region.height());
+            }
         }
         let (params, basis, kernel) = (&self.params, &self.basis, &self.window);
         // The parallel stages (12 with 4 levels) run on a team of the pool's threads kept
         // awake for the call (from outside the pool, the whole computation moves into it once).
         let threads = ws.scratch.len();
         let completed = with_team(threads, |team| {
-            run(team, params, basis, kernel, ws, (prev, next), flow)
+            run(team, params, basis, kernel, ws, tap, (prev, next), flow)
         });
         self.completed += u64::from(completed);
     }
@@ -430,22 +583,29 @@ impl Workspace {
             area_x,
             area_y,
             area_row,
+            finest: 0,
+            tap_field: FlowField::default(),
+            tap_ok: false,
         }
     }
 }
 
-/// One call on the team; `out` has the size of the window planned in `ws`. Returns whether
-/// the call had to be redone with whole second-frame expansions.
+/// One call on the team, for the levels from `ws.finest` up; `out` has the size of the window
+/// planned in `ws`; `tap` is the plan index and region of the level tap. Returns whether the
+/// call had to be redone with whole second-frame expansions.
+#[allow(clippy::too_many_arguments)]
 fn run(
     team: &Team<'_>,
     p: &FarnebackParams,
     basis: &PolyBasis,
     window: &WindowKernel,
     ws: &mut Workspace,
+    tap: Option<(usize, &Region)>,
     (prev, next): (GrayView<'_>, GrayView<'_>),
     out: &mut FlowField,
 ) -> bool {
     let width = ws.width;
+    let f = ws.finest;
     // A stream: this call's first frame is the last call's second one, whose expansions are
     // still in `r1` (the same values recomputing them would give) wherever this call needs
     // them.
@@ -462,12 +622,14 @@ fn run(
             std::mem::swap(a, b);
         }
     }
+    let levels = &ws.levels[f..];
+    let [img0, img1] = &mut ws.img;
     images(
         team,
-        &ws.levels,
+        levels,
         [prev, next],
         reuse,
-        &mut ws.img,
+        [&mut img0[f..], &mut img1[f..]],
         &mut ws.scratch,
     );
     let short = AtomicBool::new(false);
@@ -475,19 +637,19 @@ fn run(
     for plans in [&ws.plans, &ws.complete] {
         expansions(
             team,
-            &ws.levels,
+            levels,
             plans,
-            &ws.img[1],
-            &mut ws.r1,
+            &ws.img[1][f..],
+            &mut ws.r1[f..],
             basis,
             &mut ws.scratch,
         );
         ws.r1_done.clear();
         ws.r1_done.extend(plans.iter().map(|p| p.r1.clone()));
         let first = if reuse {
-            First::Stored(&ws.r0)
+            First::Stored(&ws.r0[f..])
         } else {
-            First::Expand(&ws.img[0])
+            First::Expand(&ws.img[0][f..])
         };
         let bufs = Buffers {
             init: &mut ws.init,
@@ -495,9 +657,10 @@ fn run(
             scratch: &mut ws.scratch,
             area: (&ws.area_x, &ws.area_y, &mut ws.area_row),
         };
-        let r1 = &ws.r1;
+        let r1 = &ws.r1[f..];
+        let tap = tap.map(|(k, region)| (k, region, &mut ws.tap_field));
         solve_levels(
-            team, p, basis, window, &ws.levels, plans, first, r1, &short, bufs, out,
+            team, p, basis, window, levels, plans, first, r1, &short, bufs, tap, out,
         );
         if !short.load(Ordering::Relaxed) {
             break;
@@ -506,6 +669,7 @@ fn run(
         short.store(false, Ordering::Relaxed);
         redone = true;
     }
+    ws.tap_ok = tap.is_some();
     for y in 0..next.height() {
         ws.last_next[y * width..(y + 1) * width].copy_from_slice(next.row(y));
     }
@@ -542,6 +706,7 @@ fn solve_levels(
     r1: &[Vec<f32>],
     short: &AtomicBool,
     bufs: Buffers<'_>,
+    mut tap: Option<(usize, &Region, &mut FlowField)>,
     out: &mut FlowField,
 ) {
     let Buffers {
@@ -600,14 +765,22 @@ fn solve_levels(
         };
         let it = p.iterations as usize;
         solve_level(team, window, it, &inputs, init, dst, scratch, &plan.out);
+        if let Some((_, region, field)) = tap.as_mut().filter(|t| t.0 == k) {
+            copy_region(dst, lw, region, field.data_mut());
+        }
     }
     if !whole {
-        let win = &plans[0].out;
-        let ww = win.width();
-        for (i, y) in win.rows.clone().enumerate() {
-            let src = &coarse[2 * (y * width + win.cols.start)..2 * (y * width + win.cols.end)];
-            out.data_mut()[2 * i * ww..2 * (i + 1) * ww].copy_from_slice(src);
-        }
+        copy_region(coarse, width, &plans[0].out, out.data_mut());
+    }
+}
+
+/// The flow of `region` of a `w`-wide level's field `src` (interleaved u, v) into `dst`
+/// (the region's size).
+fn copy_region(src: &[f32], w: usize, region: &Region, dst: &mut [f32]) {
+    let rw = region.width();
+    for (i, y) in region.rows.clone().enumerate() {
+        let row = &src[2 * (y * w + region.cols.start)..2 * (y * w + region.cols.end)];
+        dst[2 * i * rw..2 * (i + 1) * rw].copy_from_slice(row);
     }
 }
 
@@ -620,7 +793,7 @@ fn images(
     levels: &[Level],
     frames: [GrayView<'_>; 2],
     reuse: bool,
-    img: &mut [Vec<Vec<f32>>; 2],
+    mut img: [&mut [Vec<f32>]; 2],
     scratch: &mut [Scratch],
 ) {
     let first_frame = usize::from(reuse);
@@ -631,7 +804,7 @@ fn images(
         let mut which = [(0usize, 0usize); 2 * GROUP];
         let mut np = 0;
         let max_bands = threads.min(MAX_BANDS / (2 * count)).max(1);
-        let [img0, img1] = &mut *img;
+        let [img0, img1] = &mut img;
         let pairs = img0.iter_mut().zip(img1.iter_mut()).enumerate();
         for (k, (a, b)) in pairs.take(hi).skip(lo).rev() {
             let lv = &levels[k];
@@ -984,6 +1157,81 @@ mod tests {
                 assert_eq!(stream.completed_calls(), 0, "{r:?}");
             }
         }
+    }
+
+    /// A coarser level's flow, computed alone (`calc_window_at`) or kept from a finer call
+    /// (`set_level_tap`), is the same: bit for bit with the Gaussian window, up to the running
+    /// sums' rounding with the box; a tap outside what the finer call computes is absent.
+    #[test]
+    fn a_level_tap_has_the_coarser_calls_values() {
+        let (w, h) = (160, 120);
+        let frames = moving(w, h, (2.3, -1.1));
+        let view = |i: usize| GrayView::new(w, h, &frames[i]).unwrap();
+        let half = Region::central(w / 2, h / 2);
+        for window in [Window::Box, Window::Gaussian] {
+            let p = FarnebackParams {
+                window,
+                ..FarnebackParams::PAPER
+            };
+            let mut fine = Farneback::new(p).unwrap();
+            fine.set_max_threads(1);
+            fine.set_level_tap(Some((1, half.clone()))).unwrap();
+            let mut alone = Farneback::new(p).unwrap();
+            alone.set_max_threads(1);
+            let (mut out, mut coarse) = (FlowField::default(), FlowField::default());
+            assert!(fine.level_tap().is_none());
+            for (a, b) in [(0, 1), (1, 2), (2, 3), (1, 0)] {
+                fine.calc_window(view(a), view(b), &Region::central(w, h), &mut out)
+                    .unwrap();
+                alone
+                    .calc_window_at(view(a), view(b), 1, &half, &mut coarse)
+                    .unwrap();
+                let tap = fine.level_tap().expect("the tap is inside the cone");
+                assert_eq!((tap.width(), tap.height()), (half.width(), half.height()));
+                for (t, c) in tap.data().iter().zip(coarse.data()) {
+                    match window {
+                        Window::Gaussian => assert_eq!(t.to_bits(), c.to_bits()),
+                        Window::Box => assert!((t - c).abs() <= 1e-5, "{t} vs {c}"),
+                    }
+                }
+                // The level image: the second frame's, at half size.
+                let (lw, lh, img) = fine.last_level_image(1).unwrap();
+                assert_eq!((lw, lh, img.len()), (w / 2, h / 2, w * h / 4));
+                assert_eq!(alone.last_level_image(1).unwrap().2, img);
+            }
+            // The last pair, 1 → 0, at half resolution: 2.3 px / 2 to the left, 1.1 / 2 down.
+            let c = coarse.get(half.width() / 2, half.height() / 2).unwrap();
+            assert!(
+                (c[0] + 1.15).abs() < 0.1 && (c[1] - 0.55).abs() < 0.1,
+                "{c:?}"
+            );
+            // Level 0 is not computed by a level-1 call.
+            assert!(alone.last_level_image(0).is_none());
+            // The whole of level 1 is beyond a small window's cone: no tap.
+            fine.set_level_tap(Some((1, Region::full(w / 2, h / 2))))
+                .unwrap();
+            let small = Region {
+                cols: 70..90,
+                rows: 50..70,
+            };
+            fine.calc_window(view(0), view(1), &small, &mut out)
+                .unwrap();
+            assert!(fine.level_tap().is_none());
+        }
+        let mut fb = Farneback::new(FarnebackParams::PAPER).unwrap();
+        assert!(fb.set_level_tap(Some((0, half.clone()))).is_err());
+        assert!(fb.set_level_tap(Some((4, half.clone()))).is_err());
+        let v = view(0);
+        assert!(fb
+            .calc_window_at(v, v, 9, &half, &mut FlowField::default())
+            .is_err());
+        let beyond = Region {
+            cols: 0..w / 2 + 1,
+            rows: 0..4,
+        };
+        assert!(fb
+            .calc_window_at(v, v, 1, &beyond, &mut FlowField::default())
+            .is_err());
     }
 
     /// A displacement beyond the margin of the second frame's expansion makes the call use the

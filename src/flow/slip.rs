@@ -1,11 +1,18 @@
 //! Retinal slip for the OKR: the velocity of the scene's image at the image centre, in rad/s,
 //! with a confidence figure so that the controller can ignore untrustworthy estimates.
 //!
-//! Method: Farnebäck flow ([`Farneback`]) between the two frames, on the frames reduced by
-//! `downscale` (box average of `downscale × downscale` pixels, default 2), then the
-//! **component-wise median** of the flow over the centred window covering `region` of the width
-//! and height (default ½, the window of eq. 9). The median ignores independently moving
-//! objects and border artefacts as long as they cover less than half of the window.
+//! Method: Farnebäck flow ([`Farneback`]) between the two frames at a working resolution of
+//! full / `downscale` (default 2), then the **component-wise median** of the flow over the
+//! centred window covering `region` of the width and height (default ½, the window of eq. 9).
+//! The working resolution is a level of OpenCV's own pyramid of the full-resolution frames
+//! (pre-blur, then bilinear resize; level log₂ `downscale`), and the flow there is OpenCV's
+//! coarse-to-fine computation stopped after that level
+//! ([`Farneback::calc_window_at`]): the estimate from which the full-resolution flow would
+//! start. A full-resolution flow with the same parameters therefore contains the slip's:
+//! eq. 9's flow in the simulation keeps that level ([`Farneback::set_level_tap`]) and
+//! [`SlipEstimator::estimate_from`] reads it, so that the robot's percept and the
+//! evaluation's measure cost one computation. The median ignores independently moving objects
+//! and border artefacts as long as they cover less than half of the window.
 //! `rate = median_flow · downscale / (focal_px · dt_s)` (small angle, as eq. 9; positive u̇ =
 //! the scene moves right in the image, positive v̇ = it moves down).
 //!
@@ -13,25 +20,25 @@
 //! * inlier share: the fraction of window vectors within `max(inlier_px, inlier_rel · |median|)`
 //!   of the median (px at full resolution) — low when the window holds several motions;
 //! * texture: `g² / (g² + texture_ref²)` with g the RMS intensity gradient (grey levels/px at
-//!   the working resolution) over the window — low on blank walls, where flow is unreliable.
+//!   the working resolution, of the second frame's pyramid level) over the window — low on
+//!   blank walls, where flow is unreliable.
 //!
-//! Why a ½-resolution field by default — measured (median of 15 calls, 2-core machine under
-//! load from other builds; errors in full-resolution px):
+//! Why a ½-resolution field by default — measured with `cargo run --release --example
+//! slip_accuracy` (errors in full-resolution px, estimate − truth; one thread):
 //!
-//! | working resolution | ref. `trans` pair error (u, v) | synthetic 640×480, shifts 1.7 … 14.6 px | time at 640×480 |
+//! | working resolution | ref. `trans` pair error (u, v) | synthetic 640×480, shifts 1.9 … 14.6 px | time at 640×480 |
 //! |---|---|---|---|
-//! | full (`downscale` 1) | (−0.001, −0.001) | 0.015 … 0.107 | ≈ 58 ms |
-//! | ½ (default)          | (−0.018, −0.013) | 0.006 … 0.008 | ≈ 8 ms |
-//! | ¼                    | (+0.028, −0.038) | 0.015 … 0.020 | ≈ 2 ms |
+//! | full (`downscale` 1) | (−0.001, −0.001) | up to 0.57 (u; ≈ −3.5 % of the shift) | 7.8 ms |
+//! | ½ (default)          | (−0.023, −0.016) | ≤ 0.003 | 2.8 ms |
+//! | ¼                    | (+0.030, −0.054) | ≤ 0.016 | 1.2 ms |
 //!
-//! Half resolution costs a quarter of the full field and stays within 0.02 px (≈ 1 % of the
-//! 1.9-px reference slip, far below what the OKR gain can use); on smooth scenes it is even
-//! more accurate, because the 11×11 expansion then sees more structure. Levels 2 and 3 give the
-//! same results at ½ (320×240 allows only 2 anyway), so 2 is the default. A central crop was
-//! rejected: it saves as much as downscaling but removes the context the pyramid needs for
-//! large slips. (What is computed now is the window's flow with all of that context:
-//! [`Farneback::calc_window`] gives the values of the whole field there, for about half its
-//! cost: 1.6 vs 2.9 ms at 320×240 on one thread, `cargo bench --bench flow -- stream_1thread`.)
+//! Half resolution costs about a third of the full field and stays within 0.025 px (≈ 1 % of
+//! the 1.9-px reference slip, far below what the OKR gain can use); on the smooth synthetic
+//! texture it is far more accurate, because the 11×11 expansion then sees more structure. A
+//! central crop was rejected: it saves as much as downscaling but removes the context the
+//! pyramid needs for large slips. (Earlier versions made the working frames by a 2×2 box
+//! average, with a pyramid of their own: 1.9 ms instead of 2.8 standalone, errors alike; the
+//! pyramid level costs nothing when eq. 9's flow is computed anyway.)
 //! Limits: slips beyond the pyramid's reach (≈ 15 px per frame at the working
 //! resolution) or aliasing on periodic texture give a consistently wrong field that the
 //! confidence cannot detect.
@@ -43,12 +50,15 @@ use super::{Farneback, FarnebackParams, FlowError, FlowField, GrayView, Region};
 /// Settings of the [`SlipEstimator`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SlipConfig {
-    /// Working resolution = full / `downscale` (1, 2 or 4; default 2).
+    /// Working resolution = full / `downscale` (1, 2 or 4; default 2): pyramid level
+    /// log₂ `downscale` (which needs `params.pyr_scale` = 0.5 and `params.levels` ≥ that level).
     pub downscale: usize,
     /// Side of the centred median window as a fraction of the image side, in (0, 1]
     /// (default 0.5: the eq. 9 window).
     pub region: f64,
-    /// Farnebäck parameters at the working resolution (default: the paper's, with 2 levels).
+    /// Farnebäck parameters of the full-resolution pyramid, followed down to the working level
+    /// only (default: the paper's, [`FarnebackParams::PAPER`]: with `downscale` 2 the levels of
+    /// 320×240, 160×120 and 80×60 of a 640×480 frame).
     pub params: FarnebackParams,
     /// Absolute inlier radius around the median (px at full resolution; default 0.5).
     pub inlier_px: f64,
@@ -63,10 +73,7 @@ impl Default for SlipConfig {
         SlipConfig {
             downscale: 2,
             region: 0.5,
-            params: FarnebackParams {
-                levels: 2,
-                ..FarnebackParams::PAPER
-            },
+            params: FarnebackParams::PAPER,
             inlier_px: 0.5,
             inlier_rel: 0.2,
             texture_ref: 3.0,
@@ -95,9 +102,10 @@ pub struct SlipEstimate {
 #[derive(Debug)]
 pub struct SlipEstimator {
     config: SlipConfig,
+    /// The pyramid level of the working resolution: log₂ `downscale`.
+    level: usize,
     flow: Farneback,
     field: FlowField,
-    small: [Vec<u8>; 2],
     values: Vec<f32>,
 }
 
@@ -126,13 +134,67 @@ impl SlipEstimator {
                 "is not supported by the slip estimator",
             ));
         }
+        let level = config.downscale.trailing_zeros() as usize;
+        if level > 0 && config.params.pyr_scale != 0.5 {
+            return Err(invalid(
+                "params.pyr_scale",
+                config.params.pyr_scale,
+                "must be 0.5 with downscale 2 or 4 (the working resolution is a pyramid level)",
+            ));
+        }
+        if level > config.params.levels as usize {
+            return Err(invalid(
+                "params.levels",
+                config.params.levels,
+                "must reach the working resolution: ≥ 1 with downscale 2, ≥ 2 with 4",
+            ));
+        }
         Ok(SlipEstimator {
             config,
+            level,
             flow: Farneback::new(config.params)?,
             field: FlowField::default(),
-            small: [Vec::new(), Vec::new()],
             values: Vec::new(),
         })
+    }
+
+    /// The level tap ([`Farneback::set_level_tap`]) that a flow of `w × h` frames with this
+    /// configuration's parameters needs for [`SlipEstimator::estimate_from`]: the working
+    /// level and its median window. An error for `downscale` 1 (whose field is the
+    /// full-resolution flow itself) and for frames too small.
+    pub fn tap_for(&self, w: usize, h: usize) -> Result<(usize, Region), FlowError> {
+        if self.level == 0 {
+            return Err(invalid(
+                "downscale",
+                1,
+                "must be 2 or 4 to share a flow's coarser level",
+            ));
+        }
+        let (lw, lh) = self.working_size(w, h)?;
+        Ok((self.level, self.window(lw, lh)))
+    }
+
+    /// The working level's size for `w × h` frames (an error below 32 px a side).
+    fn working_size(&self, w: usize, h: usize) -> Result<(usize, usize), FlowError> {
+        let small = || FlowError::ImageTooSmall {
+            width: w,
+            height: h,
+            min_side: 32 * self.config.downscale,
+        };
+        let (lw, lh) = self
+            .flow
+            .level_size(w, h, self.level)
+            .map_err(|_| small())?;
+        if lw < 32 || lh < 32 {
+            return Err(small());
+        }
+        Ok((lw, lh))
+    }
+
+    /// The median window at the working level (`lw × lh`).
+    fn window(&self, lw: usize, lh: usize) -> Region {
+        let (cols, rows) = region(lw, lh, self.config.region);
+        Region { cols, rows }
     }
 
     /// The configuration.
@@ -145,7 +207,8 @@ impl SlipEstimator {
         self.flow.set_max_threads(n);
     }
 
-    /// The flow of the last estimate over its centred window (at the working resolution,
+    /// The flow of the last [`SlipEstimator::estimate`] (not of
+    /// [`SlipEstimator::estimate_from`], whose field is the source's) over its centred window (at the working resolution,
     /// px/frame there): pixel (i, j) is the working image's pixel (x₀ + i, y₀ + j) of the
     /// window.
     pub fn last_field(&self) -> &FlowField {
@@ -161,88 +224,139 @@ impl SlipEstimator {
         focal_px: f64,
         dt_s: f64,
     ) -> Result<SlipEstimate, FlowError> {
-        if !(focal_px.is_finite() && focal_px > 0.0) {
-            return Err(invalid(
-                "focal_px",
-                focal_px,
-                "must be a positive number of pixels",
-            ));
-        }
-        if !(dt_s.is_finite() && dt_s > 0.0) {
-            return Err(invalid(
-                "dt_s",
-                dt_s,
-                "must be a positive number of seconds",
-            ));
-        }
+        check_camera(focal_px, dt_s)?;
         if (prev.width(), prev.height()) != (next.width(), next.height()) {
             return Err(FlowError::SizeMismatch {
                 prev: (prev.width(), prev.height()),
                 next: (next.width(), next.height()),
             });
         }
-        let k = self.config.downscale;
-        let (w, h) = (prev.width() / k, prev.height() / k);
-        if w < 32 || h < 32 {
-            return Err(FlowError::ImageTooSmall {
-                width: prev.width(),
-                height: prev.height(),
-                min_side: 32 * k,
-            });
-        }
+        let (lw, lh) = self.working_size(prev.width(), prev.height())?;
         // The flow of the median window only (the same values as in the whole field).
-        let (xs, ys) = region(w, h, self.config.region);
-        let window = Region {
-            cols: xs.clone(),
-            rows: ys.clone(),
-        };
-        if k == 1 {
-            self.flow
-                .calc_window(prev, next, &window, &mut self.field)?;
-        } else {
-            let [a, b] = &mut self.small;
-            shrink(prev, k, a);
-            shrink(next, k, b);
-            let (va, vb) = (GrayView::new(w, h, a)?, GrayView::new(w, h, b)?);
-            self.flow.calc_window(va, vb, &window, &mut self.field)?;
-        }
-        let view = if k == 1 {
-            prev
-        } else {
-            GrayView::new(w, h, &self.small[0])?
-        };
-        let d = self.field.data();
-        self.values.clear();
-        self.values.reserve(d.len());
-        for c in 0..2 {
-            self.values.extend(d.iter().skip(c).step_by(2));
-        }
-        let n = xs.len() * ys.len();
-        let (us, vs) = self.values.split_at_mut(n);
-        let mu = median(us);
-        let mv = median(vs);
-        // Inliers, in working-resolution px.
-        let radius = (self.config.inlier_px / k as f64).max(self.config.inlier_rel * mu.hypot(mv));
-        let r2 = radius * radius;
-        let mut inliers = 0usize;
-        for p in d.chunks_exact(2) {
-            let (du, dv) = (p[0] as f64 - mu, p[1] as f64 - mv);
-            inliers += usize::from(du * du + dv * dv <= r2);
-        }
-        let inlier_share = inliers as f64 / n as f64;
-        let g2 = gradient_energy(view, xs, ys);
-        let t2 = self.config.texture_ref * self.config.texture_ref;
-        let texture = if g2 + t2 > 0.0 { g2 / (g2 + t2) } else { 0.0 };
-        let flow_px = [mu * k as f64, mv * k as f64];
-        let to_rate = 1.0 / (focal_px * dt_s);
-        Ok(SlipEstimate {
-            rate_rad_s: [flow_px[0] * to_rate, flow_px[1] * to_rate],
-            flow_px,
-            confidence: (inlier_share * texture).clamp(0.0, 1.0),
-            inlier_share,
-            texture,
-        })
+        let window = self.window(lw, lh);
+        self.flow
+            .calc_window_at(prev, next, self.level, &window, &mut self.field)?;
+        let image = self
+            .flow
+            .last_level_image(self.level)
+            .ok_or_else(|| invalid("level", self.level, "was not computed"))?;
+        statistics(
+            &self.config,
+            &self.field,
+            image,
+            &window,
+            &mut self.values,
+            focal_px,
+            dt_s,
+        )
     }
+
+    /// The slip from a flow computed elsewhere on the same frames: the working level that
+    /// `flow`'s last call kept ([`Farneback::set_level_tap`] with [`SlipEstimator::tap_for`]),
+    /// e.g. that of eq. 9's full-resolution flow in the simulation, so that the two cost one
+    /// computation. The same estimate as [`SlipEstimator::estimate`] up to the rounding of the
+    /// box window's running sums; `flow` must have this configuration's parameters.
+    pub fn estimate_from(
+        &mut self,
+        flow: &Farneback,
+        focal_px: f64,
+        dt_s: f64,
+    ) -> Result<SlipEstimate, FlowError> {
+        check_camera(focal_px, dt_s)?;
+        if *flow.params() != self.config.params {
+            return Err(invalid(
+                "flow",
+                "another estimator",
+                "must have the slip configuration's Farnebäck parameters",
+            ));
+        }
+        let missing = || {
+            invalid(
+                "flow",
+                "its last call",
+                "must have kept the working level's window (set_level_tap with tap_for)",
+            )
+        };
+        let image = flow.last_level_image(self.level).ok_or_else(missing)?;
+        let window = self.window(image.0, image.1);
+        let field = flow
+            .level_tap()
+            .filter(|f| (f.width(), f.height()) == (window.width(), window.height()))
+            .ok_or_else(missing)?;
+        statistics(
+            &self.config,
+            field,
+            image,
+            &window,
+            &mut self.values,
+            focal_px,
+            dt_s,
+        )
+    }
+}
+
+/// Checks the camera's focal length and the frame interval.
+fn check_camera(focal_px: f64, dt_s: f64) -> Result<(), FlowError> {
+    if !(focal_px.is_finite() && focal_px > 0.0) {
+        return Err(invalid(
+            "focal_px",
+            focal_px,
+            "must be a positive number of pixels",
+        ));
+    }
+    if !(dt_s.is_finite() && dt_s > 0.0) {
+        return Err(invalid(
+            "dt_s",
+            dt_s,
+            "must be a positive number of seconds",
+        ));
+    }
+    Ok(())
+}
+
+/// The estimate from the working level's flow `field` over `window` and that level's image
+/// (`(w, h, grey levels)`, for the texture factor); `values` is scratch.
+fn statistics(
+    config: &SlipConfig,
+    field: &FlowField,
+    (w, h, img): (usize, usize, &[f32]),
+    window: &Region,
+    values: &mut Vec<f32>,
+    focal_px: f64,
+    dt_s: f64,
+) -> Result<SlipEstimate, FlowError> {
+    let k = config.downscale;
+    let d = field.data();
+    values.clear();
+    values.reserve(d.len());
+    for c in 0..2 {
+        values.extend(d.iter().skip(c).step_by(2));
+    }
+    let n = window.width() * window.height();
+    let (us, vs) = values.split_at_mut(n);
+    let mu = median(us);
+    let mv = median(vs);
+    // Inliers, in working-resolution px.
+    let radius = (config.inlier_px / k as f64).max(config.inlier_rel * mu.hypot(mv));
+    let r2 = radius * radius;
+    let mut inliers = 0usize;
+    for p in d.chunks_exact(2) {
+        let (du, dv) = (p[0] as f64 - mu, p[1] as f64 - mv);
+        inliers += usize::from(du * du + dv * dv <= r2);
+    }
+    let inlier_share = inliers as f64 / n as f64;
+    let g2 = gradient_energy(w, h, img, window);
+    let t2 = config.texture_ref * config.texture_ref;
+    let texture = if g2 + t2 > 0.0 { g2 / (g2 + t2) } else { 0.0 };
+    let flow_px = [mu * k as f64, mv * k as f64];
+    let to_rate = 1.0 / (focal_px * dt_s);
+    Ok(SlipEstimate {
+        rate_rad_s: [flow_px[0] * to_rate, flow_px[1] * to_rate],
+        flow_px,
+        confidence: (inlier_share * texture).clamp(0.0, 1.0),
+        inlier_share,
+        texture,
+    })
 }
 
 /// The centred window covering `frac` of each side (the eq. 9 window for ½).
@@ -269,47 +383,17 @@ fn median(v: &mut [f32]) -> f64 {
     (lo as f64 + hi as f64) / 2.0
 }
 
-/// Box-average reduction by `k` (rounded to nearest), into `out` (resized).
-fn shrink(src: GrayView<'_>, k: usize, out: &mut Vec<u8>) {
-    match k {
-        2 => shrink_by::<2>(src, out),
-        4 => shrink_by::<4>(src, out),
-        _ => shrink_by::<1>(src, out),
-    }
-}
-
-/// [`shrink`] for a compile-time factor (a loop the compiler vectorizes).
-fn shrink_by<const K: usize>(src: GrayView<'_>, out: &mut Vec<u8>) {
-    let (w, h) = (src.width() / K, src.height() / K);
-    out.resize(w * h, 0);
-    let area = (K * K) as u32;
-    for (y, dst) in out.chunks_exact_mut(w.max(1)).enumerate().take(h) {
-        let rows: [&[u8]; K] = std::array::from_fn(|j| &src.row(y * K + j)[..w * K]);
-        for (x, o) in dst.iter_mut().enumerate() {
-            let mut s = 0u32;
-            for row in &rows {
-                for &v in &row[x * K..x * K + K] {
-                    s += v as u32;
-                }
-            }
-            *o = ((s + area / 2) / area) as u8;
-        }
-    }
-}
-
-/// Mean squared central-difference gradient (grey levels²/px²) over the window.
-fn gradient_energy(
-    img: GrayView<'_>,
-    xs: std::ops::Range<usize>,
-    ys: std::ops::Range<usize>,
-) -> f64 {
-    let (w, h) = (img.width(), img.height());
+/// Mean squared central-difference gradient (grey levels²/px²) over `window` of the `w × h`
+/// image `img`.
+fn gradient_energy(w: usize, h: usize, img: &[f32], window: &Region) -> f64 {
     let mut sum = 0.0f64;
     let mut n = 0usize;
-    for y in ys.start.max(1)..ys.end.min(h - 1) {
-        let (up, row, down) = (img.row(y - 1), img.row(y), img.row(y + 1));
-        for x in xs.start.max(1)..xs.end.min(w - 1) {
-            let gx = (row[x + 1] as f64 - row[x - 1] as f64) * 0.5;
+    let xs = window.cols.start.max(1)..window.cols.end.min(w - 1);
+    for y in window.rows.start.max(1)..window.rows.end.min(h - 1) {
+        let row = |r: usize| &img[r * w..(r + 1) * w];
+        let (up, mid, down) = (row(y - 1), row(y), row(y + 1));
+        for x in xs.clone() {
+            let gx = (mid[x + 1] as f64 - mid[x - 1] as f64) * 0.5;
             let gy = (down[x] as f64 - up[x] as f64) * 0.5;
             sum += gx * gx + gy * gy;
             n += 1;
@@ -435,6 +519,59 @@ mod tests {
         let v = GrayView::new(80, 80, &big).unwrap();
         assert!(est.estimate(v, v, 0.0, 0.03).is_err());
         assert!(est.estimate(v, v, 200.0, -1.0).is_err());
+    }
+
+    /// The slip read from eq. 9's flow (its kept half-resolution level) is the estimator's
+    /// own, up to the running sums' rounding; a flow without the tap or with other parameters
+    /// is refused.
+    #[test]
+    fn a_shared_flow_gives_the_same_slip() {
+        let (w, h) = (320, 240);
+        let frames: Vec<Vec<u8>> = (0..3)
+            .map(|i| texture(w, h, 1.9 * i as f64, -0.7 * i as f64))
+            .collect();
+        let view = |i: usize| GrayView::new(w, h, &frames[i]).unwrap();
+        let mut own = SlipEstimator::new(SlipConfig::default()).unwrap();
+        let mut shared = SlipEstimator::new(SlipConfig::default()).unwrap();
+        let mut eq9 = Farneback::new(shared.config().params).unwrap();
+        let mut field = FlowField::default();
+        eq9.calc_window(view(0), view(1), &Region::central(w, h), &mut field)
+            .unwrap();
+        assert!(
+            shared.estimate_from(&eq9, 250.0, 0.033).is_err(),
+            "no tap yet"
+        );
+        eq9.set_level_tap(Some(shared.tap_for(w, h).unwrap()))
+            .unwrap();
+        for (a, b) in [(0, 1), (1, 2), (2, 1)] {
+            eq9.calc_window(view(a), view(b), &Region::central(w, h), &mut field)
+                .unwrap();
+            let s = shared.estimate_from(&eq9, 250.0, 0.033).unwrap();
+            let o = own.estimate(view(a), view(b), 250.0, 0.033).unwrap();
+            for c in 0..2 {
+                assert!((s.flow_px[c] - o.flow_px[c]).abs() < 1e-4, "{s:?} vs {o:?}");
+            }
+            assert!(
+                (s.inlier_share - o.inlier_share).abs() < 0.01,
+                "{s:?} vs {o:?}"
+            );
+            assert_eq!(s.texture, o.texture);
+            let want = if b > a { [1.9, -0.7] } else { [-1.9, 0.7] };
+            assert!((s.flow_px[0] - want[0]).abs() < 0.05, "{s:?}");
+            assert!((s.flow_px[1] - want[1]).abs() < 0.05, "{s:?}");
+        }
+        let other = Farneback::new(FarnebackParams {
+            winsize: 21,
+            ..FarnebackParams::PAPER
+        })
+        .unwrap();
+        assert!(shared.estimate_from(&other, 250.0, 0.033).is_err());
+        let full = SlipEstimator::new(SlipConfig {
+            downscale: 1,
+            ..SlipConfig::default()
+        })
+        .unwrap();
+        assert!(full.tap_for(w, h).is_err());
     }
 
     #[test]
