@@ -132,15 +132,22 @@ fn gaze_shift_moves_the_fixation_target_on_the_tv() {
             seen.push(w.gaze_target());
         }
     }
-    // t = 1 s: centre; 2–5 s: 0.15 m to the robot's right (−y); from 6 s: centre again.
-    assert_eq!(seen[0], centre);
-    for p in &seen[1..5] {
-        assert!((p - (centre + w.tv().right * 0.15)).norm() < 1e-12);
-        assert!(p.y < centre.y - 0.14);
+    // Sampled at t = 1, 2, …, 30 s: 2–5 s 0.15 m to the robot's right (−y), 12–15 s 0.15 m to
+    // its left, 22–25 s 0.10 m up, the centre at the other times.
+    assert_eq!(seen.len(), 30);
+    let tv = w.tv();
+    for (i, p) in seen.iter().enumerate() {
+        let t = i + 1;
+        let want = match t {
+            2..=5 => centre + tv.right * 0.15,
+            12..=15 => centre - tv.right * 0.15,
+            22..=25 => centre + tv.up * 0.10,
+            _ => centre,
+        };
+        assert!((p - want).norm() < 1e-12, "t = {t} s: {p:?} vs {want:?}");
     }
-    for p in &seen[5..] {
-        assert_eq!(*p, centre);
-    }
+    assert!(seen[1].y < centre.y - 0.14 && seen[11].y > centre.y + 0.14);
+    assert!(seen[21].z > centre.z + 0.09);
 }
 
 #[test]
