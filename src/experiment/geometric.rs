@@ -115,4 +115,11 @@ impl EvaluationCamera for GeometricCamera {
     fn metric_name(&self) -> &'static str {
         "geometric (exact image motion of a planar scene at the TV)"
     }
+
+    fn vision_parameters(&self) -> serde_json::Value {
+        serde_json::json!({
+            "eq9_flow": "exact image motion of the TV plane (no optical flow)",
+            "slip": "exact image-centre motion of the TV plane (no optical flow)",
+        })
+    }
 }

@@ -69,6 +69,7 @@ impl RunLog {
         method: Method,
         config: ControllerConfig,
         metric: &str,
+        vision: Value,
     ) -> RunLog {
         let parameters = json!({
             "robot": robot.name,
@@ -90,6 +91,7 @@ impl RunLog {
             "controller": serde_json::to_value(config).unwrap_or(Value::Null),
             "method": method.as_str(),
             "metric": metric,
+            "vision": vision,
             "camera": {
                 "width": robot.intrinsics.width,
                 "height": robot.intrinsics.height,

@@ -25,6 +25,11 @@ pub trait EvaluationCamera: SlipSource {
     fn drain_frame_metrics(&mut self, out: &mut Vec<(f64, f64)>);
     /// What this camera computes the metric with, for the report.
     fn metric_name(&self) -> &'static str;
+    /// The settings of its image processing (eq. 9's flow, the OKR's slip), for the run's
+    /// parameters and the report.
+    fn vision_parameters(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
 }
 
 impl<C: EvaluationCamera + ?Sized> EvaluationCamera for &mut C {
@@ -33,6 +38,9 @@ impl<C: EvaluationCamera + ?Sized> EvaluationCamera for &mut C {
     }
     fn metric_name(&self) -> &'static str {
         (**self).metric_name()
+    }
+    fn vision_parameters(&self) -> serde_json::Value {
+        (**self).vision_parameters()
     }
 }
 
@@ -49,10 +57,11 @@ pub fn run<C: EvaluationCamera>(
     let mut backend = SimBackend::new(robot, scenario, camera).map_err(|e| e.to_string())?;
     let mut ctl = Controller::new(robot, config, method)?;
     let metric_name = backend.source().metric_name();
+    let vision = backend.source().vision_parameters();
     let mut gyro: Vec<GyroSample> = Vec::with_capacity(16);
     let mut slip: Vec<SlipSample> = Vec::with_capacity(16);
     let mut frames: Vec<(f64, f64)> = Vec::with_capacity(16);
-    let mut log = RunLog::new(robot, scenario, method, config, metric_name);
+    let mut log = RunLog::new(robot, scenario, method, config, metric_name, vision);
     let mut cmd = vec![0.0; robot.nq()];
     let mut last_target: Option<Vector3<f64>> = None;
     let mut faults = FaultInjector::new(&scenario.faults);

@@ -228,4 +228,17 @@ impl EvaluationCamera for RenderedCamera {
     fn metric_name(&self) -> &'static str {
         "eq. 9 on Farnebäck flow (OpenCV-exact) of rendered 640×480 frames"
     }
+
+    fn vision_parameters(&self) -> serde_json::Value {
+        serde_json::json!({
+            "eq9_flow": self.flow.params(),
+            "eq9_window": "centred half of the frame (calc_window)",
+            "slip": self.slip.config(),
+            "slip_source": format!(
+                "level {} of eq. 9's flow (SlipEstimator::estimate_from), median over its centred window",
+                self.slip.config().downscale.trailing_zeros()
+            ),
+            "flow_threads": 1,
+        })
+    }
 }

@@ -41,7 +41,8 @@ use super::{FlowError, FlowField, GrayView};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// The averaging window of the solve (OpenCV's `OPTFLOW_FARNEBACK_GAUSSIAN` flag).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Window {
     /// A winsize × winsize box (flags = 0).
     #[default]
@@ -51,7 +52,7 @@ pub enum Window {
 }
 
 /// The parameters of `cv::calcOpticalFlowFarneback`, with the same names and meanings.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct FarnebackParams {
     /// Scale between pyramid levels, in (0, 1); 0.5 is the classical pyramid.
     pub pyr_scale: f64,

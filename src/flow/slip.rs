@@ -48,7 +48,7 @@ use super::index::central_window;
 use super::{Farneback, FarnebackParams, FlowError, FlowField, GrayView, Region};
 
 /// Settings of the [`SlipEstimator`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct SlipConfig {
     /// Working resolution = full / `downscale` (1, 2 or 4; default 2): pyramid level
     /// log₂ `downscale` (which needs `params.pyr_scale` = 0.5 and `params.levels` ≥ that level).

@@ -230,6 +230,11 @@ pub fn write(r: &PaperResults, dir: &Path, command: &str) -> Result<String, Stri
         );
         let _ = writeln!(
             md,
+            "Image processing (eq. 9's flow and the OKR's slip):\n\n```json\n{}\n```\n",
+            fmt_json(&p["vision"])
+        );
+        let _ = writeln!(
+            md,
             "Camera: `{}`. Robot: `{}`. Version {}.\n",
             p["camera"], p["robot"], p["version"]
         );
