@@ -1,7 +1,8 @@
 //! The DDS node keeps running when its sensor publishers stop and restart, when a sensor
 //! goes stale (only its pathway stops), and when undecodable or out-of-order messages
-//! arrive. The node runs in a thread of this test, the sensors are published from it; the
-//! test re-runs itself in a fresh network namespace when permitted (hard timeout).
+//! arrive, and its last command when stopped is zero. The node runs in a thread of this test,
+//! the sensors are published from it; the test re-runs itself in a fresh network namespace
+//! when permitted (hard timeout).
 
 mod ros2_util;
 
@@ -166,8 +167,52 @@ fn node_survives_stopping_restarting_stale_and_garbage_publishers() {
     let (f, c) = phase(Some(&s), true, 3.0);
     assert!(c > 20, "{c}");
     assert!(!has(&f, "encoder_stale") && !has(&f, "gyro_stale"), "{f:?}");
+    // Stopping: the node's last command leaves the joints at rest (a velocity controller
+    // keeps executing its last command).
+    let mut last = None;
+    let end = Instant::now() + Duration::from_millis(500);
+    while Instant::now() < end {
+        let t = unix_now();
+        let _ = s.js.publish(JointState {
+            header: header(t),
+            name: names.clone(),
+            position: vec![0.0; names.len()],
+            velocity: vec![0.0; names.len()],
+            effort: vec![],
+        });
+        let _ = s.imu.publish(Imu {
+            header: header(t),
+            angular_velocity: Vector3 {
+                x: 0.0,
+                y: 0.0,
+                z: 0.05 + 1e-4 * (t * 100.0).sin(),
+            },
+            ..Imu::default()
+        });
+        std::thread::sleep(Duration::from_millis(10));
+        while let Ok(Some((m, _))) = cmd_sub.take() {
+            last = Some(m.data);
+        }
+    }
+    assert!(
+        last.as_ref().is_some_and(|c| c.iter().any(|&v| v != 0.0)),
+        "the VOR moves the eyes before the stop: {last:?}"
+    );
     stop.store(true, Ordering::Relaxed);
+    // Read while the node stops (its participant and what it sent go away with it).
+    let end = Instant::now() + Duration::from_secs(1);
+    while Instant::now() < end {
+        while let Ok(Some((m, _))) = cmd_sub.take() {
+            last = Some(m.data);
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
     let stats = handle.join().unwrap().unwrap();
+    let last = last.unwrap();
+    assert!(
+        !last.is_empty() && last.iter().all(|&v| v == 0.0),
+        "the last command is zero: {last:?}"
+    );
     println!("{}", stats.report());
     let n = stats.counters;
     assert!(

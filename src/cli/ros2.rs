@@ -5,7 +5,7 @@ use gazestab::robot::Robot;
 use gazestab::ros2::node::{self, RunOptions};
 use gazestab::ros2::NodeConfig;
 use std::path::PathBuf;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 /// Arguments of `gazestab ros2`.
@@ -24,7 +24,8 @@ pub struct Ros2Args {
     /// DDS domain, overriding the configuration's `domain_id`.
     #[arg(long)]
     pub domain_id: Option<u16>,
-    /// Stop after this many seconds (default: run until killed).
+    /// Stop after this many seconds (default: until Ctrl-C, SIGINT or SIGTERM; the node then
+    /// publishes a zero velocity command and exits).
     #[arg(long)]
     pub duration: Option<f64>,
     /// Print the end-to-end latency (sensor message in → command out) every 5 s and at the end.
@@ -73,13 +74,23 @@ pub fn run(args: Ros2Args) -> Result<(), String> {
                 .collect())
             .join(", ")
     );
-    let stats = node::run(
-        &robot,
-        method,
-        &config,
-        &options,
-        Arc::new(AtomicBool::new(false)),
-    )?;
+    // Ctrl-C / SIGINT / SIGTERM stop the control loop at its next tick; the node then
+    // publishes a zero velocity command (a velocity controller would otherwise keep the last
+    // one) and reports as at the end of `--duration`.
+    let stop = Arc::new(AtomicBool::new(false));
+    let signalled = Arc::new(AtomicBool::new(false));
+    let (flag, seen) = (stop.clone(), signalled.clone());
+    let handler = move || {
+        seen.store(true, Ordering::Relaxed);
+        flag.store(true, Ordering::Relaxed);
+    };
+    if let Err(e) = ctrlc::set_handler(handler) {
+        eprintln!("gazestab ros2: no Ctrl-C handler ({e}): stop it with --duration");
+    }
+    let stats = node::run(&robot, method, &config, &options, stop)?;
+    if signalled.load(Ordering::Relaxed) {
+        eprintln!("gazestab ros2: stopped by signal");
+    }
     if args.stats {
         println!("{}", stats.report());
     }

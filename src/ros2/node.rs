@@ -23,6 +23,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
+/// Control periods over which the node, when stopping, publishes its zero velocity command.
+const STOP_TICKS: usize = 10;
+
 /// Options of [`run`] beside `node.toml`.
 #[derive(Debug, Clone, Default)]
 pub struct RunOptions {
@@ -83,6 +86,7 @@ pub fn run(
     let core = NodeCore::new(robot, method, config, origin_sec)?;
     let mut tracker = SlipTracker::new(robot, config.slip.downscale)?;
     let command_labels = core.command_joint_names().join(",");
+    let n_command = core.command_joint_names().len();
     let mut node = dds::node(config.domain_id, "gazestab")?;
     let t = &config.topics;
     let q = &config.qos;
@@ -321,6 +325,22 @@ pub fn run(
                         .map(|p| Instant::now() + Duration::from_secs_f64(p));
                 }
             }
+        }
+        // Leave the joints at rest: a velocity controller keeps its last command. Repeated
+        // over STOP_TICKS control periods, so that a best-effort command topic cannot lose it
+        // and a reliable one has time to deliver it before the participant goes away.
+        let mut sent = 0;
+        for _ in 0..STOP_TICKS {
+            let rest = Float64MultiArray::vector(&command_labels, vec![0.0; n_command]);
+            if pub_cmd.publish(rest).is_ok() {
+                sent += 1;
+            } else {
+                lock(&shared).stats.publish_failed += 1;
+            }
+            std::thread::sleep(period);
+        }
+        if sent > 0 {
+            eprintln!("gazestab ros2: zero velocity command sent");
         }
         stop.store(true, Ordering::Relaxed);
         pending_image.1.notify_all();
