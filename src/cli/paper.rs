@@ -55,8 +55,10 @@ pub fn run(args: PaperArgs) -> Result<(), String> {
     }
     let bar = indicatif::ProgressBar::new(0);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("runs {pos}/{len} [{bar:40}] {elapsed}")
-            .map_err(|e| e.to_string())?,
+        indicatif::ProgressStyle::with_template(
+            "runs {pos}/{len} [{bar:40}] {elapsed}, about {eta} left",
+        )
+        .map_err(|e| e.to_string())?,
     );
     let results = paper::run_all(&robot, &options, |done, total| {
         bar.set_length(total as u64);

@@ -42,8 +42,10 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     let scenario = super::load_scenario(&args.scenario, args.duration, args.seed)?;
     let bar = indicatif::ProgressBar::new(1000);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {percent}% {elapsed}")
-            .map_err(|e| e.to_string())?,
+        indicatif::ProgressStyle::with_template(
+            "{msg} [{bar:40}] {percent}% {elapsed}, about {eta} left",
+        )
+        .map_err(|e| e.to_string())?,
     );
     bar.set_message(format!("{} / {}", scenario.name, method));
     let progress = |t: f64, d: f64| bar.set_position((1000.0 * t / d) as u64);
