@@ -212,6 +212,36 @@ pub fn write(r: &PaperResults, dir: &Path, command: &str) -> Result<String, Stri
             "\n**Finding (External Robot).** Reafference gives {er_reaf:.3} deg/s where VOR alone gives {er_vor:.3}. The forward model takes the encoders as input (the paper's choice), so the unmeasured platform rotation is missing from both predictions and appears in both exafferences. The VOR compensates it; the OKR, whose prediction includes the eye motion the VOR just made, sees the platform's image motion again and compensates it a second time, with gain k_okr. Our `reafference-full`, which also subtracts from the slip the image motion that the gyro's exafference explains, gives {er_full:.3} deg/s. Whether the paper's robot avoided this (for example because its slip was too slow and noisy for the OKR to act) the paper does not let us tell."
         );
     }
+    let er_sum = r.index("external-robot", Sum);
+    let (er_best, er_best_name) = [Ik, Vor, Okr]
+        .into_iter()
+        .map(|m| (r.index("external-robot", m), m.as_str().to_uppercase()))
+        .fold((f64::INFINITY, String::from("-")), |a, b| {
+            if b.0 < a.0 {
+                b
+            } else {
+                a
+            }
+        });
+    if !(er_sum > er_best && er_sum > er_reaf) {
+        let versus_best = if er_sum > er_best {
+            format!(
+                "worse than the best individual mechanism, {er_best_name} ({er_best:.3}), by {:.0}%",
+                100.0 * (er_sum / er_best - 1.0)
+            )
+        } else {
+            format!("better than the best individual mechanism, {er_best_name} ({er_best:.3})")
+        };
+        let versus_reaf = if er_sum <= er_reaf {
+            format!(", and better than Reafference ({er_reaf:.3}), which fails here for its own reason (above)")
+        } else {
+            String::new()
+        };
+        let _ = writeln!(
+            md,
+            "\n**Finding (External Robot, Sum).** Sum gives {er_sum:.3} deg/s: {versus_best}{versus_reaf}. The IK has nothing to add in this scenario (it sees the encoders, and the platform's rotation is not among them), so Sum is VOR + OKR, and the OKR acts on the slip that the VOR leaves: a feedback on a residual, which cannot double the VOR's compensation the way the IK's feed-forward does in Self Robot. A large over-compensation would need an OKR that also reacts to the rotation the VOR has already cancelled, as Reafference's does."
+        );
+    }
     let _ = writeln!(
         md,
         "\n## Simulation parameters (the same for every method)\n"
