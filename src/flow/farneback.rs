@@ -16,7 +16,10 @@
 //! [`Farneback::calc_window`] computes the flow of a window of the frame only (eq. 9 and the
 //! OKR's slip read the centred half): steps 2–3 then run, at every level, only over the
 //! pixels the window depends on ([`super::Region`]); at 640×480 that is a third of the finest
-//! level and 2.5× less time for the centred window.
+//! level and 2.5× less time for the centred window. [`Farneback::calc_window_at`] stops at a
+//! coarser level (the half-resolution flow for the OKR's slip, without the finest level's
+//! cost), and [`Farneback::set_level_tap`] keeps such a level's flow from a full-resolution
+//! call (the simulation's eq. 9 flow gives the slip this way, for free).
 //!
 //! Every stage is row-parallel over bands with preallocated scratch, run by a team of the
 //! rayon pool's threads that stays awake for the whole call ([`super::team`]): a stage is
