@@ -203,6 +203,8 @@ struct Workspace {
     /// `tap_ok`.
     tap_field: FlowField,
     tap_ok: bool,
+    /// Whether the last call succeeded (its level images are those of its second frame).
+    last_ok: bool,
 }
 
 impl Farneback {
@@ -244,6 +246,7 @@ impl Farneback {
         next: GrayView<'_>,
         flow: &mut FlowField,
     ) -> Result<(), FlowError> {
+        self.forget_last();
         let (w, h) = check_pair(prev, next)?;
         if self.params.use_initial_flow {
             if (flow.width(), flow.height()) != (w, h) {
@@ -315,6 +318,7 @@ impl Farneback {
         window: &Region,
         flow: &mut FlowField,
     ) -> Result<(), FlowError> {
+        self.forget_last();
         let (w, h) = check_pair(prev, next)?;
         if self.params.use_initial_flow {
             return Err(invalid(
@@ -339,6 +343,15 @@ impl Farneback {
         }
         self.calc_in(prev, next, level, window, flow);
         Ok(())
+    }
+
+    /// A call begins: what the last one left (its level tap and level images) is no longer
+    /// this call's, whether or not this one succeeds.
+    fn forget_last(&mut self) {
+        if let Some(ws) = self.ws.as_mut() {
+            ws.tap_ok = false;
+            ws.last_ok = false;
+        }
     }
 
     /// The size of pyramid level `level` for `w × h` frames; an error if the pyramid of such
@@ -404,7 +417,8 @@ impl Farneback {
 
     /// The tapped level's flow over the tap's region from the last call
     /// ([`Farneback::set_level_tap`]): pixel (i, j) is the level's pixel (x₀ + i, y₀ + j).
-    /// `None` without a tap, before the first call, or when the last call did not compute the
+    /// `None` without a tap, before the first call, after a call that failed, or when the last
+    /// call did not compute the
     /// whole region at that level (it computes only what its window needs: the region must lie
     /// within the part of the level that the window depends on, as eq. 9's window at level 0
     /// covers the centred half of level 1).
@@ -416,12 +430,13 @@ impl Farneback {
     }
 
     /// Pyramid level `level` of the last call's second frame (`width × height` grey levels,
-    /// row-major, as OpenCV's pre-blurred, resized level), if that call computed the level.
+    /// row-major, as OpenCV's pre-blurred, resized level), if that call succeeded and computed
+    /// the level.
     pub fn last_level_image(&self, level: usize) -> Option<(usize, usize, &[f32])> {
         let ws = self
             .ws
             .as_ref()
-            .filter(|ws| ws.cached && level >= ws.finest)?;
+            .filter(|ws| ws.last_ok && level >= ws.finest)?;
         let lv = ws.levels.get(level)?;
         Some((
             lv.width,
@@ -590,6 +605,7 @@ impl Workspace {
             finest: 0,
             tap_field: FlowField::default(),
             tap_ok: false,
+            last_ok: false,
         }
     }
 }
@@ -674,6 +690,7 @@ fn run(
         redone = true;
     }
     ws.tap_ok = tap.is_some();
+    ws.last_ok = true;
     for y in 0..next.height() {
         ws.last_next[y * width..(y + 1) * width].copy_from_slice(next.row(y));
     }
@@ -1222,6 +1239,16 @@ mod tests {
                 .unwrap();
             assert!(fine.level_tap().is_none());
         }
+        // A failed call leaves neither the last tap nor the last level images.
+        let mut fb = Farneback::new(FarnebackParams::PAPER).unwrap();
+        fb.set_level_tap(Some((1, half.clone()))).unwrap();
+        let mut out = FlowField::default();
+        fb.calc_window(view(0), view(1), &Region::central(w, h), &mut out)
+            .unwrap();
+        assert!(fb.level_tap().is_some() && fb.last_level_image(1).is_some());
+        let small = GrayView::new(8, 8, &frames[0][..64]).unwrap();
+        assert!(fb.calc_window(small, small, &half, &mut out).is_err());
+        assert!(fb.level_tap().is_none() && fb.last_level_image(1).is_none());
         let mut fb = Farneback::new(FarnebackParams::PAPER).unwrap();
         assert!(fb.set_level_tap(Some((0, half.clone()))).is_err());
         assert!(fb.set_level_tap(Some((4, half.clone()))).is_err());
