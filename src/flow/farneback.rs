@@ -418,10 +418,9 @@ impl Farneback {
     /// The tapped level's flow over the tap's region from the last call
     /// ([`Farneback::set_level_tap`]): pixel (i, j) is the level's pixel (x₀ + i, y₀ + j).
     /// `None` without a tap, before the first call, after a call that failed, or when the last
-    /// call did not compute the
-    /// whole region at that level (it computes only what its window needs: the region must lie
-    /// within the part of the level that the window depends on, as eq. 9's window at level 0
-    /// covers the centred half of level 1).
+    /// call did not compute the whole region at that level (it computes only what its window
+    /// needs: the region must lie within the part of the level that the window depends on, as
+    /// eq. 9's window at level 0 covers the centred half of level 1).
     pub fn level_tap(&self) -> Option<&FlowField> {
         self.ws
             .as_ref()
