@@ -508,6 +508,29 @@ mod tests {
             ..SlipConfig::default()
         })
         .is_err());
+        // The working resolution must be a level of the pyramid.
+        let params = |pyr_scale: f64, levels: u32| SlipConfig {
+            params: FarnebackParams {
+                pyr_scale,
+                levels,
+                ..FarnebackParams::PAPER
+            },
+            ..SlipConfig::default()
+        };
+        let e = SlipEstimator::new(params(0.6, 3)).unwrap_err().to_string();
+        assert!(e.contains("params.pyr_scale"), "{e}");
+        let e = SlipEstimator::new(params(0.5, 0)).unwrap_err().to_string();
+        assert!(e.contains("params.levels"), "{e}");
+        assert!(SlipEstimator::new(SlipConfig {
+            downscale: 4,
+            ..params(0.5, 1)
+        })
+        .is_err());
+        assert!(SlipEstimator::new(SlipConfig {
+            downscale: 1,
+            ..params(0.6, 0)
+        })
+        .is_ok());
         let mut est = SlipEstimator::new(SlipConfig::default()).unwrap();
         let a = vec![0u8; 40 * 40];
         let v = GrayView::new(40, 40, &a).unwrap();
