@@ -85,6 +85,28 @@ fn node_survives_stopping_restarting_stale_and_garbage_publishers() {
         &rel,
     )
     .unwrap();
+    // One joint state at rest, and an IMU sample (a slow yaw rate) if `imu`, stamped now.
+    let publish = |s: &Sensors, imu: bool| {
+        let t = unix_now();
+        let _ = s.js.publish(JointState {
+            header: header(t),
+            name: names.clone(),
+            position: vec![0.0; names.len()],
+            velocity: vec![0.0; names.len()],
+            effort: vec![],
+        });
+        if imu {
+            let _ = s.imu.publish(Imu {
+                header: header(t),
+                angular_velocity: Vector3 {
+                    x: 0.0,
+                    y: 0.0,
+                    z: 0.05 + 1e-4 * (t * 100.0).sin(), // never constant
+                },
+                ..Imu::default()
+            });
+        }
+    };
     // Publishes for `secs` (joint states, and the IMU if `imu`), returns the fault strings
     // and the number of commands received in the last half of the phase.
     let phase = |s: Option<&Sensors>, imu: bool, secs: f64| -> (Vec<String>, usize) {
@@ -92,26 +114,8 @@ fn node_survives_stopping_restarting_stale_and_garbage_publishers() {
         let half = Instant::now() + Duration::from_secs_f64(secs / 2.0);
         let (mut faults, mut commands) = (Vec::new(), 0);
         while Instant::now() < end {
-            let t = unix_now();
             if let Some(s) = s {
-                let _ = s.js.publish(JointState {
-                    header: header(t),
-                    name: names.clone(),
-                    position: vec![0.0; names.len()],
-                    velocity: vec![0.0; names.len()],
-                    effort: vec![],
-                });
-                if imu {
-                    let _ = s.imu.publish(Imu {
-                        header: header(t),
-                        angular_velocity: Vector3 {
-                            x: 0.0,
-                            y: 0.0,
-                            z: 0.05 + 1e-4 * (t * 100.0).sin(), // never constant
-                        },
-                        ..Imu::default()
-                    });
-                }
+                publish(s, imu);
             }
             std::thread::sleep(Duration::from_millis(10));
             while let Ok(Some((m, _))) = faults_sub.take() {
@@ -172,23 +176,7 @@ fn node_survives_stopping_restarting_stale_and_garbage_publishers() {
     let mut last = None;
     let end = Instant::now() + Duration::from_millis(500);
     while Instant::now() < end {
-        let t = unix_now();
-        let _ = s.js.publish(JointState {
-            header: header(t),
-            name: names.clone(),
-            position: vec![0.0; names.len()],
-            velocity: vec![0.0; names.len()],
-            effort: vec![],
-        });
-        let _ = s.imu.publish(Imu {
-            header: header(t),
-            angular_velocity: Vector3 {
-                x: 0.0,
-                y: 0.0,
-                z: 0.05 + 1e-4 * (t * 100.0).sin(),
-            },
-            ..Imu::default()
-        });
+        publish(&s, true);
         std::thread::sleep(Duration::from_millis(10));
         while let Ok(Some((m, _))) = cmd_sub.take() {
             last = Some(m.data);
