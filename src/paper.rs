@@ -89,8 +89,8 @@ pub fn run_all(
                 }
                 CameraKind::Rendered => {
                     let mut camera = RenderedCamera::new(robot.intrinsics, robot.camera_rate_hz)?;
-                    let animate = matches!(m, Method::None | Method::Reafference)
-                        && PAPER_SCENARIOS.contains(&sc.name.as_str());
+                    // Every scenario's (the gaze shift's first 8 s show its first shift).
+                    let animate = matches!(m, Method::None | Method::Reafference);
                     if animate {
                         // 10 frames per second, quarter resolution, the first 8 seconds.
                         camera.recorder = Some(FrameRecorder {

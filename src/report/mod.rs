@@ -135,11 +135,11 @@ pub fn write(r: &PaperResults, dir: &Path, command: &str) -> Result<String, Stri
     }
 
     let mut gifs = String::new();
-    for sc in PAPER_SCENARIOS {
+    for sc in PAPER_SCENARIOS.iter().chain(EXTRA_SCENARIOS.iter()) {
         let find = |m: Method| {
             r.recordings
                 .iter()
-                .find(|x| x.0 == sc && x.1 == m)
+                .find(|x| x.0 == *sc && x.1 == m)
                 .map(|x| &x.2)
         };
         if let (Some(a), Some(b)) = (find(None), find(Reafference)) {
