@@ -36,6 +36,18 @@ pub fn rms(v: impl Iterator<Item = f64>) -> f64 {
     }
 }
 
+/// The best individual mechanism (IK, VOR or OKR) in `scenario`: its index and which it is
+/// (the first of them on a tie).
+pub fn best_individual(r: &PaperResults, scenario: &str) -> (f64, Method) {
+    [Method::Ik, Method::Vor, Method::Okr]
+        .into_iter()
+        .map(|m| (r.index(scenario, m), m))
+        .fold(
+            (f64::INFINITY, Method::Ik),
+            |a, b| if b.0 < a.0 { b } else { a },
+        )
+}
+
 /// Evaluates every claim of SPEC §7.
 pub fn evaluate(r: &PaperResults) -> Vec<Claim> {
     use Method::*;
@@ -88,10 +100,7 @@ pub fn evaluate(r: &PaperResults) -> Vec<Claim> {
         ),
     );
     for s in [sr, er, et] {
-        let best = [Ik, Vor, Okr].into_iter().map(|m| (i(s, m), m)).fold(
-            (f64::INFINITY, Option::<Method>::None),
-            |a, (v, m)| if v < a.0 { (v, Some(m)) } else { a },
-        );
+        let best = best_individual(r, s);
         let reaf = i(s, Reafference);
         claim(
             &format!(
@@ -103,13 +112,13 @@ pub fn evaluate(r: &PaperResults) -> Vec<Claim> {
                 "Reafference {} vs best individual {} ({})",
                 f(reaf),
                 f(best.0),
-                best.1.map_or("-", |m| m.as_str())
+                best.1.as_str()
             ),
         );
     }
     for s in [sr, er] {
         let (sum, reaf) = (i(s, Sum), i(s, Reafference));
-        let best = i(s, Ik).min(i(s, Vor)).min(i(s, Okr));
+        let best = best_individual(r, s).0;
         claim(
             &format!("{s}: Sum over-compensates (worse than the best individual mechanism and than Reafference)."),
             sum > best && sum > reaf,
@@ -118,7 +127,7 @@ pub fn evaluate(r: &PaperResults) -> Vec<Claim> {
     }
     for s in [sr, er, et] {
         let mean = i(s, Mean);
-        let best = i(s, Ik).min(i(s, Vor)).min(i(s, Okr));
+        let best = best_individual(r, s).0;
         claim(
             &format!("{s}: Mean under-compensates (worse than the best individual mechanism)."),
             mean > best,

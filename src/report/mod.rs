@@ -213,16 +213,8 @@ pub fn write(r: &PaperResults, dir: &Path, command: &str) -> Result<String, Stri
         );
     }
     let er_sum = r.index("external-robot", Sum);
-    let (er_best, er_best_name) = [Ik, Vor, Okr]
-        .into_iter()
-        .map(|m| (r.index("external-robot", m), m.as_str().to_uppercase()))
-        .fold((f64::INFINITY, String::from("-")), |a, b| {
-            if b.0 < a.0 {
-                b
-            } else {
-                a
-            }
-        });
+    let (er_best, best_method) = claims::best_individual(r, "external-robot");
+    let er_best_name = best_method.as_str().to_uppercase();
     if !(er_sum > er_best && er_sum > er_reaf) {
         let versus_best = if er_sum > er_best {
             format!(

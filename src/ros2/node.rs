@@ -85,8 +85,8 @@ pub fn run(
     let origin_sec = unix_now().floor() as i64;
     let core = NodeCore::new(robot, method, config, origin_sec)?;
     let mut tracker = SlipTracker::new(robot, config.slip.downscale)?;
-    let command_labels = core.command_joint_names().join(",");
-    let n_command = core.command_joint_names().len();
+    let command_names = core.command_joint_names();
+    let (command_labels, n_command) = (command_names.join(","), command_names.len());
     let mut node = dds::node(config.domain_id, "gazestab")?;
     let t = &config.topics;
     let q = &config.qos;
