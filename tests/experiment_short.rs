@@ -90,6 +90,10 @@ fn run_command_writes_csv_and_json() {
     assert_eq!(json["method"], "ik");
     assert!(json["stabilization_index_deg_s"].as_f64().unwrap() > 0.0);
     assert!(json["parameters"]["sensors"].is_object());
+    let timing = &json["timing"];
+    for key in ["wall_s", "render_s", "flow_s"] {
+        assert!(timing[key].as_f64().is_some(), "summary timing lacks {key}");
+    }
     let csv = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
     let header = csv.lines().next().unwrap();
     for col in [
@@ -149,4 +153,15 @@ fn rendered_camera_runs_end_to_end() {
         "slip in {slip_seen} of {} ticks",
         log.ticks.len()
     );
+    // Where the time went: both stages measured, inside the run's own time; the geometric
+    // camera renders nothing.
+    let t = log.timing;
+    assert!(t.stages.render_s > 0.0 && t.stages.flow_s > 0.0, "{t:?}");
+    assert!(t.stages.render_s + t.stages.flow_s < t.wall_s, "{t:?}");
+    assert!(log.parameters["metric"]
+        .as_str()
+        .is_some_and(|m| m.contains("640×480")));
+    let g = geometric.timing;
+    assert_eq!((g.stages.render_s, g.stages.flow_s), (0.0, 0.0));
+    assert!(g.wall_s > 0.0);
 }

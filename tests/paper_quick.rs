@@ -25,6 +25,8 @@ fn paper_quick_writes_a_complete_report() {
         "## Reafference in Self Robot (Fig. 7 and Fig. 8)",
         "## The paper's claims against our numbers",
         "## Simulation parameters",
+        "## Where the time went",
+        "| eq. 9's flow and the slip |",
         "| external-target |",
         "| gaze-shift |",
         "| combined |",
@@ -46,6 +48,16 @@ fn paper_quick_writes_a_complete_report() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap();
     let runs = results["runs"].as_array().unwrap();
     assert_eq!(runs.len(), 5 * 8);
+    // The batch's timing adds up its runs'.
+    let timing = &results["timing"];
+    let frames: u64 = runs.iter().map(|r| r["frames"].as_u64().unwrap()).sum();
+    assert_eq!(timing["frames"].as_u64(), Some(frames));
+    let thread_s: f64 = runs
+        .iter()
+        .map(|r| r["timing"]["wall_s"].as_f64().unwrap())
+        .sum();
+    assert!((timing["thread_s"].as_f64().unwrap() - thread_s).abs() < 1e-9);
+    assert!(thread_s > 0.0);
     let index = |sc: &str, m: &str| -> f64 {
         runs.iter()
             .find(|r| r["scenario"] == sc && r["method"] == m)
@@ -65,5 +77,55 @@ fn paper_quick_writes_a_complete_report() {
             "{sc}: reafference {reaf} should beat none {none}"
         );
     }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `--robot`: the experiment on another head configuration (here ARMAR-III's with a 320×240
+/// camera); a missing one is an error naming it.
+#[test]
+fn paper_runs_on_another_robot_and_names_a_missing_one() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/armar3");
+    let dir = std::env::temp_dir().join(format!("gazestab-paper-robot-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::copy(root.join("armar3.urdf"), dir.join("armar3.urdf")).unwrap();
+    let head = std::fs::read_to_string(root.join("head.toml")).unwrap();
+    let head = head
+        .replace("name = \"armar3\"", "name = \"armar3-qvga\"")
+        .replace("width = 640", "width = 320")
+        .replace("height = 480", "height = 240");
+    assert!(head.contains("width = 320") && head.contains("armar3-qvga"));
+    std::fs::write(dir.join("head.toml"), head).unwrap();
+    let out_dir = dir.join("out");
+    let out = Command::new(env!("CARGO_BIN_EXE_gazestab"))
+        .args(["paper", "--quick", "--duration", "2", "--robot"])
+        .arg(dir.join("head.toml"))
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .expect("run gazestab paper");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
+    assert!(
+        report.contains("on the simulated `armar3-qvga`"),
+        "{report}"
+    );
+    assert!(report.contains("--robot "), "the command is reproducible");
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("results.json")).unwrap())
+            .unwrap();
+    let run = &results["runs"][0];
+    assert_eq!(run["parameters"]["camera"]["width"], 320);
+    assert_eq!(run["parameters"]["robot"], "armar3-qvga");
+
+    let bad = Command::new(env!("CARGO_BIN_EXE_gazestab"))
+        .args(["paper", "--quick", "--robot", "no/such/head.toml"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("no/such/head.toml"));
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -24,11 +24,35 @@ pub struct PaperArgs {
     /// Simulated seconds per run (default: each scenario's, 30 s for the paper's; 6 with --quick).
     #[arg(long)]
     pub duration: Option<f64>,
+    /// Built-in robot name or path to a head configuration TOML (its URDF beside it): the
+    /// experiment on another head, or on ARMAR-III with other sensors.
+    #[arg(long, default_value = "armar3")]
+    pub robot: String,
+}
+
+impl PaperArgs {
+    /// The command line that reproduces this run, for the report.
+    fn command(&self) -> String {
+        let mut c = String::from("gazestab paper");
+        if self.quick {
+            c.push_str(" --quick");
+        }
+        if let Some(cam) = &self.camera {
+            c.push_str(&format!(" --camera {cam}"));
+        }
+        if let Some(d) = self.duration {
+            c.push_str(&format!(" --duration {d}"));
+        }
+        if self.robot != "armar3" {
+            c.push_str(&format!(" --robot {}", self.robot));
+        }
+        c
+    }
 }
 
 /// Runs `gazestab paper`.
 pub fn run(args: PaperArgs) -> Result<(), String> {
-    let robot = Robot::load("armar3").map_err(|e| e.to_string())?;
+    let robot = Robot::load(&args.robot).map_err(|e| e.to_string())?;
     let camera = match args.camera.as_deref() {
         None if args.quick => CameraKind::Geometric,
         None | Some("rendered") => CameraKind::Rendered,
@@ -65,12 +89,7 @@ pub fn run(args: PaperArgs) -> Result<(), String> {
         bar.set_position(done as u64);
     })?;
     bar.finish_and_clear();
-    let command = if args.quick {
-        "gazestab paper --quick"
-    } else {
-        "gazestab paper"
-    };
-    report::write(&results, &args.out, command)?;
+    report::write(&results, &args.out, &args.command())?;
     println!("Stabilization index (deg/s), the paper's scenarios:\n");
     println!("{}", report::index_table(&results, &PAPER_SCENARIOS));
     println!("Beyond the paper:\n");
@@ -84,9 +103,8 @@ pub fn run(args: PaperArgs) -> Result<(), String> {
         );
     }
     println!(
-        "\n{} runs in {:.1} s; wrote {}",
-        results.runs.len(),
-        results.wall_s,
+        "\n{}; wrote {}",
+        report::timing::BatchTiming::of(&results).line(),
         args.out.join("report.md").display()
     );
     Ok(())

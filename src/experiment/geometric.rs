@@ -112,8 +112,8 @@ impl EvaluationCamera for GeometricCamera {
         out.append(&mut self.metrics);
     }
 
-    fn metric_name(&self) -> &'static str {
-        "geometric (exact image motion of a planar scene at the TV)"
+    fn metric_name(&self) -> String {
+        "geometric (exact image motion of a planar scene at the TV)".into()
     }
 
     fn vision_parameters(&self) -> serde_json::Value {

@@ -59,7 +59,20 @@ pub struct RunLog {
     pub fault_events: Vec<crate::control::FaultEvent>,
     /// Control ticks whose command had a NaN or infinite entry.
     pub non_finite_commands: usize,
+    /// Where the run's time went (machine-dependent; not part of the results).
+    pub timing: RunTiming,
     limits: Vec<(f64, f64)>,
+}
+
+/// Where a run's time went: the whole run and the evaluation camera's stages (s of wall time
+/// of the thread that ran it; everything else is simulation, control and logging).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct RunTiming {
+    /// The whole run, from building the simulation to its last tick.
+    pub wall_s: f64,
+    /// The camera's rendering and image processing.
+    #[serde(flatten)]
+    pub stages: super::StageTimes,
 }
 
 impl RunLog {
@@ -119,6 +132,7 @@ impl RunLog {
             parameters,
             fault_events: Vec::new(),
             non_finite_commands: 0,
+            timing: RunTiming::default(),
             limits: (0..robot.nq()).map(|i| robot.model.q_limits(i)).collect(),
         }
     }
@@ -228,6 +242,7 @@ impl RunLog {
             "fault_ticks": s.fault_ticks,
             "worst_limit_violation_rad": s.worst_limit_violation,
             "parameters": self.parameters,
+            "timing": self.timing,
         })
     }
 }

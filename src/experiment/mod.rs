@@ -7,7 +7,7 @@ mod log;
 mod rendered;
 
 pub use geometric::GeometricCamera;
-pub use log::{RunLog, RunSummary, TickRow};
+pub use log::{RunLog, RunSummary, RunTiming, TickRow};
 pub use rendered::{FrameRecorder, RenderedCamera};
 
 use crate::control::{Controller, ControllerConfig, EncoderSample, GyroSample, Method, SlipSample};
@@ -24,23 +24,39 @@ pub trait EvaluationCamera: SlipSource {
     /// φ_rmse of the frame pairs completed since the last call, `(t, deg/s)`, oldest first.
     fn drain_frame_metrics(&mut self, out: &mut Vec<(f64, f64)>);
     /// What this camera computes the metric with, for the report.
-    fn metric_name(&self) -> &'static str;
+    fn metric_name(&self) -> String;
     /// The settings of its image processing (eq. 9's flow, the OKR's slip), for the run's
     /// parameters and the report.
     fn vision_parameters(&self) -> serde_json::Value {
         serde_json::Value::Null
     }
+    /// Time spent so far in its image processing (0 for a camera that renders nothing).
+    fn stage_times(&self) -> StageTimes {
+        StageTimes::default()
+    }
+}
+
+/// Time spent in a camera's stages over a run (s of wall time of the thread that ran it).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct StageTimes {
+    /// Rendering the frames (with the motion-blur sub-frames).
+    pub render_s: f64,
+    /// Eq. 9's Farnebäck flow and the slip read from it.
+    pub flow_s: f64,
 }
 
 impl<C: EvaluationCamera + ?Sized> EvaluationCamera for &mut C {
     fn drain_frame_metrics(&mut self, out: &mut Vec<(f64, f64)>) {
         (**self).drain_frame_metrics(out)
     }
-    fn metric_name(&self) -> &'static str {
+    fn metric_name(&self) -> String {
         (**self).metric_name()
     }
     fn vision_parameters(&self) -> serde_json::Value {
         (**self).vision_parameters()
+    }
+    fn stage_times(&self) -> StageTimes {
+        (**self).stage_times()
     }
 }
 
@@ -54,6 +70,7 @@ pub fn run<C: EvaluationCamera>(
     camera: C,
     mut on_tick: impl FnMut(f64, f64),
 ) -> Result<RunLog, String> {
+    let start = std::time::Instant::now();
     let mut backend = SimBackend::new(robot, scenario, camera).map_err(|e| e.to_string())?;
     let mut ctl = Controller::new(robot, config, method)?;
     let metric_name = backend.source().metric_name();
@@ -61,7 +78,7 @@ pub fn run<C: EvaluationCamera>(
     let mut gyro: Vec<GyroSample> = Vec::with_capacity(16);
     let mut slip: Vec<SlipSample> = Vec::with_capacity(16);
     let mut frames: Vec<(f64, f64)> = Vec::with_capacity(16);
-    let mut log = RunLog::new(robot, scenario, method, config, metric_name, vision);
+    let mut log = RunLog::new(robot, scenario, method, config, &metric_name, vision);
     let mut cmd = vec![0.0; robot.nq()];
     let mut last_target: Option<Vector3<f64>> = None;
     let mut faults = FaultInjector::new(&scenario.faults);
@@ -106,6 +123,10 @@ pub fn run<C: EvaluationCamera>(
         on_tick(t, scenario.duration_s);
     }
     log.fault_events.extend(ctl.fault_log().iter().copied());
+    log.timing = RunTiming {
+        wall_s: start.elapsed().as_secs_f64(),
+        stages: backend.source().stage_times(),
+    };
     log.finish();
     Ok(log)
 }

@@ -4,12 +4,13 @@
 //! perceives: the same flow's half-resolution level, see [`SlipEstimator::estimate_from`]; one
 //! computation serves both).
 
-use super::EvaluationCamera;
+use super::{EvaluationCamera, StageTimes};
 use crate::flow::{
     stabilization_index_of_window, Farneback, FlowField, GrayView, Region, SlipConfig,
     SlipEstimator,
 };
 use std::sync::{Arc, OnceLock};
+use std::time::Instant;
 
 use crate::render::{PinholeCamera, Renderer, Scene, SceneState};
 use crate::robot::Intrinsics;
@@ -59,6 +60,7 @@ pub struct RenderedCamera {
     pub recorder: Option<FrameRecorder>,
     /// Render or flow errors met (frames skipped).
     pub errors: u64,
+    times: StageTimes,
 }
 
 impl RenderedCamera {
@@ -99,6 +101,7 @@ impl RenderedCamera {
             metrics: Vec::with_capacity(16),
             recorder: None,
             errors: 0,
+            times: StageTimes::default(),
         })
     }
 
@@ -115,6 +118,7 @@ impl RenderedCamera {
 
 impl SlipSource for RenderedCamera {
     fn capture(&mut self, _request: &CaptureRequest, view: &CameraView) {
+        let start = Instant::now();
         let state = Self::state(view);
         let first = self.subframes == 0;
         let target = if first {
@@ -143,6 +147,7 @@ impl SlipSource for RenderedCamera {
             }
             Err(_) => self.errors += 1,
         }
+        self.times.render_s += start.elapsed().as_secs_f64();
     }
 
     fn frame_complete(&mut self, frame: &FrameInfo) -> Option<SlipEstimate> {
@@ -181,6 +186,7 @@ impl SlipSource for RenderedCamera {
         }
         let (w, h) = (self.camera.width, self.camera.height);
         let mut out = None;
+        let start = Instant::now();
         if let Some(t0) = self.prev_t {
             let dt = frame.t - t0;
             if let (Ok(prev), Ok(next)) = (
@@ -213,6 +219,7 @@ impl SlipSource for RenderedCamera {
                 }
             }
         }
+        self.times.flow_s += start.elapsed().as_secs_f64();
         std::mem::swap(&mut self.prev, &mut self.frame);
         self.prev_t = Some(frame.t);
         let _ = self.rate_hz;
@@ -225,8 +232,15 @@ impl EvaluationCamera for RenderedCamera {
         out.append(&mut self.metrics);
     }
 
-    fn metric_name(&self) -> &'static str {
-        "eq. 9 on Farnebäck flow (OpenCV-exact) of rendered 640×480 frames"
+    fn metric_name(&self) -> String {
+        format!(
+            "eq. 9 on Farnebäck flow (OpenCV-exact) of rendered {}×{} frames",
+            self.camera.width, self.camera.height
+        )
+    }
+
+    fn stage_times(&self) -> StageTimes {
+        self.times
     }
 
     fn vision_parameters(&self) -> serde_json::Value {

@@ -4,6 +4,7 @@
 pub mod animation;
 pub mod claims;
 pub mod figures;
+pub mod timing;
 
 use crate::control::Method;
 use crate::paper::{PaperResults, EXTRA_SCENARIOS, PAPER_SCENARIOS};
@@ -157,10 +158,14 @@ pub fn write(r: &PaperResults, dir: &Path, command: &str) -> Result<String, Stri
         .first()
         .and_then(|x| x.parameters["metric"].as_str().map(String::from))
         .unwrap_or_default();
+    let robot = match r.runs.first().and_then(|x| x.parameters["robot"].as_str()) {
+        Some("armar3") | Option::None => "ARMAR-III".to_string(),
+        Some(other) => format!("`{other}`"),
+    };
     let mut md = String::new();
     let _ = writeln!(
         md,
-        "# gazestab — reproduction of Habra et al., Fig. 5–8, on the simulated ARMAR-III\n"
+        "# gazestab — reproduction of Habra et al., Fig. 5–8, on the simulated {robot}\n"
     );
     let _ = writeln!(
         md,
@@ -236,6 +241,11 @@ pub fn write(r: &PaperResults, dir: &Path, command: &str) -> Result<String, Stri
     }
     let _ = writeln!(
         md,
+        "\n## Where the time went\n\n{}",
+        timing::BatchTiming::of(r).markdown()
+    );
+    let _ = writeln!(
+        md,
         "\n## Simulation parameters (the same for every method)\n"
     );
     if let Some(run) = r.run("self-robot", None) {
@@ -270,7 +280,17 @@ pub fn write(r: &PaperResults, dir: &Path, command: &str) -> Result<String, Stri
     std::fs::write(dir.join("report.md"), &md)
         .map_err(|e| format!("{}: cannot write: {e}", dir.join("report.md").display()))?;
     let results: Vec<serde_json::Value> = r.runs.iter().map(|x| x.summary_json()).collect();
-    let json = serde_json::json!({ "wall_s": r.wall_s, "runs": results, "claims": claims.iter().map(|c| serde_json::json!({"claim": c.text, "holds": c.holds, "evidence": c.evidence})).collect::<Vec<_>>() });
+    let t = timing::BatchTiming::of(r);
+    let timing = serde_json::json!({
+        "runs": t.runs,
+        "frames": t.frames,
+        "batch_wall_s": t.batch_wall_s,
+        "thread_s": t.thread_s,
+        "render_s": t.render_s,
+        "flow_s": t.flow_s,
+        "other_s": t.other_s(),
+    });
+    let json = serde_json::json!({ "wall_s": r.wall_s, "timing": timing, "runs": results, "claims": claims.iter().map(|c| serde_json::json!({"claim": c.text, "holds": c.holds, "evidence": c.evidence})).collect::<Vec<_>>() });
     std::fs::write(dir.join("results.json"), fmt_json(&json) + "\n")
         .map_err(|e| format!("{}: cannot write: {e}", dir.display()))?;
     Ok(md)

@@ -261,7 +261,7 @@ pub fn run(
         best: None,
         ready: Vec::new(),
     };
-    let metric = camera.geo.metric_name().to_string();
+    let metric = camera.geo.metric_name();
     let images_from = camera.tex.describe().to_string();
     let mut backend = SimBackend::new(robot, scenario, camera).map_err(|e| e.to_string())?;
     let nq = robot.nq();
