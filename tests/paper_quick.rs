@@ -121,6 +121,22 @@ fn paper_runs_on_another_robot_and_names_a_missing_one() {
     assert_eq!(run["parameters"]["camera"]["width"], 320);
     assert_eq!(run["parameters"]["robot"], "armar3-qvga");
 
+    for (arg, says) in [
+        ("320x200", "aspect ratio"),
+        ("320", "WIDTHxHEIGHT"),
+        ("8x6", "32 to 16384"),
+    ] {
+        let bad = Command::new(env!("CARGO_BIN_EXE_gazestab"))
+            .args(["paper", "--quick", "--resolution", arg])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&bad.stderr);
+        assert!(!bad.status.success());
+        assert!(
+            err.contains(&format!("--resolution {arg}")) && err.contains(says),
+            "{err}"
+        );
+    }
     let bad = Command::new(env!("CARGO_BIN_EXE_gazestab"))
         .args(["paper", "--quick", "--robot", "no/such/head.toml"])
         .output()

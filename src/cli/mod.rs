@@ -49,6 +49,24 @@ pub fn run(cli: Cli) -> Result<(), String> {
     }
 }
 
+/// Loads a robot by name or path and, with `resolution` (`--resolution WxH`), gives its
+/// evaluation camera that image size (same field of view).
+pub(crate) fn load_robot(
+    name_or_path: &str,
+    resolution: Option<&str>,
+) -> Result<gazestab::robot::Robot, String> {
+    let mut robot = gazestab::robot::Robot::load(name_or_path).map_err(|e| e.to_string())?;
+    if let Some(r) = resolution {
+        let bad = |why: String| format!("--resolution {r}: {why}");
+        let (w, h) = r
+            .split_once(['x', 'X', '×'])
+            .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)))
+            .ok_or_else(|| bad("expected WIDTHxHEIGHT in pixels, e.g. 320x240".into()))?;
+        robot.intrinsics = robot.intrinsics.resized(w, h).map_err(bad)?;
+    }
+    Ok(robot)
+}
+
 /// Loads a scenario by name or path and applies the `--duration` and `--seed` overrides that
 /// `run` and `sim` share.
 pub(crate) fn load_scenario(

@@ -2,7 +2,6 @@
 
 use gazestab::paper::{self, CameraKind, PaperOptions, EXTRA_SCENARIOS, PAPER_SCENARIOS};
 use gazestab::report;
-use gazestab::robot::Robot;
 use std::path::PathBuf;
 
 /// Simulated seconds per run with `--quick`.
@@ -28,6 +27,10 @@ pub struct PaperArgs {
     /// experiment on another head, or on ARMAR-III with other sensors.
     #[arg(long, default_value = "armar3")]
     pub robot: String,
+    /// The evaluation camera's image size, WIDTHxHEIGHT (same field of view; default the
+    /// robot's, 640x480 for ARMAR-III), e.g. 320x240 for a run about 3.5× shorter.
+    #[arg(long)]
+    pub resolution: Option<String>,
 }
 
 impl PaperArgs {
@@ -46,13 +49,16 @@ impl PaperArgs {
         if self.robot != "armar3" {
             c.push_str(&format!(" --robot {}", self.robot));
         }
+        if let Some(r) = &self.resolution {
+            c.push_str(&format!(" --resolution {r}"));
+        }
         c
     }
 }
 
 /// Runs `gazestab paper`.
 pub fn run(args: PaperArgs) -> Result<(), String> {
-    let robot = Robot::load(&args.robot).map_err(|e| e.to_string())?;
+    let robot = super::load_robot(&args.robot, args.resolution.as_deref())?;
     let camera = match args.camera.as_deref() {
         None if args.quick => CameraKind::Geometric,
         None | Some("rendered") => CameraKind::Rendered,

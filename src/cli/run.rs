@@ -3,7 +3,6 @@
 
 use gazestab::control::Method;
 use gazestab::experiment::{self, GeometricCamera, RenderedCamera};
-use gazestab::robot::Robot;
 use std::path::PathBuf;
 
 /// Arguments of `gazestab run`.
@@ -19,6 +18,10 @@ pub struct RunArgs {
     /// Built-in robot name or path to a head configuration TOML.
     #[arg(long, default_value = "armar3")]
     pub robot: String,
+    /// The evaluation camera's image size, WIDTHxHEIGHT (same field of view; default the
+    /// robot's, 640x480 for ARMAR-III).
+    #[arg(long)]
+    pub resolution: Option<String>,
     /// Simulated duration (s); default: the scenario's.
     #[arg(long)]
     pub duration: Option<f64>,
@@ -38,7 +41,7 @@ pub struct RunArgs {
 /// Runs `gazestab run`.
 pub fn run(args: RunArgs) -> Result<(), String> {
     let method: Method = args.method.parse()?;
-    let robot = Robot::load(&args.robot).map_err(|e| e.to_string())?;
+    let robot = super::load_robot(&args.robot, args.resolution.as_deref())?;
     let scenario = super::load_scenario(&args.scenario, args.duration, args.seed)?;
     let bar = indicatif::ProgressBar::new(1000);
     bar.set_style(

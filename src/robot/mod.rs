@@ -94,6 +94,35 @@ impl Intrinsics {
             cy: (height as f64 - 1.0) / 2.0,
         }
     }
+
+    /// The same camera (same field of view and principal point) at `width × height` pixels:
+    /// the focal lengths scale with the image, the principal point keeps its place on the
+    /// sensor (pixel centres at integers). The size must keep the aspect ratio and be 32 to
+    /// 16384 px a side; otherwise the error says why.
+    pub fn resized(&self, width: u32, height: u32) -> Result<Intrinsics, String> {
+        let (w0, h0) = (self.width, self.height);
+        if !(32..=16384).contains(&width) || !(32..=16384).contains(&height) {
+            return Err(format!(
+                "{width}×{height} is impossible (32 to 16384 px a side)"
+            ));
+        }
+        if width as u64 * h0 as u64 != height as u64 * w0 as u64 {
+            return Err(format!(
+                "{width}×{height} changes the camera's aspect ratio ({w0}×{h0}); keep it, e.g. {}×{}",
+                w0 / 2,
+                h0 / 2
+            ));
+        }
+        let s = width as f64 / w0 as f64;
+        Ok(Intrinsics {
+            width,
+            height,
+            fx: self.fx * s,
+            fy: self.fy * s,
+            cx: (self.cx + 0.5) * s - 0.5,
+            cy: (self.cy + 0.5) * s - 0.5,
+        })
+    }
 }
 
 /// Per-joint facts beyond the URDF, in `q` order.

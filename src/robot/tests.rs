@@ -53,6 +53,24 @@ fn builtin_armar3_has_the_papers_roles() {
 }
 
 #[test]
+fn a_resized_camera_keeps_its_field_of_view() {
+    let cam = Intrinsics::from_hfov(640, 480, 70.0);
+    // Halving the image: exactly the camera configured at 320×240 with the same field of view.
+    assert_eq!(
+        cam.resized(320, 240).unwrap(),
+        Intrinsics::from_hfov(320, 240, 70.0)
+    );
+    assert_eq!(cam.resized(640, 480).unwrap(), cam);
+    // An off-centre principal point stays at the same place on the sensor.
+    let off = Intrinsics { cx: 300.0, ..cam };
+    let half = off.resized(320, 240).unwrap();
+    assert!((half.cx - (300.5 / 2.0 - 0.5)).abs() < 1e-12);
+    let e = cam.resized(320, 200).unwrap_err();
+    assert_contains(&e, &["320×200", "aspect ratio", "640×480", "320×240"]);
+    assert_contains(&cam.resized(16, 12).unwrap_err(), &["16×12", "32 to 16384"]);
+}
+
+#[test]
 fn unknown_robot_name_lists_the_builtins() {
     let e = Robot::load("armar4").unwrap_err().to_string();
     assert_contains(&e, &["armar4", "armar3"]);
