@@ -1,21 +1,37 @@
 //! `gazestab paper --quick` end to end: the report's structure, its figures, and the one
 //! claim asserted rather than reported: Reafference beats None in every scenario.
 
-use std::process::Command;
+use std::ffi::OsStr;
+use std::process::{Command, Output};
 
-#[test]
-fn paper_quick_writes_a_complete_report() {
-    let dir = std::env::temp_dir().join(format!("gazestab-paper-{}", std::process::id()));
-    let out = Command::new(env!("CARGO_BIN_EXE_gazestab"))
-        .args(["paper", "--quick", "--out"])
-        .arg(&dir)
+/// `gazestab ARGS…`, run to its end.
+fn gazestab<S: AsRef<OsStr>>(args: &[S]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_gazestab"))
+        .args(args)
         .output()
-        .expect("run gazestab paper");
+        .expect("run gazestab")
+}
+
+/// `gazestab ARGS…`, which must succeed.
+fn gazestab_ok<S: AsRef<OsStr>>(args: &[S]) -> Output {
+    let out = gazestab(args);
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    out
+}
+
+#[test]
+fn paper_quick_writes_a_complete_report() {
+    let dir = std::env::temp_dir().join(format!("gazestab-paper-{}", std::process::id()));
+    let out = gazestab_ok(&[
+        OsStr::new("paper"),
+        "--quick".as_ref(),
+        "--out".as_ref(),
+        dir.as_os_str(),
+    ]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("| self-robot |"), "{stdout}");
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
@@ -94,20 +110,19 @@ fn paper_runs_on_another_robot_and_names_a_missing_one() {
         .replace("width = 640", "width = 320")
         .replace("height = 480", "height = 240");
     assert!(head.contains("width = 320") && head.contains("armar3-qvga"));
-    std::fs::write(dir.join("head.toml"), head).unwrap();
+    std::fs::write(dir.join("head.toml"), &head).unwrap();
     let out_dir = dir.join("out");
-    let out = Command::new(env!("CARGO_BIN_EXE_gazestab"))
-        .args(["paper", "--quick", "--duration", "2", "--robot"])
-        .arg(dir.join("head.toml"))
-        .arg("--out")
-        .arg(&out_dir)
-        .output()
-        .expect("run gazestab paper");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let head_path = dir.join("head.toml");
+    gazestab_ok(&[
+        OsStr::new("paper"),
+        "--quick".as_ref(),
+        "--duration".as_ref(),
+        "2".as_ref(),
+        "--robot".as_ref(),
+        head_path.as_os_str(),
+        "--out".as_ref(),
+        out_dir.as_os_str(),
+    ]);
     let report = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
     assert!(
         report.contains("on the simulated `armar3-qvga`"),
@@ -126,10 +141,7 @@ fn paper_runs_on_another_robot_and_names_a_missing_one() {
         ("320", "WIDTHxHEIGHT"),
         ("8x6", "32 to 16384"),
     ] {
-        let bad = Command::new(env!("CARGO_BIN_EXE_gazestab"))
-            .args(["paper", "--quick", "--resolution", arg])
-            .output()
-            .unwrap();
+        let bad = gazestab(&["paper", "--quick", "--resolution", arg]);
         let err = String::from_utf8_lossy(&bad.stderr);
         assert!(!bad.status.success());
         assert!(
@@ -137,10 +149,7 @@ fn paper_runs_on_another_robot_and_names_a_missing_one() {
             "{err}"
         );
     }
-    let bad = Command::new(env!("CARGO_BIN_EXE_gazestab"))
-        .args(["paper", "--quick", "--robot", "no/such/head.toml"])
-        .output()
-        .unwrap();
+    let bad = gazestab(&["paper", "--quick", "--robot", "no/such/head.toml"]);
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("no/such/head.toml"));
     std::fs::remove_dir_all(&dir).ok();
