@@ -158,10 +158,16 @@ pub fn write(r: &PaperResults, dir: &Path, command: &str) -> Result<String, Stri
         .first()
         .and_then(|x| x.parameters["metric"].as_str().map(String::from))
         .unwrap_or_default();
-    let robot = match r.runs.first().and_then(|x| x.parameters["robot"].as_str()) {
-        Some("armar3") | Option::None => "ARMAR-III".to_string(),
-        Some(other) => format!("`{other}`"),
+    let robot = match r
+        .runs
+        .first()
+        .and_then(|x| x.parameters["robot"].as_str())
+        .unwrap_or("armar3")
+    {
+        "armar3" => "ARMAR-III".to_string(),
+        other => format!("`{other}`"),
     };
+    let timing = timing::BatchTiming::of(r);
     let mut md = String::new();
     let _ = writeln!(
         md,
@@ -239,11 +245,7 @@ pub fn write(r: &PaperResults, dir: &Path, command: &str) -> Result<String, Stri
             "\n**Finding (External Robot, Sum).** Sum gives {er_sum:.3} deg/s: {versus_best}{versus_reaf}. The IK has nothing to add in this scenario (it sees the encoders, and the platform's rotation is not among them), so Sum is VOR + OKR, and the OKR acts on the slip that the VOR leaves: a feedback on a residual, which cannot double the VOR's compensation the way the IK's feed-forward does in Self Robot. A large over-compensation would need an OKR that also reacts to the rotation the VOR has already cancelled, as Reafference's does."
         );
     }
-    let _ = writeln!(
-        md,
-        "\n## Where the time went\n\n{}",
-        timing::BatchTiming::of(r).markdown()
-    );
+    let _ = writeln!(md, "\n## Where the time went\n\n{}", timing.markdown());
     let _ = writeln!(
         md,
         "\n## Simulation parameters (the same for every method)\n"
@@ -280,17 +282,7 @@ pub fn write(r: &PaperResults, dir: &Path, command: &str) -> Result<String, Stri
     std::fs::write(dir.join("report.md"), &md)
         .map_err(|e| format!("{}: cannot write: {e}", dir.join("report.md").display()))?;
     let results: Vec<serde_json::Value> = r.runs.iter().map(|x| x.summary_json()).collect();
-    let t = timing::BatchTiming::of(r);
-    let timing = serde_json::json!({
-        "runs": t.runs,
-        "frames": t.frames,
-        "batch_wall_s": t.batch_wall_s,
-        "thread_s": t.thread_s,
-        "render_s": t.render_s,
-        "flow_s": t.flow_s,
-        "other_s": t.other_s(),
-    });
-    let json = serde_json::json!({ "wall_s": r.wall_s, "timing": timing, "runs": results, "claims": claims.iter().map(|c| serde_json::json!({"claim": c.text, "holds": c.holds, "evidence": c.evidence})).collect::<Vec<_>>() });
+    let json = serde_json::json!({ "wall_s": r.wall_s, "timing": timing.to_json(), "runs": results, "claims": claims.iter().map(|c| serde_json::json!({"claim": c.text, "holds": c.holds, "evidence": c.evidence})).collect::<Vec<_>>() });
     std::fs::write(dir.join("results.json"), fmt_json(&json) + "\n")
         .map_err(|e| format!("{}: cannot write: {e}", dir.display()))?;
     Ok(md)

@@ -53,6 +53,19 @@ impl BatchTiming {
         }
     }
 
+    /// The figures as JSON (`results.json`'s `timing`), `other_s` included.
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "runs": self.runs,
+            "frames": self.frames,
+            "batch_wall_s": self.batch_wall_s,
+            "thread_s": self.thread_s,
+            "render_s": self.render_s,
+            "flow_s": self.flow_s,
+            "other_s": self.other_s(),
+        })
+    }
+
     /// One line: batch wall time, thread time and its split, per frame.
     pub fn line(&self) -> String {
         format!(
