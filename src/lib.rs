@@ -2,17 +2,20 @@
 //!
 //! Multimodal gaze stabilization of a humanoid robot head based on reafferences
 //! (Habra, Grotz, Sippel, Asfour, Ronsse). See `README.md`.
+//!
+//! This crate is the command-line tool's library: the paper's experiment matrix ([`paper`]),
+//! its report ([`report`]) and the fault matrix ([`fault_matrix`]). It re-exports the
+//! workspace's crates under their module names, so `gazestab::control` is
+//! [`gazestab_core::control`], `gazestab::flow` is [`gazestab_flow`], and so on. A team that
+//! embeds only the controller depends on `gazestab-core` alone.
 
-pub mod control;
-pub mod experiment;
+pub use gazestab_core::{control, kinematics, model, rng, robot};
+pub use gazestab_flow as flow;
+pub use gazestab_render as render;
+pub use gazestab_ros2 as ros2;
+pub use gazestab_sim as sim;
+pub use gazestab_sim::experiment;
+
 pub mod fault_matrix;
-pub mod flow;
-pub mod kinematics;
-pub mod model;
 pub mod paper;
-pub mod render;
 pub mod report;
-pub mod rng;
-pub mod robot;
-pub mod ros2;
-pub mod sim;

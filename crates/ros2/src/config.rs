@@ -1,0 +1,356 @@
+//! `node.toml`: topic names, QoS, timeouts and controller parameters of the ROS 2 node.
+//! Every table and key is optional; unknown keys are errors, and every error names the file
+//! and the key.
+//!
+//! ```toml
+//! domain_id = 0                 # ROS_DOMAIN_ID
+//! control_rate_hz = 100.0
+//! # command_joints = ["Neck_1_Pitch", "Neck_2_Roll", "Neck_3_Yaw", "Cameras", "Eye_Left", "Eye_Right"]
+//! [topics]
+//! joint_states = "/joint_states"
+//! imu = "/imu/data"
+//! image = "/camera/image_raw"
+//! command = "/head_velocity_controller/commands"
+//! method = "/gazestab/method"
+//! target = "/gazestab/target"
+//! diagnostics = "/gazestab/diagnostics"
+//! faults = "/gazestab/faults"
+//! [qos]
+//! sensors = "best_effort"       # joint_states, imu, image
+//! commands = "reliable"         # command, method, target, diagnostics, faults
+//! depth = 10
+//! [timeouts]
+//! encoder_s = 0.05
+//! imu_s = 0.04                  # as iCub's iKinGazeCtrl
+//! slip_s = 0.2
+//! [timing]
+//! phase_lock = true             # align the 100 Hz timer's phase to the joint states
+//! phase_offset_s = 0.001
+//! [controller]                  # any key of gazestab::control::ControllerConfig
+//! k_okr = 0.8
+//! [slip]
+//! downscale = 2                 # Farnebäck working resolution: full / downscale
+//! ```
+
+use gazestab_core::control::ControllerConfig;
+use serde::Deserialize;
+use std::path::Path;
+
+/// Reliability of a topic's QoS.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Reliability {
+    /// Best effort: the newest sample matters, a lost one is not resent.
+    BestEffort,
+    /// Reliable: every sample is delivered (resent when lost).
+    Reliable,
+}
+
+/// `[topics]`: ROS topic names.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Topics {
+    /// sensor_msgs/JointState in.
+    pub joint_states: String,
+    /// sensor_msgs/Imu in.
+    pub imu: String,
+    /// sensor_msgs/Image in.
+    pub image: String,
+    /// std_msgs/Float64MultiArray out: joint velocities (rad/s), `command_joints` order.
+    pub command: String,
+    /// std_msgs/String in: the method (`none`, `ik`, `vor`, `okr`, `sum`, `mean`,
+    /// `reafference`, `reafference-full`).
+    pub method: String,
+    /// geometry_msgs/Point in: the gaze target (m, robot base frame).
+    pub target: String,
+    /// std_msgs/Float64MultiArray out: see [`crate::DIAGNOSTICS_LAYOUT`].
+    pub diagnostics: String,
+    /// std_msgs/String out: `|`-separated fault names, `none` when there are none.
+    pub faults: String,
+}
+
+impl Default for Topics {
+    fn default() -> Self {
+        Topics {
+            joint_states: "/joint_states".into(),
+            imu: "/imu/data".into(),
+            image: "/camera/image_raw".into(),
+            command: "/head_velocity_controller/commands".into(),
+            method: "/gazestab/method".into(),
+            target: "/gazestab/target".into(),
+            diagnostics: "/gazestab/diagnostics".into(),
+            faults: "/gazestab/faults".into(),
+        }
+    }
+}
+
+/// `[qos]`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Qos {
+    /// Sensor topics (joint states, IMU, image). Default best effort.
+    pub sensors: Reliability,
+    /// Command, method, target, diagnostics, faults. Default reliable.
+    pub commands: Reliability,
+    /// History depth (keep last) of every topic but the image (2). Default 10.
+    pub depth: u32,
+}
+
+impl Default for Qos {
+    fn default() -> Self {
+        Qos {
+            sensors: Reliability::BestEffort,
+            commands: Reliability::Reliable,
+            depth: 10,
+        }
+    }
+}
+
+/// `[timeouts]` (s): a sensor older than its timeout stops only its pathway. Each defaults
+/// to the `[controller]` table's value (`encoder_timeout`, `gyro_timeout`, `slip_timeout`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Timeouts {
+    /// Joint states older than this stop every pathway (default 0.05 s).
+    pub encoder_s: Option<f64>,
+    /// IMU older than this stops the VOR (default 0.04 s, as iCub's iKinGazeCtrl).
+    pub imu_s: Option<f64>,
+    /// Slip whose second frame is older than this stops the OKR (default 0.2 s).
+    pub slip_s: Option<f64>,
+}
+
+/// `[timing]`: the control timer.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Timing {
+    /// Slew the timer's phase (never its rate) so that it fires `phase_offset_s` after the
+    /// joint states arrive: each command then uses the newest joint state, one transport
+    /// delay old, instead of one up to a period older. Without joint states it keeps its
+    /// phase. Default true.
+    pub phase_lock: bool,
+    /// Delay from a joint state's arrival to the tick (s), 0 ≤ offset < period. Default
+    /// 0.001 (the IMU sample of the same instant usually arrives within it).
+    pub phase_offset_s: f64,
+}
+
+impl Default for Timing {
+    fn default() -> Self {
+        Timing {
+            phase_lock: true,
+            phase_offset_s: 0.001,
+        }
+    }
+}
+
+/// `[slip]`: the retinal-slip estimator.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SlipSection {
+    /// Farnebäck working resolution = full / downscale (1, 2 or 4). Default 2.
+    pub downscale: usize,
+}
+
+impl Default for SlipSection {
+    fn default() -> Self {
+        SlipSection { downscale: 2 }
+    }
+}
+
+/// The whole `node.toml`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NodeConfig {
+    /// DDS domain (ROS_DOMAIN_ID), 0 ..= 232. Default 0.
+    pub domain_id: u16,
+    /// Rate of the control loop (Hz). Default 100.
+    pub control_rate_hz: f64,
+    /// Joint order of the command array; default the robot's controlled joints.
+    pub command_joints: Option<Vec<String>>,
+    /// Topic names.
+    pub topics: Topics,
+    /// QoS.
+    pub qos: Qos,
+    /// Sensor timeouts.
+    pub timeouts: Timeouts,
+    /// The control timer.
+    pub timing: Timing,
+    /// Controller parameters.
+    pub controller: ControllerConfig,
+    /// Slip estimator.
+    pub slip: SlipSection,
+}
+
+impl Default for NodeConfig {
+    fn default() -> Self {
+        NodeConfig {
+            domain_id: 0,
+            control_rate_hz: 100.0,
+            command_joints: None,
+            topics: Topics::default(),
+            qos: Qos::default(),
+            timeouts: Timeouts::default(),
+            timing: Timing::default(),
+            controller: ControllerConfig::default(),
+            slip: SlipSection::default(),
+        }
+    }
+}
+
+impl NodeConfig {
+    /// Reads and checks `path`. Errors start with the path and name the key.
+    pub fn load(path: &Path) -> Result<NodeConfig, String> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+        NodeConfig::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    /// Parses and checks a `node.toml` text; the error names the key.
+    pub fn parse(text: &str) -> Result<NodeConfig, String> {
+        let c: NodeConfig = toml::from_str(text).map_err(|e| e.to_string())?;
+        c.check()?;
+        Ok(c)
+    }
+
+    /// The controller parameters with the timeouts and the control period applied.
+    pub fn controller_config(&self) -> ControllerConfig {
+        let mut c = self.controller;
+        if let Some(v) = self.timeouts.encoder_s {
+            c.encoder_timeout = v;
+        }
+        if let Some(v) = self.timeouts.imu_s {
+            c.gyro_timeout = v;
+        }
+        if let Some(v) = self.timeouts.slip_s {
+            c.slip_timeout = v;
+        }
+        c.dt = 1.0 / self.control_rate_hz;
+        c
+    }
+
+    /// Checks every value; the message names the key.
+    pub fn check(&self) -> Result<(), String> {
+        if self.domain_id > 232 {
+            return Err(format!(
+                "domain_id = {}: must be 0 to 232 (the RTPS port mapping)",
+                self.domain_id
+            ));
+        }
+        let r = self.control_rate_hz;
+        if !(r.is_finite() && (1.0..=10_000.0).contains(&r)) {
+            return Err(format!(
+                "control_rate_hz = {r}: must be a number of Hz from 1 to 10000"
+            ));
+        }
+        for (k, v) in [
+            ("timeouts.encoder_s", self.timeouts.encoder_s),
+            ("timeouts.imu_s", self.timeouts.imu_s),
+            ("timeouts.slip_s", self.timeouts.slip_s),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(format!("{k} = {v}: must be a finite number of seconds > 0"));
+                }
+            }
+        }
+        let o = self.timing.phase_offset_s;
+        if !(o.is_finite() && o >= 0.0 && o < 1.0 / r) {
+            return Err(format!(
+                "timing.phase_offset_s = {o}: must be ≥ 0 and shorter than the control period {} s",
+                1.0 / r
+            ));
+        }
+        if self.qos.depth == 0 || self.qos.depth > 1000 {
+            return Err(format!("qos.depth = {}: must be 1 to 1000", self.qos.depth));
+        }
+        if ![1, 2, 4].contains(&self.slip.downscale) {
+            return Err(format!(
+                "slip.downscale = {}: must be 1, 2 or 4",
+                self.slip.downscale
+            ));
+        }
+        let t = &self.topics;
+        for (k, v) in [
+            ("topics.joint_states", &t.joint_states),
+            ("topics.imu", &t.imu),
+            ("topics.image", &t.image),
+            ("topics.command", &t.command),
+            ("topics.method", &t.method),
+            ("topics.target", &t.target),
+            ("topics.diagnostics", &t.diagnostics),
+            ("topics.faults", &t.faults),
+        ] {
+            split_topic(v).map_err(|e| format!("{k} = {v:?}: {e}"))?;
+        }
+        if let Some(j) = &self.command_joints {
+            if j.is_empty() {
+                return Err("command_joints = []: must name at least one joint".into());
+            }
+        }
+        self.controller_config()
+            .validate()
+            .map_err(|e| format!("{e} (or the [timeouts] table)"))
+    }
+}
+
+/// Splits an absolute ROS topic name `/a/b/c` into namespace `/a/b` and base name `c`.
+pub fn split_topic(name: &str) -> Result<(String, String), String> {
+    if !name.starts_with('/') {
+        return Err("must be an absolute ROS name starting with '/'".into());
+    }
+    let ok = |s: &str| {
+        !s.is_empty()
+            && !s.starts_with(|c: char| c.is_ascii_digit())
+            && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+    };
+    let parts: Vec<&str> = name[1..].split('/').collect();
+    if !parts.iter().all(|p| ok(p)) {
+        return Err(
+            "each part must be non-empty letters, digits and '_', not starting with a digit".into(),
+        );
+    }
+    let (base, ns) = parts.split_last().ok_or("empty name")?;
+    Ok((format!("/{}", ns.join("/")), base.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_and_overrides() {
+        let c = NodeConfig::parse("").unwrap();
+        assert_eq!(c, NodeConfig::default());
+        assert_eq!(c.controller_config().gyro_timeout, 0.04);
+        let c =
+            NodeConfig::parse("[timeouts]\nimu_s = 0.08\n[qos]\nsensors = \"reliable\"").unwrap();
+        assert_eq!(c.controller_config().gyro_timeout, 0.08);
+        assert_eq!(c.qos.sensors, Reliability::Reliable);
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let e = NodeConfig::parse("[timeouts]\nimu = 0.08").unwrap_err();
+        assert!(e.contains("imu"), "{e}");
+        let e = NodeConfig::parse("[timeouts]\nimu_s = -1.0").unwrap_err();
+        assert!(e.contains("timeouts.imu_s"), "{e}");
+        let e = NodeConfig::parse("[topics]\nimu = \"imu\"").unwrap_err();
+        assert!(e.contains("topics.imu"), "{e}");
+        let e = NodeConfig::parse("[qos]\nsensors = \"sometimes\"").unwrap_err();
+        assert!(e.contains("sometimes"), "{e}");
+        let e = NodeConfig::parse("[controller]\nk_vor = -2.0").unwrap_err();
+        assert!(e.contains("controller.k_vor"), "{e}");
+    }
+
+    #[test]
+    fn topic_names_split() {
+        assert_eq!(
+            split_topic("/head_velocity_controller/commands").unwrap(),
+            ("/head_velocity_controller".into(), "commands".into())
+        );
+        assert_eq!(
+            split_topic("/joint_states").unwrap(),
+            ("/".into(), "joint_states".into())
+        );
+        assert!(split_topic("/a//b").is_err());
+    }
+}

@@ -1,0 +1,607 @@
+//! The node's logic without the transport: ROS messages in, the command and diagnostics
+//! out. The DDS node ([`super::node`]) calls these handlers from its receive thread and
+//! [`NodeCore::tick`] from its control timer; tests call them directly.
+//!
+//! Handlers only check and store samples (in the [`Controller`], which holds the latest of
+//! each); every problem is counted, reported as a [`NodeFaults`] flag and never stops the
+//! node. Samples whose stamp is not newer than the last accepted one of the same sensor
+//! (late, duplicated, out of order) are dropped.
+
+use super::config::NodeConfig;
+use super::msg::{Float64MultiArray, Image, Imu, JointState, Point, Time};
+use gazestab_core::control::{Controller, EncoderSample, GyroSample, Method, SlipSample};
+use gazestab_core::robot::Robot;
+use gazestab_flow::{rgb_to_gray, GrayView, SlipConfig, SlipEstimator};
+use nalgebra::Vector3;
+use std::collections::HashMap;
+
+/// Node-level problems (bit flags), beside the controller's [`gazestab_core::control::Faults`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct NodeFaults(pub u32);
+
+impl NodeFaults {
+    /// The last joint state lacked a joint the controllers need (held until one is complete).
+    pub const JOINT_MISSING: NodeFaults = NodeFaults(1 << 0);
+    /// A joint state with inconsistent array lengths or a bad stamp (since the last tick).
+    pub const JOINT_STATE_MALFORMED: NodeFaults = NodeFaults(1 << 1);
+    /// An IMU message with a bad stamp (since the last tick).
+    pub const IMU_MALFORMED: NodeFaults = NodeFaults(1 << 2);
+    /// The last image had an unsupported encoding (held until a readable image).
+    pub const IMAGE_ENCODING: NodeFaults = NodeFaults(1 << 3);
+    /// An image whose size, step or data length disagree, or a bad stamp (since the last tick).
+    pub const IMAGE_MALFORMED: NodeFaults = NodeFaults(1 << 4);
+    /// A sample not newer than the last of its sensor was dropped (since the last tick).
+    pub const OUT_OF_ORDER: NodeFaults = NodeFaults(1 << 5);
+    /// An unknown method name arrived (since the last tick).
+    pub const BAD_METHOD: NodeFaults = NodeFaults(1 << 6);
+    /// A non-finite target arrived (since the last tick).
+    pub const BAD_TARGET: NodeFaults = NodeFaults(1 << 7);
+    /// A message could not be decoded (since the last tick).
+    pub const UNDECODABLE: NodeFaults = NodeFaults(1 << 8);
+    /// The optical flow failed on a frame pair (since the last tick).
+    pub const FLOW_FAILED: NodeFaults = NodeFaults(1 << 9);
+    /// A publisher's clock jumped back: the controller was restarted (since the last tick).
+    pub const CLOCK_RESET: NodeFaults = NodeFaults(1 << 10);
+
+    const NAMES: [(NodeFaults, &'static str); 11] = [
+        (NodeFaults::JOINT_MISSING, "joint_missing"),
+        (NodeFaults::JOINT_STATE_MALFORMED, "joint_state_malformed"),
+        (NodeFaults::IMU_MALFORMED, "imu_malformed"),
+        (NodeFaults::IMAGE_ENCODING, "image_encoding"),
+        (NodeFaults::IMAGE_MALFORMED, "image_malformed"),
+        (NodeFaults::OUT_OF_ORDER, "out_of_order"),
+        (NodeFaults::BAD_METHOD, "bad_method"),
+        (NodeFaults::BAD_TARGET, "bad_target"),
+        (NodeFaults::UNDECODABLE, "undecodable"),
+        (NodeFaults::FLOW_FAILED, "flow_failed"),
+        (NodeFaults::CLOCK_RESET, "clock_reset"),
+    ];
+
+    /// Flags that describe a condition, held until a good message clears them.
+    const HELD: NodeFaults = NodeFaults(NodeFaults::JOINT_MISSING.0 | NodeFaults::IMAGE_ENCODING.0);
+
+    /// True if every flag of `o` is set.
+    pub fn contains(self, o: NodeFaults) -> bool {
+        self.0 & o.0 == o.0
+    }
+
+    /// Sets the flags of `o`.
+    pub fn insert(&mut self, o: NodeFaults) {
+        self.0 |= o.0;
+    }
+
+    /// Clears the flags of `o`.
+    pub fn remove(&mut self, o: NodeFaults) {
+        self.0 &= !o.0;
+    }
+
+    /// The names of the set flags.
+    pub fn names(self) -> impl Iterator<Item = &'static str> {
+        NodeFaults::NAMES
+            .into_iter()
+            .filter(move |(f, _)| self.contains(*f))
+            .map(|(_, n)| n)
+    }
+}
+
+/// Counters of what the handlers received and dropped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct NodeCounters {
+    /// Joint states accepted.
+    pub joint_states: u64,
+    /// IMU samples accepted.
+    pub imu: u64,
+    /// Images accepted.
+    pub images: u64,
+    /// Slip samples computed.
+    pub slips: u64,
+    /// Samples dropped as late, duplicated or out of order.
+    pub out_of_order: u64,
+    /// Messages rejected as malformed (any sensor) or undecodable.
+    pub malformed: u64,
+    /// Control ticks run.
+    pub ticks: u64,
+}
+
+/// A sensor's samples this many seconds older than its newest accepted one, `RESET_COUNT`
+/// times in a row, mean that its clock jumped back (a restarted publisher, a corrected clock,
+/// or one bogus future stamp accepted before): the node then restarts the controller instead
+/// of dropping that sensor for ever. Isolated old samples are only dropped.
+pub const CLOCK_RESET_S: f64 = 1.0;
+
+/// See [`CLOCK_RESET_S`].
+pub const RESET_COUNT: u32 = 10;
+
+/// Per-sensor order check: the newest accepted stamp and the run of samples far behind it.
+#[derive(Debug, Clone, Copy)]
+struct Order {
+    last: f64,
+    behind: u32,
+}
+
+#[derive(Debug, PartialEq)]
+enum Verdict {
+    Accept,
+    Drop,
+    Reset,
+}
+
+impl Order {
+    const NEW: Order = Order {
+        last: f64::NEG_INFINITY,
+        behind: 0,
+    };
+
+    fn check(&mut self, t: f64) -> Verdict {
+        if t > self.last {
+            self.last = t;
+            self.behind = 0;
+            return Verdict::Accept;
+        }
+        if t < self.last - CLOCK_RESET_S {
+            self.behind += 1;
+            if self.behind >= RESET_COUNT {
+                return Verdict::Reset;
+            }
+        } else {
+            self.behind = 0;
+        }
+        Verdict::Drop
+    }
+}
+
+/// The layout of the diagnostics array (`/gazestab/diagnostics`), index by index: node time
+/// (s), gyro afference / reafference / exafference (rad/s, IMU frame, x y z each), slip
+/// afference / reafference / exafference (rad/s, u̇ v̇ each), the controller's fault bits
+/// ([`gazestab_core::control::Faults`]), the node's fault bits ([`NodeFaults`]).
+pub const DIAGNOSTICS_LAYOUT: [&str; 18] = [
+    "t_s",
+    "gyro_afference_x",
+    "gyro_afference_y",
+    "gyro_afference_z",
+    "gyro_reafference_x",
+    "gyro_reafference_y",
+    "gyro_reafference_z",
+    "gyro_exafference_x",
+    "gyro_exafference_y",
+    "gyro_exafference_z",
+    "slip_afference_u",
+    "slip_afference_v",
+    "slip_reafference_u",
+    "slip_reafference_v",
+    "slip_exafference_u",
+    "slip_exafference_v",
+    "controller_faults",
+    "node_faults",
+];
+
+/// A camera frame reduced to gray, with its capture time on the node's clock.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GrayFrame {
+    /// Capture time (s, node clock).
+    pub t: f64,
+    /// Columns.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+    /// Pixels, row-major, `width × height`.
+    pub pixels: Vec<u8>,
+}
+
+/// What one control tick produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TickOutput {
+    /// Joint velocities (rad/s) in the configured command order.
+    pub command: Vec<f64>,
+    /// The diagnostics array, [`DIAGNOSTICS_LAYOUT`].
+    pub diagnostics: Vec<f64>,
+    /// Fault names, `|`-separated, or `none`.
+    pub faults: String,
+}
+
+/// See the module documentation.
+#[derive(Debug)]
+pub struct NodeCore {
+    ctl: Controller,
+    joint_index: HashMap<String, usize>,
+    required: Vec<usize>,
+    command_joints: Vec<usize>,
+    origin_sec: i64,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    seen: Vec<bool>,
+    prev_enc: Option<(f64, Vec<f64>)>,
+    enc_order: Order,
+    gyro_order: Order,
+    image_order: Order,
+    faults: NodeFaults,
+    counters: NodeCounters,
+}
+
+fn stamp(t: Time, origin_sec: i64) -> Option<f64> {
+    t.secs_since(origin_sec).filter(|x| x.is_finite())
+}
+
+impl NodeCore {
+    /// A core for `robot` running `method`, with the node configuration; `origin_sec` is the
+    /// node clock's origin (whole seconds since the epoch: stamps and ticks are seconds since
+    /// it). Errors name the configuration key.
+    pub fn new(
+        robot: &Robot,
+        method: Method,
+        config: &NodeConfig,
+        origin_sec: i64,
+    ) -> Result<NodeCore, String> {
+        let ctl = Controller::new(robot, config.controller_config(), method)?;
+        let nq = robot.nq();
+        let joint_index: HashMap<String, usize> = (0..nq)
+            .map(|i| (robot.joint_name(i).to_string(), i))
+            .collect();
+        let command_joints = match &config.command_joints {
+            None => robot.controlled.clone(),
+            Some(names) => names
+                .iter()
+                .map(|n| {
+                    joint_index.get(n).copied().ok_or_else(|| {
+                        format!("command_joints: no joint '{n}' in robot '{}'", robot.name)
+                    })
+                })
+                .collect::<Result<Vec<_>, _>>()?,
+        };
+        let required = (0..nq)
+            .filter(|&i| robot.joints[i].role.is_known())
+            .collect();
+        Ok(NodeCore {
+            ctl,
+            joint_index,
+            required,
+            command_joints,
+            origin_sec,
+            q: vec![0.0; nq],
+            qd: vec![0.0; nq],
+            seen: vec![false; nq],
+            prev_enc: None,
+            enc_order: Order::NEW,
+            gyro_order: Order::NEW,
+            image_order: Order::NEW,
+            faults: NodeFaults::default(),
+            counters: NodeCounters::default(),
+        })
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> &Controller {
+        &self.ctl
+    }
+
+    /// Names of the command array's joints, in order.
+    pub fn command_joint_names(&self) -> Vec<String> {
+        self.command_joints
+            .iter()
+            .map(|&i| self.ctl.robot().joint_name(i).to_string())
+            .collect()
+    }
+
+    /// The node clock's origin (s since the epoch).
+    pub fn origin_sec(&self) -> i64 {
+        self.origin_sec
+    }
+
+    /// Stamp (s, node clock) of the last accepted joint state.
+    pub fn last_joint_state_t(&self) -> Option<f64> {
+        self.prev_enc.as_ref().map(|p| p.0)
+    }
+
+    /// The counters.
+    pub fn counters(&self) -> NodeCounters {
+        self.counters
+    }
+
+    /// The node faults pending for the next tick's report.
+    pub fn faults(&self) -> NodeFaults {
+        self.faults
+    }
+
+    /// Notes a message that could not be decoded.
+    pub fn on_undecodable(&mut self) {
+        self.counters.malformed += 1;
+        self.faults.insert(NodeFaults::UNDECODABLE);
+    }
+
+    /// A `sensor_msgs/JointState`: matched by name (unknown names ignored); a joint the
+    /// controllers need that is missing is a fault and the sample is not used. Without
+    /// velocities they are estimated by difference with the previous sample. Returns true if
+    /// the sample was accepted.
+    pub fn on_joint_state(&mut self, m: &JointState) -> bool {
+        let n = m.name.len();
+        let Some(t) = stamp(m.header.stamp, self.origin_sec) else {
+            return self.malformed(NodeFaults::JOINT_STATE_MALFORMED);
+        };
+        if m.position.len() != n || !(m.velocity.is_empty() || m.velocity.len() == n) {
+            return self.malformed(NodeFaults::JOINT_STATE_MALFORMED);
+        }
+        match self.enc_order.check(t) {
+            Verdict::Accept => {}
+            Verdict::Drop => return self.out_of_order(),
+            Verdict::Reset => {
+                self.reset_clock();
+                self.enc_order.check(t);
+            }
+        }
+        self.seen.fill(false);
+        for (k, name) in m.name.iter().enumerate() {
+            if let Some(&i) = self.joint_index.get(name) {
+                self.q[i] = m.position[k];
+                self.qd[i] = m.velocity.get(k).copied().unwrap_or(f64::NAN);
+                self.seen[i] = true;
+            }
+        }
+        if self.required.iter().any(|&i| !self.seen[i]) {
+            self.faults.insert(NodeFaults::JOINT_MISSING);
+            return false;
+        }
+        self.faults.remove(NodeFaults::JOINT_MISSING);
+        for i in 0..self.q.len() {
+            if !self.seen[i] {
+                self.q[i] = 0.0;
+                self.qd[i] = 0.0;
+            }
+        }
+        if m.velocity.is_empty() {
+            match &self.prev_enc {
+                Some((tp, qp)) => {
+                    let dt = t - tp;
+                    for ((v, q), q0) in self.qd.iter_mut().zip(&self.q).zip(qp) {
+                        *v = (q - q0) / dt;
+                    }
+                }
+                None => self.qd.fill(0.0),
+            }
+        }
+        match &mut self.prev_enc {
+            Some((tp, qp)) => {
+                *tp = t;
+                qp.copy_from_slice(&self.q);
+            }
+            None => self.prev_enc = Some((t, self.q.clone())),
+        }
+        self.ctl.set_encoders(EncoderSample {
+            t,
+            q: &self.q,
+            qd: &self.qd,
+        });
+        self.counters.joint_states += 1;
+        true
+    }
+
+    /// A `sensor_msgs/Imu`: its angular velocity and stamp feed the VOR. Returns true if
+    /// accepted.
+    pub fn on_imu(&mut self, m: &Imu) -> bool {
+        let Some(t) = stamp(m.header.stamp, self.origin_sec) else {
+            return self.malformed(NodeFaults::IMU_MALFORMED);
+        };
+        match self.gyro_order.check(t) {
+            Verdict::Accept => {}
+            Verdict::Drop => return self.out_of_order(),
+            Verdict::Reset => {
+                self.reset_clock();
+                self.gyro_order.check(t);
+            }
+        }
+        let w = &m.angular_velocity;
+        self.ctl.push_gyro(GyroSample {
+            t,
+            omega: Vector3::new(w.x, w.y, w.z),
+        });
+        self.counters.imu += 1;
+        true
+    }
+
+    /// A `sensor_msgs/Image` (`mono8`, `rgb8` or `bgr8`) reduced to gray, or `None` if it
+    /// is unreadable (a fault) or not newer than the last image.
+    pub fn on_image(&mut self, m: &Image) -> Option<GrayFrame> {
+        let Some(t) = stamp(m.header.stamp, self.origin_sec) else {
+            self.malformed(NodeFaults::IMAGE_MALFORMED);
+            return None;
+        };
+        let channels = match m.encoding.as_str() {
+            "mono8" => 1,
+            "rgb8" | "bgr8" => 3,
+            _ => {
+                self.counters.malformed += 1;
+                self.faults.insert(NodeFaults::IMAGE_ENCODING);
+                return None;
+            }
+        };
+        let (w, h, step) = (m.width as usize, m.height as usize, m.step as usize);
+        if w == 0 || h == 0 || step < w * channels || m.data.len() < step * h {
+            self.malformed(NodeFaults::IMAGE_MALFORMED);
+            return None;
+        }
+        match self.image_order.check(t) {
+            Verdict::Accept => {}
+            Verdict::Drop => {
+                self.out_of_order();
+                return None;
+            }
+            Verdict::Reset => {
+                self.reset_clock();
+                self.image_order.check(t);
+            }
+        }
+        self.faults.remove(NodeFaults::IMAGE_ENCODING);
+        let mut pixels = Vec::with_capacity(w * h);
+        for y in 0..h {
+            let row = &m.data[y * step..y * step + w * channels];
+            match m.encoding.as_str() {
+                "mono8" => pixels.extend_from_slice(row),
+                "rgb8" => pixels.extend(row.chunks_exact(3).map(|p| rgb_to_gray(p[0], p[1], p[2]))),
+                _ => pixels.extend(row.chunks_exact(3).map(|p| rgb_to_gray(p[2], p[1], p[0]))),
+            }
+        }
+        self.counters.images += 1;
+        Some(GrayFrame {
+            t,
+            width: w,
+            height: h,
+            pixels,
+        })
+    }
+
+    /// A slip sample computed from two frames (by a [`SlipTracker`]).
+    pub fn push_slip(&mut self, s: SlipSample) {
+        self.counters.slips += 1;
+        self.ctl.push_slip(s);
+    }
+
+    /// Notes that the optical flow failed on a frame pair.
+    pub fn on_flow_failed(&mut self) {
+        self.faults.insert(NodeFaults::FLOW_FAILED);
+    }
+
+    /// A `std_msgs/String` naming the method. Returns the error for an unknown name (the
+    /// method in force is kept).
+    pub fn on_method(&mut self, name: &str) -> Result<Method, String> {
+        match name.trim().parse::<Method>() {
+            Ok(m) => {
+                self.ctl.set_method(m);
+                Ok(m)
+            }
+            Err(e) => {
+                self.faults.insert(NodeFaults::BAD_METHOD);
+                Err(e)
+            }
+        }
+    }
+
+    /// A `geometry_msgs/Point`: the gaze target (m, robot base frame). Returns false if
+    /// ignored (non-finite).
+    pub fn on_target(&mut self, p: &Point) -> bool {
+        let ok = self.ctl.set_target(Vector3::new(p.x, p.y, p.z));
+        if !ok {
+            self.faults.insert(NodeFaults::BAD_TARGET);
+        }
+        ok
+    }
+
+    /// One control step at node time `t` (s): the command in the configured joint order,
+    /// the diagnostics array and the fault names. Clears the per-tick node faults.
+    pub fn tick(&mut self, t: f64) -> TickOutput {
+        let full = self.ctl.step(t);
+        let command: Vec<f64> = self.command_joints.iter().map(|&i| full[i]).collect();
+        let d = self.ctl.diagnostics();
+        let mut diagnostics = Vec::with_capacity(DIAGNOSTICS_LAYOUT.len());
+        diagnostics.push(t);
+        for v in [d.gyro.afference, d.gyro.reafference, d.gyro.exafference] {
+            diagnostics.extend_from_slice(v.as_slice());
+        }
+        for v in [d.slip.afference, d.slip.reafference, d.slip.exafference] {
+            diagnostics.extend_from_slice(&v);
+        }
+        diagnostics.push(d.faults.0 as f64);
+        diagnostics.push(self.faults.0 as f64);
+        let names: Vec<&str> = d.faults.names().chain(self.faults.names()).collect();
+        let faults = if names.is_empty() {
+            "none".to_string()
+        } else {
+            names.join("|")
+        };
+        self.faults = NodeFaults(self.faults.0 & NodeFaults::HELD.0);
+        self.counters.ticks += 1;
+        TickOutput {
+            command,
+            diagnostics,
+            faults,
+        }
+    }
+
+    /// The command as the ros2_control message.
+    pub fn command_message(&self, out: &TickOutput) -> Float64MultiArray {
+        Float64MultiArray::vector("joints", out.command.clone())
+    }
+
+    /// Restarts the controller (same robot, parameters, method and target) and forgets every
+    /// sensor's order, after a publisher's clock jumped back.
+    fn reset_clock(&mut self) {
+        let robot = self.ctl.robot().clone();
+        let (config, method, target) = (*self.ctl.config(), self.ctl.method(), self.ctl.target());
+        if let Ok(mut c) = Controller::new(&robot, config, method) {
+            if let Some(t) = target {
+                c.set_target(t);
+            }
+            self.ctl = c;
+        }
+        self.prev_enc = None;
+        self.enc_order = Order::NEW;
+        self.gyro_order = Order::NEW;
+        self.image_order = Order::NEW;
+        self.faults.insert(NodeFaults::CLOCK_RESET);
+    }
+
+    fn malformed(&mut self, f: NodeFaults) -> bool {
+        self.counters.malformed += 1;
+        self.faults.insert(f);
+        false
+    }
+
+    fn out_of_order(&mut self) -> bool {
+        self.counters.out_of_order += 1;
+        self.faults.insert(NodeFaults::OUT_OF_ORDER);
+        false
+    }
+}
+
+/// Retinal slip between consecutive frames with [`SlipEstimator`]; the dt is the difference
+/// of the frames' capture stamps.
+#[derive(Debug)]
+pub struct SlipTracker {
+    estimator: SlipEstimator,
+    prev: Option<GrayFrame>,
+    focal_px: f64,
+    width: usize,
+}
+
+impl SlipTracker {
+    /// A tracker for the robot's camera (focal length scaled if frames are not of the
+    /// intrinsics' width), downscale 1, 2 or 4.
+    pub fn new(robot: &Robot, downscale: usize) -> Result<SlipTracker, String> {
+        let estimator = SlipEstimator::new(SlipConfig {
+            downscale,
+            ..SlipConfig::default()
+        })
+        .map_err(|e| format!("slip: {e}"))?;
+        Ok(SlipTracker {
+            estimator,
+            prev: None,
+            focal_px: robot.intrinsics.fx,
+            width: robot.intrinsics.width as usize,
+        })
+    }
+
+    /// The slip between the previous frame and `frame` (none for the first frame, after a
+    /// size change, or for a frame not newer than the previous); `Err` if the flow failed.
+    pub fn process(&mut self, frame: GrayFrame) -> Result<Option<SlipSample>, String> {
+        let result = match &self.prev {
+            Some(p) if p.width == frame.width && p.height == frame.height && frame.t > p.t => {
+                let focal = self.focal_px * frame.width as f64 / self.width as f64;
+                let a = GrayView::new(p.width, p.height, &p.pixels).map_err(|e| e.to_string())?;
+                let b = GrayView::new(frame.width, frame.height, &frame.pixels)
+                    .map_err(|e| e.to_string())?;
+                let e = self
+                    .estimator
+                    .estimate(a, b, focal, frame.t - p.t)
+                    .map_err(|e| e.to_string());
+                Some(e.map(|e| SlipSample {
+                    t_prev: p.t,
+                    t_next: frame.t,
+                    rate: e.rate_rad_s,
+                    confidence: e.confidence,
+                }))
+            }
+            Some(p) if frame.t <= p.t => return Ok(None),
+            _ => None,
+        };
+        self.prev = Some(frame);
+        result.transpose()
+    }
+}

@@ -1,0 +1,249 @@
+//! The record of one run: a time series at the control rate, φ_rmse per frame, and a
+//! summary with the stabilization index and every parameter.
+
+use crate::scenario::Scenario;
+use crate::world::World;
+use gazestab_core::control::{ControllerConfig, Diagnostics, Method};
+use gazestab_core::robot::Robot;
+use serde_json::{json, Value};
+use std::fmt::Write as _;
+
+/// One control tick.
+#[derive(Debug, Clone)]
+pub struct TickRow {
+    /// Time (s).
+    pub t: f64,
+    /// True joint positions (model order).
+    pub q: Vec<f64>,
+    /// Commanded velocities (model order).
+    pub command: Vec<f64>,
+    /// Gyro afference, reafference, exafference (IMU frame, rad/s).
+    pub gyro: [[f64; 3]; 3],
+    /// Slip afference, reafference, exafference (rad/s).
+    pub slip: [[f64; 2]; 3],
+    /// Fault flags.
+    pub faults: u32,
+}
+
+/// Summary of one run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSummary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Method.
+    pub method: Method,
+    /// Mean φ_rmse over the run (deg/s): the stabilization index of eq. (9).
+    pub stabilization_index_deg_s: f64,
+    /// Number of frame pairs averaged.
+    pub frames: usize,
+    /// Control ticks with any fault other than saturation/position limiting.
+    pub fault_ticks: usize,
+    /// Largest excursion past a position limit (rad), 0 if none.
+    pub worst_limit_violation: f64,
+}
+
+/// Everything recorded in one run.
+#[derive(Debug, Clone)]
+pub struct RunLog {
+    /// Joint names, model order.
+    pub joint_names: Vec<String>,
+    /// Per control tick.
+    pub ticks: Vec<TickRow>,
+    /// φ_rmse per frame pair, `(t, deg/s)`.
+    pub frames: Vec<(f64, f64)>,
+    /// The summary (valid after the run).
+    pub summary: RunSummary,
+    /// Parameters of the run as JSON (scenario, sensors, controller, robot).
+    pub parameters: Value,
+    /// Every pathway change the controller logged (faults raised and cleared).
+    pub fault_events: Vec<gazestab_core::control::FaultEvent>,
+    /// Control ticks whose command had a NaN or infinite entry.
+    pub non_finite_commands: usize,
+    /// Where the run's time went (machine-dependent; not part of the results).
+    pub timing: RunTiming,
+    limits: Vec<(f64, f64)>,
+}
+
+/// Where a run's time went: the whole run and the evaluation camera's stages (s of wall time
+/// of the thread that ran it; everything else is simulation, control and logging).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct RunTiming {
+    /// The whole run, from building the simulation to its last tick.
+    pub wall_s: f64,
+    /// The camera's rendering and image processing.
+    #[serde(flatten)]
+    pub stages: super::StageTimes,
+}
+
+impl RunLog {
+    pub(super) fn new(
+        robot: &Robot,
+        scenario: &Scenario,
+        method: Method,
+        config: ControllerConfig,
+        metric: &str,
+        vision: Value,
+    ) -> RunLog {
+        let parameters = json!({
+            "robot": robot.name,
+            "scenario": {
+                "name": scenario.name,
+                "description": scenario.description,
+                "source": scenario.source,
+                "duration_s": scenario.duration_s,
+                "seed": scenario.seed,
+                "fixation_point": scenario.fixation_point,
+                "control_rate_hz": scenario.control_rate_hz,
+                "servo_tau_s": scenario.servo_tau_s,
+                "perturbations": format!("{:?}", scenario.joint_perturbations),
+                "target": format!("{:?}", scenario.target),
+                "gaze_shifts": format!("{:?}", scenario.gaze_shifts),
+                "faults": format!("{:?}", scenario.faults),
+            },
+            "sensors": serde_json::to_value(scenario.sensors).unwrap_or(Value::Null),
+            "controller": serde_json::to_value(config).unwrap_or(Value::Null),
+            "method": method.as_str(),
+            "metric": metric,
+            "vision": vision,
+            "camera": {
+                "width": robot.intrinsics.width,
+                "height": robot.intrinsics.height,
+                "fx_px": robot.intrinsics.fx,
+                "rate_hz": robot.camera_rate_hz,
+            },
+            "version": env!("CARGO_PKG_VERSION"),
+        });
+        RunLog {
+            joint_names: (0..robot.nq())
+                .map(|i| robot.joint_name(i).to_string())
+                .collect(),
+            ticks: Vec::with_capacity(
+                (scenario.duration_s * scenario.control_rate_hz) as usize + 2,
+            ),
+            frames: Vec::new(),
+            summary: RunSummary {
+                scenario: scenario.name.clone(),
+                method,
+                stabilization_index_deg_s: f64::NAN,
+                frames: 0,
+                fault_ticks: 0,
+                worst_limit_violation: 0.0,
+            },
+            parameters,
+            fault_events: Vec::new(),
+            non_finite_commands: 0,
+            timing: RunTiming::default(),
+            limits: (0..robot.nq()).map(|i| robot.model.q_limits(i)).collect(),
+        }
+    }
+
+    pub(super) fn push_tick(&mut self, world: &World, command: &[f64], d: &Diagnostics) {
+        let v3 = |v: &nalgebra::Vector3<f64>| [v.x, v.y, v.z];
+        if !command.iter().all(|v| v.is_finite()) {
+            self.non_finite_commands += 1;
+        }
+        let q = world.q().to_vec();
+        for (i, &x) in q.iter().enumerate() {
+            let (lo, hi) = self.limits[i];
+            let over = (x - hi).max(lo - x).max(0.0);
+            self.summary.worst_limit_violation = self.summary.worst_limit_violation.max(over);
+        }
+        self.ticks.push(TickRow {
+            t: d.t,
+            q,
+            command: command.to_vec(),
+            gyro: [
+                v3(&d.gyro.afference),
+                v3(&d.gyro.reafference),
+                v3(&d.gyro.exafference),
+            ],
+            slip: [d.slip.afference, d.slip.reafference, d.slip.exafference],
+            faults: d.faults.0,
+        });
+    }
+
+    pub(super) fn push_frame(&mut self, t: f64, phi: f64) {
+        self.frames.push((t, phi));
+    }
+
+    pub(super) fn finish(&mut self) {
+        let n = self.frames.len();
+        self.summary.frames = n;
+        self.summary.stabilization_index_deg_s = if n == 0 {
+            f64::NAN
+        } else {
+            self.frames.iter().map(|f| f.1).sum::<f64>() / n as f64
+        };
+        let info = gazestab_core::control::Faults::SATURATED.0
+            | gazestab_core::control::Faults::POSITION_LIMITED.0;
+        self.summary.fault_ticks = self.ticks.iter().filter(|r| r.faults & !info != 0).count();
+    }
+
+    /// The time series as CSV: time, joint positions and commands, gyro and slip afference /
+    /// reafference / exafference, φ_rmse of the latest frame pair (empty before the first).
+    pub fn to_csv(&self) -> String {
+        let mut s = String::from("t_s");
+        for n in &self.joint_names {
+            let _ = write!(s, ",q_{n}");
+        }
+        for n in &self.joint_names {
+            let _ = write!(s, ",cmd_{n}");
+        }
+        for kind in ["afference", "reafference", "exafference"] {
+            for axis in ["x", "y", "z"] {
+                let _ = write!(s, ",gyro_{kind}_{axis}");
+            }
+        }
+        for kind in ["afference", "reafference", "exafference"] {
+            for axis in ["u", "v"] {
+                let _ = write!(s, ",slip_{kind}_{axis}");
+            }
+        }
+        s.push_str(",phi_rmse_deg_s,faults\n");
+        let mut f = 0;
+        let mut phi: Option<f64> = None;
+        for r in &self.ticks {
+            while f < self.frames.len() && self.frames[f].0 <= r.t + 1e-9 {
+                phi = Some(self.frames[f].1);
+                f += 1;
+            }
+            let _ = write!(s, "{:.4}", r.t);
+            for v in r.q.iter().chain(&r.command) {
+                let _ = write!(s, ",{v:.7}");
+            }
+            for k in 0..3 {
+                for v in r.gyro[k] {
+                    let _ = write!(s, ",{v:.7}");
+                }
+            }
+            for k in 0..3 {
+                for v in r.slip[k] {
+                    let _ = write!(s, ",{v:.7}");
+                }
+            }
+            match phi {
+                Some(p) => {
+                    let _ = write!(s, ",{p:.5}");
+                }
+                None => s.push(','),
+            }
+            let _ = writeln!(s, ",{}", r.faults);
+        }
+        s
+    }
+
+    /// The summary as JSON, with every parameter.
+    pub fn summary_json(&self) -> Value {
+        let s = &self.summary;
+        json!({
+            "scenario": s.scenario,
+            "method": s.method.as_str(),
+            "stabilization_index_deg_s": if s.stabilization_index_deg_s.is_finite() { json!(s.stabilization_index_deg_s) } else { Value::Null },
+            "frames": s.frames,
+            "fault_ticks": s.fault_ticks,
+            "worst_limit_violation_rad": s.worst_limit_violation,
+            "parameters": self.parameters,
+            "timing": self.timing,
+        })
+    }
+}

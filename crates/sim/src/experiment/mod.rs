@@ -1,0 +1,134 @@
+//! One closed-loop run of a method in a scenario: the simulator as a [`Backend`], the
+//! [`Controller`], and a camera model that produces both the OKR's slip and the per-frame
+//! image-motion metric. The same loop serves `gazestab run` and `gazestab paper`.
+
+mod geometric;
+mod log;
+mod rendered;
+
+pub use geometric::GeometricCamera;
+pub use log::{RunLog, RunSummary, RunTiming, TickRow};
+pub use rendered::{FrameRecorder, RenderedCamera};
+
+use crate::backend::{Backend, SimBackend};
+use crate::faults::FaultInjector;
+use crate::scenario::Scenario;
+use crate::sensors::SlipSource;
+use gazestab_core::control::{
+    Controller, ControllerConfig, EncoderSample, GyroSample, Method, SlipSample,
+};
+use gazestab_core::robot::Robot;
+use nalgebra::Vector3;
+
+/// A camera model for a run: a [`SlipSource`] for the OKR that also measures the image
+/// motion of each frame pair (φ_rmse of eq. 9, deg/s) for the evaluation.
+pub trait EvaluationCamera: SlipSource {
+    /// φ_rmse of the frame pairs completed since the last call, `(t, deg/s)`, oldest first.
+    fn drain_frame_metrics(&mut self, out: &mut Vec<(f64, f64)>);
+    /// What this camera computes the metric with, for the report.
+    fn metric_name(&self) -> String;
+    /// The settings of its image processing (eq. 9's flow, the OKR's slip), for the run's
+    /// parameters and the report.
+    fn vision_parameters(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
+    /// Time spent so far in its image processing (0 for a camera that renders nothing).
+    fn stage_times(&self) -> StageTimes {
+        StageTimes::default()
+    }
+}
+
+/// Time spent in a camera's stages over a run (s of wall time of the thread that ran it).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct StageTimes {
+    /// Rendering the frames (with the motion-blur sub-frames).
+    pub render_s: f64,
+    /// Eq. 9's Farnebäck flow and the slip read from it.
+    pub flow_s: f64,
+}
+
+impl<C: EvaluationCamera + ?Sized> EvaluationCamera for &mut C {
+    fn drain_frame_metrics(&mut self, out: &mut Vec<(f64, f64)>) {
+        (**self).drain_frame_metrics(out)
+    }
+    fn metric_name(&self) -> String {
+        (**self).metric_name()
+    }
+    fn vision_parameters(&self) -> serde_json::Value {
+        (**self).vision_parameters()
+    }
+    fn stage_times(&self) -> StageTimes {
+        (**self).stage_times()
+    }
+}
+
+/// Runs `method` in `scenario` on `robot` to the scenario's end and returns the time series
+/// and the summary. `on_tick(t, duration)` is called every control tick (progress bars).
+pub fn run<C: EvaluationCamera>(
+    robot: &Robot,
+    scenario: &Scenario,
+    method: Method,
+    config: ControllerConfig,
+    camera: C,
+    mut on_tick: impl FnMut(f64, f64),
+) -> Result<RunLog, String> {
+    let start = std::time::Instant::now();
+    let mut backend = SimBackend::new(robot, scenario, camera).map_err(|e| e.to_string())?;
+    let mut ctl = Controller::new(robot, config, method)?;
+    let metric_name = backend.source().metric_name();
+    let vision = backend.source().vision_parameters();
+    let mut gyro: Vec<GyroSample> = Vec::with_capacity(16);
+    let mut slip: Vec<SlipSample> = Vec::with_capacity(16);
+    let mut frames: Vec<(f64, f64)> = Vec::with_capacity(16);
+    let mut log = RunLog::new(robot, scenario, method, config, &metric_name, vision);
+    let mut cmd = vec![0.0; robot.nq()];
+    let mut last_target: Option<Vector3<f64>> = None;
+    let mut faults = FaultInjector::new(&scenario.faults);
+    let mut enc_q = vec![0.0; robot.nq()];
+    let mut enc_qd = vec![0.0; robot.nq()];
+    let mut delivered: Vec<SlipSample> = Vec::with_capacity(16);
+    while !backend.is_finished() {
+        let t = backend.time();
+        let target = backend.world().gaze_target().coords;
+        if last_target != Some(target) {
+            ctl.set_target(target);
+            last_target = Some(target);
+        }
+        let enc = backend.encoders();
+        let mut enc_t = enc.t;
+        enc_q.copy_from_slice(enc.q);
+        enc_qd.copy_from_slice(enc.qd);
+        faults.encoders(&mut enc_t, &mut enc_q, robot.eye_pan);
+        ctl.set_encoders(EncoderSample {
+            t: enc_t,
+            q: &enc_q,
+            qd: &enc_qd,
+        });
+        backend.drain_gyro(&mut gyro);
+        for g in gyro.drain(..) {
+            if let Some(g) = faults.gyro(t, g) {
+                ctl.push_gyro(g);
+            }
+        }
+        backend.drain_slip(&mut slip);
+        faults.slip(t, slip.drain(..), &mut delivered);
+        for s in delivered.drain(..) {
+            ctl.push_slip(s);
+        }
+        cmd.copy_from_slice(ctl.step(t));
+        log.push_tick(backend.world(), &cmd, ctl.diagnostics());
+        backend.command(&cmd).map_err(|e| e.to_string())?;
+        backend.source_mut().drain_frame_metrics(&mut frames);
+        for (tf, phi) in frames.drain(..) {
+            log.push_frame(tf, phi);
+        }
+        on_tick(t, scenario.duration_s);
+    }
+    log.fault_events.extend(ctl.fault_log().iter().copied());
+    log.timing = RunTiming {
+        wall_s: start.elapsed().as_secs_f64(),
+        stages: backend.source().stage_times(),
+    };
+    log.finish();
+    Ok(log)
+}

@@ -1,0 +1,258 @@
+//! The paper's evaluation camera: frames rendered by [`gazestab_render`] from the simulated
+//! camera pose, eq. (9) from OpenCV-exact Farnebäck flow of consecutive full-resolution frames
+//! (what the paper measured), and the OKR's slip from [`SlipEstimator`] (what the robot
+//! perceives: the same flow's half-resolution level, see [`SlipEstimator::estimate_from`]; one
+//! computation serves both).
+
+use super::{EvaluationCamera, StageTimes};
+use gazestab_flow::{
+    stabilization_index_of_window, Farneback, FlowField, GrayView, Region, SlipConfig,
+    SlipEstimator,
+};
+use std::sync::{Arc, OnceLock};
+use std::time::Instant;
+
+use crate::sensors::{CaptureRequest, FrameInfo, SlipEstimate, SlipSource};
+use crate::world::CameraView;
+use gazestab_core::robot::Intrinsics;
+use gazestab_render::{PinholeCamera, Renderer, Scene, SceneState};
+
+/// Keeps every `every`-th frame, downscaled, for animations.
+#[derive(Debug, Clone, Default)]
+pub struct FrameRecorder {
+    /// Keep one frame in `every`.
+    pub every: u64,
+    /// Keep frames up to this time (s).
+    pub until_s: f64,
+    /// Downscaling factor (1, 2, 4…).
+    pub downscale: usize,
+    /// Frames kept: (time, width, height, gray pixels).
+    pub frames: Vec<(f64, usize, usize, Vec<u8>)>,
+}
+
+/// The built-in kitchen, built (its textures baked) once per process: the runs of a batch
+/// share it.
+fn kitchen() -> Arc<Scene> {
+    static KITCHEN: OnceLock<Arc<Scene>> = OnceLock::new();
+    KITCHEN.get_or_init(|| Arc::new(Scene::kitchen())).clone()
+}
+
+/// See the module documentation.
+pub struct RenderedCamera {
+    scene: Arc<Scene>,
+    renderer: Renderer,
+    camera: PinholeCamera,
+    rate_hz: f64,
+    /// The first sub-frame of the exposure (the frame itself without motion blur).
+    sub: Vec<u8>,
+    /// Later sub-frames, and the sum of all of them.
+    extra: Vec<u8>,
+    accum: Vec<u32>,
+    subframes: u32,
+    frame: Vec<u8>,
+    prev: Vec<u8>,
+    prev_t: Option<f64>,
+    flow: Farneback,
+    field: FlowField,
+    slip: SlipEstimator,
+    metrics: Vec<(f64, f64)>,
+    /// Optional recording of frames (for the report's animations).
+    pub recorder: Option<FrameRecorder>,
+    /// Render or flow errors met (frames skipped).
+    pub errors: u64,
+    times: StageTimes,
+}
+
+impl RenderedCamera {
+    /// A camera with the robot's intrinsics looking into the built-in kitchen.
+    ///
+    /// Its flow (eq. 9's, whose half-resolution level is the OKR's slip) runs on one thread:
+    /// the flow's last bits depend on its thread count, which the closed loop then carries into
+    /// the trajectory, so a fixed count gives every run the same numbers whatever the machine's
+    /// core count, whether alone (`gazestab run`) or in a parallel batch (`gazestab paper`,
+    /// where one thread per flow is also the fastest).
+    pub fn new(intrinsics: Intrinsics, rate_hz: f64) -> Result<RenderedCamera, String> {
+        let camera = PinholeCamera::from(intrinsics);
+        camera.validate().map_err(|e| e.to_string())?;
+        let n = camera.width * camera.height;
+        let slip = SlipEstimator::new(SlipConfig::default()).map_err(|e| e.to_string())?;
+        let mut flow = Farneback::new(slip.config().params).map_err(|e| e.to_string())?;
+        flow.set_max_threads(1);
+        // Eq. 9's flow also keeps the level and window the slip reads.
+        let tap = slip
+            .tap_for(camera.width, camera.height)
+            .map_err(|e| e.to_string())?;
+        flow.set_level_tap(Some(tap)).map_err(|e| e.to_string())?;
+        Ok(RenderedCamera {
+            scene: kitchen(),
+            renderer: Renderer::new(),
+            camera,
+            rate_hz,
+            sub: vec![0; n],
+            extra: vec![0; n],
+            accum: vec![0; n],
+            subframes: 0,
+            frame: vec![0; n],
+            prev: vec![0; n],
+            prev_t: None,
+            flow,
+            field: FlowField::default(),
+            slip,
+            metrics: Vec::with_capacity(16),
+            recorder: None,
+            errors: 0,
+            times: StageTimes::default(),
+        })
+    }
+
+    /// The scene state seen in `view`: the simulator's target displacement is `+` to the
+    /// right; the renderer's azimuth is `+` to the robot's left.
+    fn state(view: &CameraView) -> SceneState {
+        SceneState {
+            tv_azimuth_rad: -view.target_displacement[0],
+            tv_elevation_rad: view.target_displacement[1],
+            tv_roll_rad: 0.0,
+        }
+    }
+}
+
+impl SlipSource for RenderedCamera {
+    fn capture(&mut self, _request: &CaptureRequest, view: &CameraView) {
+        let start = Instant::now();
+        let state = Self::state(view);
+        let first = self.subframes == 0;
+        let target = if first {
+            &mut self.sub
+        } else {
+            &mut self.extra
+        };
+        match self.renderer.render(
+            &self.scene,
+            &state,
+            &self.camera,
+            &view.world_from_camera,
+            target,
+        ) {
+            Ok(_) => {
+                if self.subframes == 1 {
+                    for ((a, &p), &q) in self.accum.iter_mut().zip(&self.sub).zip(&self.extra) {
+                        *a = p as u32 + q as u32;
+                    }
+                } else if !first {
+                    for (a, &p) in self.accum.iter_mut().zip(&self.extra) {
+                        *a += p as u32;
+                    }
+                }
+                self.subframes += 1;
+            }
+            Err(_) => self.errors += 1,
+        }
+        self.times.render_s += start.elapsed().as_secs_f64();
+    }
+
+    fn frame_complete(&mut self, frame: &FrameInfo) -> Option<SlipEstimate> {
+        let n = std::mem::take(&mut self.subframes);
+        if n == 0 {
+            return None;
+        }
+        if n == 1 {
+            // One sub-frame (no motion blur): the frame itself.
+            std::mem::swap(&mut self.frame, &mut self.sub);
+        } else {
+            for (f, &a) in self.frame.iter_mut().zip(&self.accum) {
+                *f = ((a + n / 2) / n) as u8;
+            }
+        }
+        if let Some(rec) = self.recorder.as_mut() {
+            let k = rec.downscale.max(1);
+            if rec.every > 0 && frame.frame.is_multiple_of(rec.every) && frame.t <= rec.until_s {
+                let (w, h) = (self.camera.width / k, self.camera.height / k);
+                let mut small = Vec::with_capacity(w * h);
+                for y in 0..h {
+                    for x in 0..w {
+                        let mut s = 0u32;
+                        for dy in 0..k {
+                            let row = (k * y + dy) * self.camera.width + k * x;
+                            s += self.frame[row..row + k]
+                                .iter()
+                                .map(|&p| p as u32)
+                                .sum::<u32>();
+                        }
+                        small.push(((s + (k * k) as u32 / 2) / (k * k) as u32) as u8);
+                    }
+                }
+                rec.frames.push((frame.t, w, h, small));
+            }
+        }
+        let (w, h) = (self.camera.width, self.camera.height);
+        let mut out = None;
+        let start = Instant::now();
+        if let Some(t0) = self.prev_t {
+            let dt = frame.t - t0;
+            if let (Ok(prev), Ok(next)) = (
+                GrayView::new(w, h, &self.prev),
+                GrayView::new(w, h, &self.frame),
+            ) {
+                // Eq. 9 reads the centred window only: its flow alone is computed (the same
+                // values as in the whole field, see `Farneback::calc_window`).
+                let window = Region::central(w, h);
+                match self.flow.calc_window(prev, next, &window, &mut self.field) {
+                    Ok(()) => {
+                        let rate = 1.0 / dt;
+                        if let Ok(phi) =
+                            stabilization_index_of_window(&self.field, self.camera.fx, rate)
+                        {
+                            self.metrics.push((frame.t, phi));
+                        }
+                        // The slip from the same call's half-resolution level.
+                        match self.slip.estimate_from(&self.flow, self.camera.fx, dt) {
+                            Ok(s) => {
+                                out = Some(SlipEstimate {
+                                    rate: s.rate_rad_s,
+                                    confidence: s.confidence,
+                                })
+                            }
+                            Err(_) => self.errors += 1,
+                        }
+                    }
+                    Err(_) => self.errors += 1,
+                }
+            }
+        }
+        self.times.flow_s += start.elapsed().as_secs_f64();
+        std::mem::swap(&mut self.prev, &mut self.frame);
+        self.prev_t = Some(frame.t);
+        let _ = self.rate_hz;
+        out
+    }
+}
+
+impl EvaluationCamera for RenderedCamera {
+    fn drain_frame_metrics(&mut self, out: &mut Vec<(f64, f64)>) {
+        out.append(&mut self.metrics);
+    }
+
+    fn metric_name(&self) -> String {
+        format!(
+            "eq. 9 on Farnebäck flow (OpenCV-exact) of rendered {}×{} frames",
+            self.camera.width, self.camera.height
+        )
+    }
+
+    fn stage_times(&self) -> StageTimes {
+        self.times
+    }
+
+    fn vision_parameters(&self) -> serde_json::Value {
+        serde_json::json!({
+            "eq9_flow": self.flow.params(),
+            "eq9_window": "centred half of the frame (calc_window)",
+            "slip": self.slip.config(),
+            "slip_source": format!(
+                "level {} of eq. 9's flow (SlipEstimator::estimate_from), median over its centred window",
+                self.slip.config().downscale.trailing_zeros()
+            ),
+            "flow_threads": 1,
+        })
+    }
+}

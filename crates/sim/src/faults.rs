@@ -1,0 +1,248 @@
+//! Sensor and transport faults injected between the simulated robot and the controller,
+//! scheduled from the scenario's `[[fault]]` tables:
+//!
+//! ```toml
+//! [[fault]]
+//! kind = "imu_frozen"   # see FaultKind
+//! start_s = 4.0
+//! duration_s = 2.0
+//! ```
+
+use gazestab_core::control::{GyroSample, SlipSample};
+use serde::Deserialize;
+use std::collections::VecDeque;
+use std::fmt;
+use std::str::FromStr;
+
+/// The faults a real head's sensors show.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum FaultKind {
+    /// The IMU repeats its last reading (the iCub MEMS freeze).
+    ImuFrozen,
+    /// No IMU samples at all (cable, driver).
+    ImuStale,
+    /// Every other gyro sample is a ±50 rad/s spike.
+    GyroSpikes,
+    /// Gyro readings are NaN.
+    GyroNan,
+    /// Camera frames are lost: no slip samples.
+    CameraDropped,
+    /// Slip samples arrive 250 ms late (a stalled image pipeline).
+    CameraLate,
+    /// Slip samples come with confidence 0.05 (a blank or blurred view).
+    SlipLowConfidence,
+    /// One encoder sample in ten reads the eye pan 0.5 rad off.
+    EncoderJump,
+    /// Encoder timestamps jump 50 ms back every other sample.
+    TimeBackwards,
+}
+
+impl FaultKind {
+    /// Every kind, in the fault matrix's order.
+    pub const ALL: [FaultKind; 9] = [
+        FaultKind::ImuFrozen,
+        FaultKind::ImuStale,
+        FaultKind::GyroSpikes,
+        FaultKind::GyroNan,
+        FaultKind::CameraDropped,
+        FaultKind::CameraLate,
+        FaultKind::SlipLowConfidence,
+        FaultKind::EncoderJump,
+        FaultKind::TimeBackwards,
+    ];
+
+    /// The scenario-file name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FaultKind::ImuFrozen => "imu_frozen",
+            FaultKind::ImuStale => "imu_stale",
+            FaultKind::GyroSpikes => "gyro_spikes",
+            FaultKind::GyroNan => "gyro_nan",
+            FaultKind::CameraDropped => "camera_dropped",
+            FaultKind::CameraLate => "camera_late",
+            FaultKind::SlipLowConfidence => "slip_low_confidence",
+            FaultKind::EncoderJump => "encoder_jump",
+            FaultKind::TimeBackwards => "time_backwards",
+        }
+    }
+
+    /// True for faults of the gyro pathway (VOR).
+    pub fn is_gyro(self) -> bool {
+        matches!(
+            self,
+            FaultKind::ImuFrozen | FaultKind::ImuStale | FaultKind::GyroSpikes | FaultKind::GyroNan
+        )
+    }
+
+    /// True for faults of the slip pathway (OKR).
+    pub fn is_slip(self) -> bool {
+        matches!(
+            self,
+            FaultKind::CameraDropped | FaultKind::CameraLate | FaultKind::SlipLowConfidence
+        )
+    }
+}
+
+impl fmt::Display for FaultKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for FaultKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        FaultKind::ALL
+            .into_iter()
+            .find(|k| k.as_str() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = FaultKind::ALL.iter().map(|k| k.as_str()).collect();
+                format!("unknown fault kind '{s}'; valid: {}", names.join(", "))
+            })
+    }
+}
+
+/// A `[[fault]]` table as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultFile {
+    /// Fault kind name.
+    pub kind: String,
+    /// Start (s).
+    pub start_s: f64,
+    /// Duration (s).
+    pub duration_s: f64,
+}
+
+/// One scheduled fault.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScheduledFault {
+    /// What.
+    pub kind: FaultKind,
+    /// Start (s).
+    pub start_s: f64,
+    /// Duration (s).
+    pub duration_s: f64,
+}
+
+impl ScheduledFault {
+    /// Validates a `[[fault]]` table; the error is `(key, problem)`.
+    pub fn from_file(f: &FaultFile) -> Result<ScheduledFault, (String, String)> {
+        let kind = f.kind.parse().map_err(|e| ("kind".to_string(), e))?;
+        for (k, v) in [("start_s", f.start_s), ("duration_s", f.duration_s)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err((
+                    k.into(),
+                    format!("{v} must be a finite number of seconds ≥ 0"),
+                ));
+            }
+        }
+        Ok(ScheduledFault {
+            kind,
+            start_s: f.start_s,
+            duration_s: f.duration_s,
+        })
+    }
+
+    /// True at time `t`.
+    pub fn active(&self, t: f64) -> bool {
+        t >= self.start_s && t < self.start_s + self.duration_s
+    }
+
+    /// End (s).
+    pub fn end_s(&self) -> f64 {
+        self.start_s + self.duration_s
+    }
+}
+
+/// Applies the scheduled faults to the samples flowing to the controller.
+#[derive(Debug, Clone, Default)]
+pub struct FaultInjector {
+    faults: Vec<ScheduledFault>,
+    last_gyro: Option<GyroSample>,
+    late: VecDeque<(f64, SlipSample)>,
+    gyro_count: u64,
+    encoder_count: u64,
+}
+
+impl FaultInjector {
+    /// An injector for `faults`.
+    pub fn new(faults: &[ScheduledFault]) -> FaultInjector {
+        FaultInjector {
+            faults: faults.to_vec(),
+            ..FaultInjector::default()
+        }
+    }
+
+    fn active(&self, kind: FaultKind, t: f64) -> bool {
+        self.faults.iter().any(|f| f.kind == kind && f.active(t))
+    }
+
+    /// The gyro sample the controller receives at control time `t`, if any.
+    pub fn gyro(&mut self, t: f64, mut g: GyroSample) -> Option<GyroSample> {
+        self.gyro_count += 1;
+        if self.active(FaultKind::ImuStale, t) {
+            return None;
+        }
+        if self.active(FaultKind::ImuFrozen, t) {
+            if let Some(last) = self.last_gyro {
+                g.omega = last.omega;
+            }
+        }
+        if self.active(FaultKind::GyroNan, t) {
+            g.omega.x = f64::NAN;
+        }
+        if self.active(FaultKind::GyroSpikes, t) && self.gyro_count.is_multiple_of(2) {
+            g.omega.z += if self.gyro_count.is_multiple_of(4) {
+                50.0
+            } else {
+                -50.0
+            };
+        }
+        self.last_gyro = Some(g);
+        Some(g)
+    }
+
+    /// Slip samples the controller receives at control time `t`: `incoming` in, what is
+    /// delivered now appended to `out`.
+    pub fn slip(
+        &mut self,
+        t: f64,
+        incoming: impl Iterator<Item = SlipSample>,
+        out: &mut Vec<SlipSample>,
+    ) {
+        for mut s in incoming {
+            if self.active(FaultKind::CameraDropped, t) {
+                continue;
+            }
+            if self.active(FaultKind::SlipLowConfidence, t) {
+                s.confidence = 0.05;
+            }
+            if self.active(FaultKind::CameraLate, t) {
+                self.late.push_back((t + 0.25, s));
+            } else {
+                out.push(s);
+            }
+        }
+        while self.late.front().is_some_and(|(due, _)| *due <= t + 1e-9) {
+            if let Some((_, s)) = self.late.pop_front() {
+                out.push(s);
+            }
+        }
+    }
+
+    /// Corrupts an encoder reading in place (`t` is its time stamp, `eye_pan` the joint
+    /// glitched by jumps).
+    pub fn encoders(&mut self, t: &mut f64, q: &mut [f64], eye_pan: usize) {
+        self.encoder_count += 1;
+        let now = *t;
+        if self.active(FaultKind::EncoderJump, now) && self.encoder_count.is_multiple_of(10) {
+            if let Some(x) = q.get_mut(eye_pan) {
+                *x += 0.5;
+            }
+        }
+        if self.active(FaultKind::TimeBackwards, now) && self.encoder_count.is_multiple_of(2) {
+            *t -= 0.05;
+        }
+    }
+}
