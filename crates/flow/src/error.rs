@@ -89,6 +89,16 @@ pub enum FlowError {
         /// Number of extra bytes.
         extra_bytes: u64,
     },
+    /// An image file holds more pixels than [`crate::MAX_IMAGE_PIXELS`] (checked from its
+    /// header, before any pixel is decoded).
+    ImageTooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Width in the file's header (px).
+        width: u32,
+        /// Height in the file's header (px).
+        height: u32,
+    },
     /// An image file could not be decoded.
     ImageDecode {
         /// The file.
@@ -160,6 +170,19 @@ impl fmt::Display for FlowError {
                 f,
                 "{}: {extra_bytes} unexpected bytes after the .flo data",
                 path.display()
+            ),
+            FlowError::ImageTooLarge {
+                path,
+                width,
+                height,
+            } => write!(
+                f,
+                "{}: image is {width}×{height} px ({:.1} Mpx); at most {} Mpx (e.g. {}×{}) are accepted",
+                path.display(),
+                *width as f64 * *height as f64 / 1e6,
+                crate::MAX_IMAGE_PIXELS / 1_000_000,
+                crate::MAX_IMAGE_SIDE,
+                crate::MAX_IMAGE_PIXELS / crate::MAX_IMAGE_SIDE as u64,
             ),
             FlowError::ImageDecode { path, message } => {
                 write!(f, "{}: cannot decode image: {message}", path.display())

@@ -87,6 +87,13 @@ pub struct GrayImage {
     pub data: Vec<u8>,
 }
 
+/// The most pixels an image file may hold to be loaded (about 4096 × 4096; a 4K UHD frame has
+/// 8.3 million). Farnebäck's pyramids and matrices need about a hundred bytes a pixel.
+pub const MAX_IMAGE_PIXELS: u64 = 16_777_216;
+
+/// The longest side an image file may have to be loaded (px).
+pub const MAX_IMAGE_SIDE: u32 = 16_384;
+
 impl GrayImage {
     /// A borrowed view of the whole image.
     pub fn view(&self) -> GrayView<'_> {
@@ -107,10 +114,25 @@ impl GrayImage {
             path: path.to_path_buf(),
             source,
         })?;
-        let img = image::load_from_memory(&bytes).map_err(|e| FlowError::ImageDecode {
+        let decode_error = |e: image::ImageError| FlowError::ImageDecode {
             path: path.to_path_buf(),
             message: e.to_string(),
-        })?;
+        };
+        let reader = || {
+            image::ImageReader::new(std::io::Cursor::new(&bytes[..]))
+                .with_guessed_format()
+                .map_err(|e| decode_error(e.into()))
+        };
+        // The header's size first: a small file can claim a huge image.
+        let (width, height) = reader()?.into_dimensions().map_err(decode_error)?;
+        if width as u64 * height as u64 > MAX_IMAGE_PIXELS || width.max(height) > MAX_IMAGE_SIDE {
+            return Err(FlowError::ImageTooLarge {
+                path: path.to_path_buf(),
+                width,
+                height,
+            });
+        }
+        let img = reader()?.decode().map_err(decode_error)?;
         Ok(Self::from_dynamic(&img))
     }
 
@@ -178,6 +200,32 @@ pub fn rgb_to_gray(r: u8, g: u8, b: u8) -> u8 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn huge_images_are_refused_from_their_header() {
+        let dir = std::env::temp_dir().join(format!("gazestab-gray-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (w, h) in [(20_000, 20_000), (16_385, 2), (5000, 4000)] {
+            let path = dir.join(format!("claims_{w}x{h}.png"));
+            std::fs::write(&path, crate::synthetic::png_claiming(w, h)).unwrap();
+            match GrayImage::load(&path) {
+                Err(FlowError::ImageTooLarge { width, height, .. }) => {
+                    assert_eq!((width, height), (w, h))
+                }
+                other => panic!("{w}×{h}: {other:?}"),
+            }
+            let message = GrayImage::load(&path).unwrap_err().to_string();
+            assert!(message.contains(&format!("{w}×{h}")), "{message}");
+        }
+        // Within the limits, the same tiny file reaches the decoder, which finds its data short.
+        let path = dir.join("claims_64x64.png");
+        std::fs::write(&path, crate::synthetic::png_claiming(64, 64)).unwrap();
+        assert!(matches!(
+            GrayImage::load(&path),
+            Err(FlowError::ImageDecode { .. })
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn gray_weights_match_opencv() {

@@ -28,7 +28,7 @@ pub use error::FlowError;
 pub use farneback::{Farneback, FarnebackParams, Window};
 pub use field::FlowField;
 pub use flo::{encode_flo, parse_flo, read_flo, write_flo, FLO_MAGIC, FLO_MAX_SIDE};
-pub use gray::{rgb_to_gray, GrayImage, GrayView};
+pub use gray::{rgb_to_gray, GrayImage, GrayView, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE};
 pub use index::{
     central_window, rms_central, rms_whole, stabilization_index, stabilization_index_of_window,
     StabilizationIndex,

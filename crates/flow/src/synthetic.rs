@@ -78,6 +78,39 @@ pub fn benchmark_pair(reference_dir: &Path, large: bool) -> (GrayImage, GrayImag
 }
 
 /// A deterministic pseudo-random sequence in [−1, 1) (a 64-bit LCG), for the kernels' tests.
+/// A PNG file that claims `width × height` 8-bit gray pixels: signature, IHDR, one tiny
+/// IDAT and IEND, with correct CRCs (a few dozen bytes whatever the size it claims).
+pub fn png_claiming(width: u32, height: u32) -> Vec<u8> {
+    fn crc32(bytes: &[u8]) -> u32 {
+        let mut c = !0u32;
+        for &b in bytes {
+            c ^= b as u32;
+            for _ in 0..8 {
+                c = if c & 1 != 0 {
+                    0xEDB8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
+            }
+        }
+        !c
+    }
+    let mut out = b"\x89PNG\r\n\x1a\n".to_vec();
+    let mut chunk = |kind: &[u8], data: &[u8]| {
+        out.extend((data.len() as u32).to_be_bytes());
+        let body: Vec<u8> = kind.iter().chain(data).copied().collect();
+        out.extend(&body);
+        out.extend(crc32(&body).to_be_bytes());
+    };
+    let mut ihdr = width.to_be_bytes().to_vec();
+    ihdr.extend(height.to_be_bytes());
+    ihdr.extend([8, 0, 0, 0, 0]); // 8-bit gray, deflate, no filter, no interlace
+    chunk(b"IHDR", &ihdr);
+    chunk(b"IDAT", &[0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01]);
+    chunk(b"IEND", &[]);
+    out
+}
+
 #[cfg(test)]
 pub(crate) fn noise(seed: u64) -> impl FnMut() -> f32 {
     let mut s = seed;

@@ -19,6 +19,14 @@ pub enum ModelError {
         /// What the parser said.
         message: String,
     },
+    /// The text exceeds a limit checked before parsing (size, nesting depth; see
+    /// [`super::MAX_URDF_BYTES`], [`super::MAX_URDF_DEPTH`]).
+    Limit {
+        /// File name.
+        source_name: String,
+        /// Which limit, and where.
+        problem: String,
+    },
     /// A joint or link is wrong; `element` is e.g. `joint 'Neck_1_Pitch'`.
     Invalid {
         /// File name.
@@ -41,6 +49,10 @@ impl fmt::Display for ModelError {
                 source_name,
                 message,
             } => write!(f, "{source_name}: not a valid URDF: {message}"),
+            ModelError::Limit {
+                source_name,
+                problem,
+            } => write!(f, "{source_name}: refused before parsing: {problem}"),
             ModelError::Invalid {
                 source_name,
                 element,

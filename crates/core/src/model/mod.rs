@@ -7,8 +7,10 @@
 
 mod error;
 mod urdf;
+mod xml_limits;
 
 pub use error::ModelError;
+pub use xml_limits::{MAX_URDF_BYTES, MAX_URDF_DEPTH};
 
 use nalgebra::{Isometry3, Unit, Vector3};
 
@@ -98,6 +100,15 @@ impl Model {
     /// Reads and parses a URDF file.
     pub fn from_urdf_file(path: &std::path::Path) -> Result<Model, ModelError> {
         let source = path.display().to_string();
+        // The size first: a file too large to be a URDF is not read into memory.
+        if let Ok(meta) = std::fs::metadata(path) {
+            if meta.len() > MAX_URDF_BYTES {
+                return Err(ModelError::Limit {
+                    source_name: source,
+                    problem: xml_limits::too_large(meta.len()),
+                });
+            }
+        }
         let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io {
             source_name: source.clone(),
             message: e.to_string(),

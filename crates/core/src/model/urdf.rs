@@ -6,6 +6,10 @@ use std::collections::HashMap;
 
 /// Parses and validates a URDF document; `source` names it in errors.
 pub(super) fn parse(text: &str, source: &str) -> Result<Model, ModelError> {
+    super::xml_limits::check(text).map_err(|problem| ModelError::Limit {
+        source_name: source.to_string(),
+        problem,
+    })?;
     let robot = urdf_rs::read_from_string(text).map_err(|e| ModelError::Parse {
         source_name: source.to_string(),
         message: e.to_string(),
