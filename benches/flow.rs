@@ -6,8 +6,9 @@
 //! separately or read from eq. 9's flow: `frame_eq9_slip_{separate,shared}_*`).
 //! `cargo bench --bench flow`.
 //!
-//! Frames: the reference `trans` pair (320×240) and its 2× bilinear enlargement (640×480);
-//! a synthetic texture shifted by (1.7, −0.8) px if the reference data is absent.
+//! Frames: the reference `trans` pair (`tests/data/farneback`, 320×240) and its 2× bilinear
+//! enlargement (640×480); a synthetic texture shifted by (1.7, −0.8) px if the reference data
+//! is absent.
 
 use std::path::PathBuf;
 
@@ -18,7 +19,7 @@ use gazestab::flow::{
 };
 
 fn frames() -> [(GrayImage, GrayImage); 2] {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/farneback");
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/farneback");
     [benchmark_pair(&dir, true), benchmark_pair(&dir, false)]
 }
 

@@ -4,8 +4,9 @@
 //! alternated so that each call's first frame is the previous call's second one; `window`:
 //! the same for the centred half window only, eq. 9's `Farneback::calc_window`).
 //!
-//! Frames: the reference `trans` pair (320×240), enlarged 2× bilinearly for 640×480; a
-//! synthetic texture shifted by (1.7, −0.8) px if the reference data is absent.
+//! Frames: the reference `trans` pair (`tests/data/farneback`, 320×240), enlarged 2×
+//! bilinearly for 640×480; a synthetic texture shifted by (1.7, −0.8) px if the reference
+//! data is absent.
 
 use std::path::PathBuf;
 
@@ -19,7 +20,7 @@ fn main() {
     let size: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(640);
     let repeat: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(3);
     let mode = args.get(3).map(String::as_str).unwrap_or("box");
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/farneback");
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/farneback");
     let (a, b) = benchmark_pair(&dir, size == 640);
     let pool = rayon::ThreadPoolBuilder::new()
         .build()

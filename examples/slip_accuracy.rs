@@ -3,8 +3,9 @@
 //! `cargo run --release --example slip_accuracy`.
 //!
 //! Errors are in full-resolution px (estimate − truth, u and v): the reference `trans` pair
-//! (320×240, a shift of (1.7, −0.8) px) and a synthetic 640×480 texture shifted by 1.7 to
-//! 14.6 px. The time is the median of 15 calls on the 640×480 benchmark frames, one thread.
+//! (`tests/data/farneback`, 320×240, a shift of (1.7, −0.8) px) and a synthetic 640×480
+//! texture shifted by 1.7 to 14.6 px. The time is the median of 15 calls on the 640×480
+//! benchmark frames, one thread.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -13,7 +14,7 @@ use gazestab::flow::synthetic::{benchmark_pair, sine_texture};
 use gazestab::flow::{GrayImage, SlipConfig, SlipEstimator};
 
 fn main() {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/farneback");
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/farneback");
     let reference = (
         GrayImage::load(dir.join("trans_320x240_f0.png")),
         GrayImage::load(dir.join("trans_320x240_f1.png")),

@@ -26,7 +26,7 @@ case "$target" in /*) ;; *) target="$repo/$target" ;; esac
 bin="$target/release/gazestab"
 
 echo "== frame pairs"
-"$work/venv/bin/python" - "$repo/../shared/reference/farneback" "$work" <<'PY'
+"$work/venv/bin/python" - "$repo/tests/data/farneback" "$work" <<'PY'
 import os, sys, cv2, numpy as np
 ref, out = sys.argv[1], sys.argv[2]
 f0, f1 = (os.path.join(ref, f"trans_320x240_f{i}.png") for i in (0, 1))

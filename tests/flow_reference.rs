@@ -1,5 +1,5 @@
-//! Accuracy against OpenCV 5.1 on the reference pairs in `../shared/reference/farneback`
-//! (relative to the crate): mean |ours − OpenCV| ≤ 1e-3 px and max ≤ 0.05 px per component
+//! Accuracy against OpenCV 5.1 on the reference pairs in `tests/data/farneback` (made by
+//! `scripts/make-flow-reference.sh`, described in its README.md): mean |ours − OpenCV| ≤ 1e-3 px and max ≤ 0.05 px per component
 //! over the whole image, box and Gaussian windows; and the stabilization index (eq. 9) of the
 //! ground truth against an independent computation.
 //!
@@ -12,10 +12,10 @@ use gazestab::flow::{
 };
 
 fn reference_dir() -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/farneback");
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/farneback");
     assert!(
         dir.join("README.md").is_file(),
-        "reference data not found at {} (expected shared/ beside the crate folder)",
+        "reference data not found at {} (it is part of the repository)",
         dir.display()
     );
     dir

@@ -24,13 +24,14 @@
 //!   blank walls, where flow is unreliable.
 //!
 //! Why a ½-resolution field by default — measured with `cargo run --release --example
-//! slip_accuracy` (errors in full-resolution px, estimate − truth; one thread):
+//! slip_accuracy` (errors in full-resolution px, estimate − truth; one thread; the `trans`
+//! pair of `tests/data/farneback`):
 //!
 //! | working resolution | ref. `trans` pair error (u, v) | synthetic 640×480, shifts 1.9 … 14.6 px | time at 640×480 |
 //! |---|---|---|---|
-//! | full (`downscale` 1) | (−0.001, −0.001) | up to 0.57 (u; ≈ −3.5 % of the shift) | 7.8 ms |
-//! | ½ (default)          | (−0.023, −0.016) | ≤ 0.003 | 2.8 ms |
-//! | ¼                    | (+0.030, −0.054) | ≤ 0.016 | 1.2 ms |
+//! | full (`downscale` 1) | (−0.001, +0.000) | up to 0.57 (u; ≈ −3.5 % of the shift) | 7.8 ms |
+//! | ½ (default)          | (−0.021, −0.015) | ≤ 0.003 | 2.8 ms |
+//! | ¼                    | (+0.023, −0.075) | ≤ 0.016 | 1.2 ms |
 //!
 //! Half resolution costs about a third of the full field and stays within 0.025 px (≈ 1 % of
 //! the 1.9-px reference slip, far below what the OKR gain can use); on the smooth synthetic
@@ -413,7 +414,7 @@ mod tests {
     use std::path::PathBuf;
 
     fn reference(name: &str) -> GrayImage {
-        let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/farneback");
+        let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/farneback");
         GrayImage::load(dir.join(name)).unwrap_or_else(|e| panic!("reference data missing: {e}"))
     }
 
