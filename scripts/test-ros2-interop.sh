@@ -6,11 +6,22 @@
 # on a private DDS domain); every step is bounded in time. Prints one final line
 #   ros2-interop: PASS | FAIL (<reason>) | SKIP (<reason>)
 # and exits 0 on PASS or SKIP, 1 on FAIL. Needs network access to PyPI for the install.
+# When the environment variable CI is set and not empty (e.g. CI=true, as .ci/run sets it),
+# there is no SKIP: what would be skipped (no python3, cyclonedds not installable) is a FAIL
+# (exit 1), because CI must not pass a check it could not make.
 set -u
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 WORK="$(mktemp -d /tmp/gazestab-interop.XXXXXX)"
 trap 'rm -rf "$WORK"' EXIT
-result() { echo "ros2-interop: $1"; [ "${1%% *}" = FAIL ] && exit 1; exit 0; }
+result() {
+  local r="$1"
+  if [ "${r%% *}" = SKIP ] && [ -n "${CI:-}" ]; then
+    r="FAIL (CI is set, so no skip: ${r#SKIP (}"
+  fi
+  echo "ros2-interop: $r"
+  [ "${r%% *}" = FAIL ] && exit 1
+  exit 0
+}
 
 command -v python3 >/dev/null || result "SKIP (no python3)"
 if ! timeout 300 bash -c "python3 -m venv '$WORK/venv' && '$WORK/venv/bin/pip' install -q 'cyclonedds>=0.10'" \

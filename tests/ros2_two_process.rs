@@ -7,7 +7,8 @@
 //! private DDS domain), both processes under real-time scheduling when permitted (else
 //! normal), with a hard timeout that kills both. A real-time run on a loaded machine can
 //! miss deadlines; the pair is run at most twice and the first run within tolerance passes
-//! (every run is printed).
+//! (every run is printed). Without a network namespace and without DDS discovery on plain
+//! loopback the check cannot be made, and the test fails saying so.
 
 mod ros2_util;
 
@@ -88,11 +89,15 @@ fn two_processes_match_the_in_process_run() {
         let sim_log = std::fs::read_to_string(dir.join("sim.log")).unwrap_or_default();
         let node_log = std::fs::read_to_string(dir.join("node.log")).unwrap_or_default();
         if !f.success {
+            // Not a skip: a test that cannot make its check fails, and says what was missing.
             if !netns && sim_log.contains("no command from the controller") {
-                println!(
-                    "SKIPPED: no DDS discovery on plain loopback here (and no network namespace):\n{sim_log}"
+                panic!(
+                    "attempt {attempt}: cannot run the two-process check here: no network \
+                     namespace (`unshare -n` not permitted) and no DDS discovery between the \
+                     two processes on plain loopback (the simulator got no command from the \
+                     controller). Run where `unshare -n` is permitted, or where multicast \
+                     discovery works on loopback.\nsim:\n{sim_log}\nnode:\n{node_log}"
                 );
-                return;
             }
             panic!(
                 "attempt {attempt}: the pair failed (timed out: {}):\nsim:\n{sim_log}\nnode:\n{node_log}\n{}",
