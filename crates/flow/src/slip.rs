@@ -414,7 +414,7 @@ mod tests {
     use std::path::PathBuf;
 
     fn reference(name: &str) -> GrayImage {
-        let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/farneback");
+        let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/farneback");
         GrayImage::load(dir.join(name)).unwrap_or_else(|e| panic!("reference data missing: {e}"))
     }
 
