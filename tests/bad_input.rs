@@ -40,7 +40,11 @@ fn a_huge_png_is_refused_from_its_header() {
     let dir = temp_dir("png");
     let big = dir.join("big.png");
     // A valid header claiming 20000 × 20000 pixels, in a few dozen bytes.
-    std::fs::write(&big, gazestab::flow::synthetic::png_claiming(20_000, 20_000)).unwrap();
+    std::fs::write(
+        &big,
+        gazestab::flow::synthetic::png_claiming(20_000, 20_000),
+    )
+    .unwrap();
     let b = big.to_str().unwrap();
     fails_cleanly(&["flow", b, b], &["big.png", "20000×20000"]);
     let _ = std::fs::remove_dir_all(&dir);
@@ -68,4 +72,17 @@ fn a_deeply_nested_urdf_is_refused_before_parsing() {
     );
     assert!(took < Duration::from_secs(10), "took {took:?}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_urdf_given_as_robot_points_to_init_head() {
+    let urdf = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/armar3/armar3.urdf");
+    fails_cleanly(
+        &["inspect", "--robot", urdf.to_str().unwrap()],
+        &[
+            "armar3.urdf",
+            "head configuration (TOML) was expected",
+            "gazestab init-head",
+        ],
+    );
 }

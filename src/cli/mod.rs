@@ -2,6 +2,7 @@
 
 mod faults;
 mod flow;
+mod init_head;
 mod inspect;
 mod paper;
 mod ros2;
@@ -22,6 +23,9 @@ pub struct Cli {
 pub enum Command {
     /// Print a robot's joint table and every link's world pose and velocity.
     Inspect(inspect::InspectArgs),
+    /// Propose a head configuration (TOML) from a URDF: camera, IMU, eye, neck and perturbation
+    /// joints, each with the reason it was chosen; TODOs where it cannot tell.
+    InitHead(init_head::InitHeadArgs),
     /// Run one method in one scenario of the simulated robot; write a CSV and a JSON summary.
     Run(run::RunArgs),
     /// Reproduce the paper's experiment (Fig. 5–8): every method in every scenario, a report.
@@ -40,6 +44,7 @@ pub enum Command {
 pub fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
         Command::Inspect(a) => inspect::run(a),
+        Command::InitHead(a) => init_head::run(a),
         Command::Run(a) => run::run(a),
         Command::Paper(a) => paper::run(a),
         Command::Faults(a) => faults::run(a),

@@ -5,8 +5,10 @@
 //! head configuration TOML whose `urdf` key is resolved relative to that file.
 
 mod config;
+mod propose;
 
 pub use config::{CameraSection, HeadFile, ImuSection, JointsSection, LimitsSection};
+pub use propose::{propose_head, Finding, HeadProposal, TODO};
 
 use crate::model::{JointType, Model, ModelError};
 use std::fmt;
@@ -223,6 +225,17 @@ impl Robot {
         let source = path.display().to_string();
         let toml = std::fs::read_to_string(path)
             .map_err(|e| RobotError::Config(format!("{source}: cannot read: {e}")))?;
+        let is_urdf_name = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("urdf") || e.eq_ignore_ascii_case("xml"));
+        if is_urdf_name || toml.trim_start().starts_with('<') {
+            return Err(RobotError::Config(format!(
+                "{source}: this is a URDF, but a head configuration (TOML) was expected: it \
+                 names the URDF and the role of its parts (camera, IMU, eye, neck and \
+                 perturbation joints; see robots/armar3/head.toml). `gazestab init-head \
+                 {source} --out head.toml` proposes one"
+            )));
+        }
         let file = parse_head(&toml, &source)?;
         let urdf_path = path.parent().unwrap_or(Path::new(".")).join(&file.urdf);
         let model = Model::from_urdf_file(&urdf_path)?;
