@@ -61,6 +61,9 @@ pub(crate) fn load_robot(
     resolution: Option<&str>,
 ) -> Result<gazestab::robot::Robot, String> {
     let mut robot = gazestab::robot::Robot::load(name_or_path).map_err(|e| e.to_string())?;
+    for w in &robot.warnings {
+        eprintln!("warning: {w}");
+    }
     if let Some(r) = resolution {
         let bad = |why: String| format!("--resolution {r}: {why}");
         let (w, h) = r

@@ -169,6 +169,67 @@ pub struct Robot {
     pub imu_link: usize,
     /// Gyro sample rate (Hz).
     pub imu_rate_hz: f64,
+    /// What loading found suspicious but usable, one line per joint and problem (see
+    /// [`load_warnings`]); a command line prints them once.
+    pub warnings: Vec<String>,
+}
+
+/// The fastest joint velocity a real servo reaches (rad/s, or m/s for a prismatic joint);
+/// above it a URDF's `<limit velocity>` is taken for a placeholder. Human saccades peak near
+/// 12 rad/s (700°/s); fast robot eye servos stay below 20 rad/s.
+pub const MAX_PLAUSIBLE_VELOCITY: f64 = 50.0;
+
+/// Warnings about a loaded head: velocity limits beyond [`MAX_PLAUSIBLE_VELOCITY`], zero
+/// positions outside a joint's limits, eye pans whose ranges differ (mirrored limits).
+pub fn load_warnings(
+    model: &Model,
+    joints: &[JointInfo],
+    eye_pan: usize,
+    followers: &[usize],
+) -> Vec<String> {
+    let name = |qi: usize| model.joints[model.q_joints[qi]].name.as_str();
+    let mut w = Vec::new();
+    for (qi, info) in joints.iter().enumerate() {
+        let v = info.velocity_limit;
+        if v.is_finite() && v > MAX_PLAUSIBLE_VELOCITY {
+            w.push(format!(
+                "joint '{}': velocity limit {v} is beyond any real servo (a placeholder?); the \
+                 controller saturates its commands at it: set limits.velocity.{} to the servo's",
+                name(qi),
+                name(qi)
+            ));
+        }
+    }
+    for qi in 0..joints.len() {
+        let (lo, hi) = model.q_limits(qi);
+        if lo > 0.0 || hi < 0.0 {
+            let start = if lo > 0.0 { lo } else { hi };
+            w.push(format!(
+                "joint '{}': its zero position lies outside its limits [{lo}, {hi}]; the \
+                 simulator starts it at {start}, the nearest limit: set it in a scenario's \
+                 [initial_q] (e.g. {} = {start})",
+                name(qi),
+                name(qi)
+            ));
+        }
+    }
+    let pan = model.q_limits(eye_pan);
+    for &f in followers {
+        let fl = model.q_limits(f);
+        if fl != pan {
+            w.push(format!(
+                "joints '{}' [{}, {}] and '{}' [{}, {}]: the eye pans' ranges differ; the eyes \
+                 keep their version (when either reaches its limit, both stop)",
+                name(eye_pan),
+                pan.0,
+                pan.1,
+                name(f),
+                fl.0,
+                fl.1
+            ));
+        }
+    }
+    w
 }
 
 /// A head configuration that cannot be used; the message names file, key and problem.
@@ -300,9 +361,16 @@ impl Robot {
             }
         };
         let find_link = |key: &str, name: &str| -> Result<usize, RobotError> {
-            model
-                .link_index(name)
-                .ok_or_else(|| err(key, format!("link '{name}' is not in {urdf_source}")))
+            model.link_index(name).ok_or_else(|| {
+                let names: Vec<&str> = model.links.iter().map(|l| l.name.as_str()).collect();
+                err(
+                    key,
+                    format!(
+                        "link '{name}' is not in {urdf_source} (its links: {})",
+                        names.join(", ")
+                    ),
+                )
+            })
         };
 
         let nq = model.nq();
@@ -518,7 +586,9 @@ impl Robot {
             }
         }
 
+        let warnings = load_warnings(&model, &joints, eye_pan, &eye_pan_followers);
         Ok(Robot {
+            warnings,
             name: file.name,
             model,
             joints,

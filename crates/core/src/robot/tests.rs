@@ -238,3 +238,65 @@ rate_hz = 200
     assert_eq!(r.intrinsics.width, 320);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn loading_warns_about_placeholders_zeros_outside_limits_and_mirrored_eyes() {
+    let armar = Robot::load("armar3").unwrap();
+    assert!(armar.warnings.is_empty(), "{:?}", armar.warnings);
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../tests/data/robots/testhead/head.toml"
+    );
+    let r = Robot::load(path).unwrap();
+    let has = |parts: &[&str]| {
+        r.warnings
+            .iter()
+            .any(|w| parts.iter().all(|p| w.contains(p)))
+    };
+    for joint in [
+        "platform_yaw",
+        "hip_yaw",
+        "neck_yaw",
+        "eye_left_pan",
+        "elbow_left",
+    ] {
+        assert!(
+            has(&[&format!("joint '{joint}'"), "velocity limit 50000"]),
+            "{joint}: {:#?}",
+            r.warnings
+        );
+    }
+    assert!(has(&[
+        "'elbow_left'",
+        "outside its limits [0.262, 2.5]",
+        "initial_q"
+    ]));
+    assert!(has(&[
+        "'eye_left_pan' [-0.52, 0.96]",
+        "'eye_right_pan' [-0.96, 0.52]"
+    ]));
+    // Once each: 9 placeholders, 1 zero outside its limits, 1 pair of eyes.
+    assert_eq!(r.warnings.len(), 11, "{:#?}", r.warnings);
+}
+
+#[test]
+fn a_missing_camera_link_lists_the_links() {
+    let e = Robot::from_strs(
+        &HEAD.replace("EyeLeftCam_optical", "NoSuchCam"),
+        "head.toml",
+        URDF,
+        "armar3.urdf",
+    )
+    .unwrap_err()
+    .to_string();
+    assert_contains(
+        &e,
+        &[
+            "camera.link",
+            "'NoSuchCam'",
+            "its links:",
+            "EyeLeftCam_optical",
+            "HeadIMU",
+        ],
+    );
+}
