@@ -27,8 +27,8 @@ pub mod encoder;
 pub mod gyro;
 
 pub use camera::{
-    CameraClock, CameraParams, CaptureRequest, FrameInfo, GeometricSlip, NoSlip, SlipEstimate,
-    SlipPipeline, SlipSource,
+    CameraClock, CameraParams, CaptureRequest, FrameInfo, GeometricSlip, NearestView, NoSlip,
+    SlipEstimate, SlipPipeline, SlipSource,
 };
 pub use encoder::{EncoderParams, EncoderVelocity, Encoders};
 pub use gyro::{Gyro, GyroParams};

@@ -4,7 +4,9 @@
 //! quick runs and tests; the rendered camera with Farnebäck flow is the paper's measure.
 
 use super::EvaluationCamera;
-use crate::sensors::{CaptureRequest, FrameInfo, GeometricSlip, SlipEstimate, SlipSource};
+use crate::sensors::{
+    CaptureRequest, FrameInfo, GeometricSlip, NearestView, SlipEstimate, SlipSource,
+};
 use crate::world::CameraView;
 use gazestab_core::robot::Intrinsics;
 use nalgebra::{Point3, Vector3};
@@ -17,7 +19,7 @@ const GRID: usize = 16;
 pub struct GeometricCamera {
     intrinsics: Intrinsics,
     slip: GeometricSlip,
-    current: Option<CameraView>,
+    current: NearestView,
     previous: Option<CameraView>,
     metrics: Vec<(f64, f64)>,
 }
@@ -28,7 +30,7 @@ impl GeometricCamera {
         GeometricCamera {
             intrinsics,
             slip: GeometricSlip::new(),
-            current: None,
+            current: NearestView::new(),
             previous: None,
             metrics: Vec::with_capacity(16),
         }
@@ -85,13 +87,7 @@ impl GeometricCamera {
 impl SlipSource for GeometricCamera {
     fn capture(&mut self, request: &CaptureRequest, view: &CameraView) {
         self.slip.capture(request, view);
-        let better = match &self.current {
-            Some(c) => (view.t - request.frame_t).abs() < (c.t - request.frame_t).abs(),
-            None => true,
-        };
-        if better {
-            self.current = Some(*view);
-        }
+        self.current.offer(request, view);
     }
 
     fn frame_complete(&mut self, frame: &FrameInfo) -> Option<SlipEstimate> {

@@ -245,6 +245,37 @@ impl SlipSource for NoSlip {
     }
 }
 
+/// The capture of a frame nearest its timestamp: of the views captured for one frame, keeps
+/// the one whose time is closest to the frame's (the earliest on a tie).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NearestView {
+    best: Option<CameraView>,
+}
+
+impl NearestView {
+    /// No view yet.
+    pub fn new() -> NearestView {
+        NearestView::default()
+    }
+
+    /// Offers the view captured for `request`: kept if nearer the frame's time than the one
+    /// kept so far.
+    pub fn offer(&mut self, request: &CaptureRequest, view: &CameraView) {
+        let better = match &self.best {
+            Some(c) => (view.t - request.frame_t).abs() < (c.t - request.frame_t).abs(),
+            None => true,
+        };
+        if better {
+            self.best = Some(*view);
+        }
+    }
+
+    /// The view kept for the frame, if any, leaving none for the next frame.
+    pub fn take(&mut self) -> Option<CameraView> {
+        self.best.take()
+    }
+}
+
 /// Renderer-free, exact slip of the TV content at the image centre: the chessboard point on
 /// the optical axis at the previous frame, moved with the chessboard, projected into the
 /// next frame; `rate = (x/z, y/z) / Δt` in normalised image coordinates per second (= pixel
@@ -253,7 +284,7 @@ impl SlipSource for NoSlip {
 /// for tests and for controller runs without rendering; it has none of the flow's errors.
 #[derive(Debug, Clone, Default)]
 pub struct GeometricSlip {
-    current: Option<CameraView>,
+    current: NearestView,
     previous: Option<CameraView>,
 }
 
@@ -298,13 +329,7 @@ impl GeometricSlip {
 
 impl SlipSource for GeometricSlip {
     fn capture(&mut self, request: &CaptureRequest, view: &CameraView) {
-        let better = match &self.current {
-            Some(c) => (view.t - request.frame_t).abs() < (c.t - request.frame_t).abs(),
-            None => true,
-        };
-        if better {
-            self.current = Some(*view);
-        }
+        self.current.offer(request, view);
     }
 
     fn frame_complete(&mut self, _: &FrameInfo) -> Option<SlipEstimate> {
