@@ -85,6 +85,7 @@ pub fn run(
         };
         let camera = GeometricCamera::new(robot.intrinsics);
         experiment::run(robot, &sc, method, config, camera, |_, _| {})
+            .map_err(|e| format!("{} / {method}: {e}", sc.name))
     };
     let run_one = |sc: &Scenario, method: Method, fault: Option<FaultKind>| {
         run_with(sc, method, fault, true, true)

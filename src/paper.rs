@@ -80,15 +80,16 @@ pub fn run_all(
     let runs: Result<Vec<Job>, String> = jobs
         .par_iter()
         .map(|(sc, m)| {
-            let name = |e: String| format!("{} / {m}: {e}", sc.name);
+            let name = |e: &dyn std::fmt::Display| format!("{} / {m}: {e}", sc.name);
             let out = match options.camera {
                 CameraKind::Geometric => {
                     let camera = GeometricCamera::new(robot.intrinsics);
                     let log = experiment::run(robot, sc, *m, sc.controller, camera, |_, _| {});
-                    (log.map_err(name)?, None)
+                    (log.map_err(|e| name(&e))?, None)
                 }
                 CameraKind::Rendered => {
-                    let mut camera = RenderedCamera::new(robot.intrinsics, robot.camera_rate_hz)?;
+                    let mut camera = RenderedCamera::new(robot.intrinsics, robot.camera_rate_hz)
+                        .map_err(|e| name(&e))?;
                     // Every scenario's (the gaze shift's first 8 s show its first shift).
                     let animate = matches!(m, Method::None | Method::Reafference);
                     if animate {
@@ -101,7 +102,7 @@ pub fn run_all(
                         });
                     }
                     let log = experiment::run(robot, sc, *m, sc.controller, &mut camera, |_, _| {});
-                    let log = log.map_err(name)?;
+                    let log = log.map_err(|e| name(&e))?;
                     let rec = camera.recorder.take().map(|r| (sc.name.clone(), *m, r));
                     (log, rec)
                 }

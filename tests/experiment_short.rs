@@ -147,7 +147,11 @@ fn rendered_camera_runs_end_to_end() {
     );
     assert!(r.is_finite() && r < 3.0, "rendered index {r}");
     // The OKR saw rendered slip: the slip pathway was active for most ticks.
-    let slip_seen = log.ticks.iter().filter(|t| t.slip[0] != [0.0, 0.0]).count();
+    let slip_seen = log
+        .ticks
+        .iter()
+        .filter(|t| (t.slip.afference.u, t.slip.afference.v) != (0.0, 0.0))
+        .count();
     assert!(
         slip_seen > log.ticks.len() / 2,
         "slip in {slip_seen} of {} ticks",

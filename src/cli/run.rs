@@ -60,9 +60,11 @@ pub fn run(args: RunArgs) -> Result<(), String> {
             scenario.controller,
             GeometricCamera::new(robot.intrinsics),
             progress,
-        )?,
+        )
+        .map_err(|e| e.to_string())?,
         "rendered" => {
-            let camera = RenderedCamera::new(robot.intrinsics, robot.camera_rate_hz)?;
+            let camera = RenderedCamera::new(robot.intrinsics, robot.camera_rate_hz)
+                .map_err(|e| e.to_string())?;
             experiment::run(
                 &robot,
                 &scenario,
@@ -70,7 +72,8 @@ pub fn run(args: RunArgs) -> Result<(), String> {
                 scenario.controller,
                 camera,
                 progress,
-            )?
+            )
+            .map_err(|e| e.to_string())?
         }
         other => {
             return Err(format!(

@@ -86,7 +86,8 @@ pub fn run(args: SimArgs) -> Result<(), String> {
         "gazestab sim: {} on robot {}, {} s real time, domain {}; waiting for the controller",
         scenario.name, robot.name, scenario.duration_s, config.domain_id
     );
-    let r = sim::run(&robot, &scenario, &options, &AtomicBool::new(false))?;
+    let r = sim::run(&robot, &scenario, &options, &AtomicBool::new(false))
+        .map_err(|e| e.to_string())?;
     eprintln!("gazestab sim: images from {}", r.images_from);
     println!(
         "{} (ROS 2, real time): stabilization index {:.3} deg/s over {} frame pairs ({}); {} ticks, {} commands, {} reused-command ticks, {} stale-command ticks, {} late ticks (max {:.1} ms)",

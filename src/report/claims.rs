@@ -136,10 +136,26 @@ pub fn evaluate(r: &PaperResults) -> Vec<Claim> {
     }
     if let Some(run) = r.run(sr, Reafference) {
         let skip = |t: f64| t > 1.0;
-        let g_af = rms(run.ticks.iter().filter(|t| skip(t.t)).map(|t| t.gyro[0][2]));
-        let g_ex = rms(run.ticks.iter().filter(|t| skip(t.t)).map(|t| t.gyro[2][2]));
-        let s_af = rms(run.ticks.iter().filter(|t| skip(t.t)).map(|t| t.slip[0][0]));
-        let s_ex = rms(run.ticks.iter().filter(|t| skip(t.t)).map(|t| t.slip[2][0]));
+        let g_af = rms(run
+            .ticks
+            .iter()
+            .filter(|t| skip(t.t))
+            .map(|t| t.gyro.afference.z));
+        let g_ex = rms(run
+            .ticks
+            .iter()
+            .filter(|t| skip(t.t))
+            .map(|t| t.gyro.exafference.z));
+        let s_af = rms(run
+            .ticks
+            .iter()
+            .filter(|t| skip(t.t))
+            .map(|t| t.slip.afference.u));
+        let s_ex = rms(run
+            .ticks
+            .iter()
+            .filter(|t| skip(t.t))
+            .map(|t| t.slip.exafference.u));
         claim(
             "Fig. 7–8: in Self Robot the reafference tracks the afference and the exafference stays near zero (RMS below 20% of the afference's), for the gyro and for the slip.",
             g_ex < 0.2 * g_af && s_ex < 0.2 * s_af,

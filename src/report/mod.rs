@@ -92,20 +92,17 @@ pub fn write(r: &PaperResults, dir: &Path, command: &str) -> Result<String, Stri
     let mut fig78 = String::new();
     if let Some(run) = r.run("self-robot", Reafference) {
         let deg = 180.0 / std::f64::consts::PI;
-        let pick =
-            |k: usize, f: &dyn Fn(&crate::experiment::TickRow, usize) -> f64| -> Vec<(f64, f64)> {
-                run.ticks
-                    .iter()
-                    .filter(|t| t.t > 0.5)
-                    .map(|t| (t.t, f(t, k) * deg))
-                    .collect()
-            };
-        let gyro = |t: &crate::experiment::TickRow, k: usize| t.gyro[k][2];
-        let slip = |t: &crate::experiment::TickRow, k: usize| t.slip[k][0];
+        let pick = |f: &dyn Fn(&crate::experiment::TickRow) -> f64| -> Vec<(f64, f64)> {
+            run.ticks
+                .iter()
+                .filter(|t| t.t > 0.5)
+                .map(|t| (t.t, f(t) * deg))
+                .collect()
+        };
         let lim = run
             .ticks
             .iter()
-            .flat_map(|t| [t.gyro[0][2], t.slip[0][0]])
+            .flat_map(|t| [t.gyro.afference.z, t.slip.afference.u])
             .fold(0.0f64, |a, v| a.max(v.abs()))
             * deg;
         let range = Some((-lim, lim));
@@ -113,9 +110,9 @@ pub fn write(r: &PaperResults, dir: &Path, command: &str) -> Result<String, Stri
             &dir.join("fig7_gyro_self_robot.png"),
             "Fig. 7 — gyro yaw rate, Self Robot, Reafference",
             &[
-                ("afference", pick(0, &gyro)),
-                ("reafference", pick(1, &gyro)),
-                ("exafference", pick(2, &gyro)),
+                ("afference", pick(&|t| t.gyro.afference.z)),
+                ("reafference", pick(&|t| t.gyro.reafference.z)),
+                ("exafference", pick(&|t| t.gyro.exafference.z)),
             ],
             "deg/s",
             range,
@@ -124,9 +121,9 @@ pub fn write(r: &PaperResults, dir: &Path, command: &str) -> Result<String, Stri
             &dir.join("fig8_slip_self_robot.png"),
             "Fig. 8 — horizontal retinal slip, Self Robot, Reafference",
             &[
-                ("afference", pick(0, &slip)),
-                ("reafference", pick(1, &slip)),
-                ("exafference", pick(2, &slip)),
+                ("afference", pick(&|t| t.slip.afference.u)),
+                ("reafference", pick(&|t| t.slip.reafference.u)),
+                ("exafference", pick(&|t| t.slip.exafference.u)),
             ],
             "deg/s",
             range,

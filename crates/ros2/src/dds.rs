@@ -2,6 +2,7 @@
 //! `node.toml`, topics from absolute ROS names.
 
 use super::config::{split_topic, Reliability};
+use super::error::DdsError;
 use super::msg::TypeName;
 use ros2_client::dds::{Context, ContextOptions, Node, Publisher, Subscription};
 use ros2_client::qos::{Durability, History, QosProfile, Reliability as R, WhenFull};
@@ -11,14 +12,14 @@ use serde::Serialize;
 use std::time::Duration;
 
 /// A ROS 2 node named `name` on DDS domain `domain_id`.
-pub fn node(domain_id: u16, name: &str) -> Result<Node, String> {
+pub fn node(domain_id: u16, name: &str) -> Result<Node, DdsError> {
     let ctx = Context::with_options(ContextOptions::new().domain_id(domain_id))
-        .map_err(|e| format!("DDS participant on domain {domain_id}: {e:?}"))?;
+        .map_err(|e| DdsError::new(format!("DDS participant on domain {domain_id}"), e))?;
     ctx.new_node(
-        NodeName::new("/", name).map_err(|e| format!("node name {name}: {e:?}"))?,
+        NodeName::new("/", name).map_err(|e| DdsError::new(format!("node name {name}"), e))?,
         NodeOptions::new().enable_rosout(false),
     )
-    .map_err(|e| format!("ROS 2 node {name}: {e:?}"))
+    .map_err(|e| DdsError::new(format!("ROS 2 node {name}"), e))
 }
 
 /// Keep-last `depth`, volatile (or transient-local when `latched`), with `reliability`. A
@@ -47,11 +48,15 @@ fn topic(
     name: &str,
     t: TypeName,
     q: &QosProfile,
-) -> Result<ros2_client::dds::rustdds::Topic, String> {
-    let (ns, base) = split_topic(name).map_err(|e| format!("topic {name}: {e}"))?;
-    let n = Name::new(&ns, &base).map_err(|e| format!("topic {name}: {e:?}"))?;
+) -> Result<ros2_client::dds::rustdds::Topic, DdsError> {
+    let what = || format!("topic {name}");
+    let (ns, base) = split_topic(name).map_err(|e| DdsError {
+        what: what(),
+        detail: e,
+    })?;
+    let n = Name::new(&ns, &base).map_err(|e| DdsError::new(what(), e))?;
     node.create_topic(&n, MessageTypeName::new(t.0, t.1), q)
-        .map_err(|e| format!("topic {name}: {e:?}"))
+        .map_err(|e| DdsError::new(what(), e))
 }
 
 /// A publisher of `M` on topic `name`.
@@ -60,10 +65,10 @@ pub fn publisher<M: Serialize>(
     name: &str,
     t: TypeName,
     q: &QosProfile,
-) -> Result<Publisher<M>, String> {
+) -> Result<Publisher<M>, DdsError> {
     let tp = topic(node, name, t, q)?;
     node.create_publisher(&tp, Some(q.clone()))
-        .map_err(|e| format!("publisher {name}: {e:?}"))
+        .map_err(|e| DdsError::new(format!("publisher {name}"), e))
 }
 
 /// A subscription to `M` on topic `name`.
@@ -72,8 +77,8 @@ pub fn subscription<M: DeserializeOwned + 'static>(
     name: &str,
     t: TypeName,
     q: &QosProfile,
-) -> Result<Subscription<M>, String> {
+) -> Result<Subscription<M>, DdsError> {
     let tp = topic(node, name, t, q)?;
     node.create_subscription(&tp, Some(q.clone()))
-        .map_err(|e| format!("subscription {name}: {e:?}"))
+        .map_err(|e| DdsError::new(format!("subscription {name}"), e))
 }

@@ -8,6 +8,7 @@
 pub mod config;
 pub mod core;
 pub mod dds;
+pub mod error;
 pub mod msg;
 pub mod node;
 pub mod sim;
@@ -16,4 +17,5 @@ pub mod texture;
 
 pub use self::config::NodeConfig;
 pub use self::core::{NodeCore, NodeFaults, SlipTracker, TickOutput, DIAGNOSTICS_LAYOUT};
+pub use self::error::{DdsError, SimError};
 pub use self::texture::TextureCamera;

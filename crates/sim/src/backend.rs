@@ -1,6 +1,8 @@
 //! The boundary between the controller and a robot: sensor samples out, velocity commands
 //! in, one control tick at a time. The simulator implements it ([`SimBackend`]); a ROS 2
-//! robot will too, without touching the controller.
+//! robot will too, without touching the controller. A simulated backend also lets the
+//! evaluation read its true state and its camera ([`Simulated`]); fault injection wraps any
+//! backend ([`crate::faults::Faulty`]).
 //!
 //! The control loop, for any backend:
 //!
@@ -22,6 +24,7 @@ use super::sensors::{CameraClock, Encoders, Gyro, SlipPipeline, SlipSource};
 use super::world::{World, WorldError, WORLD_RATE_HZ};
 use gazestab_core::control::{EncoderSample, GyroSample, SlipSample};
 use gazestab_core::robot::Robot;
+use nalgebra::Point3;
 use std::fmt;
 
 /// A command the backend could not carry out.
@@ -72,6 +75,22 @@ pub trait Backend {
     fn command(&mut self, velocities: &[f64]) -> Result<(), BackendError>;
     /// True when the run is over.
     fn is_finished(&self) -> bool;
+}
+
+/// A simulated robot: a [`Backend`] whose true state and camera the evaluation reads (the
+/// controller never does).
+pub trait Simulated: Backend {
+    /// What the camera's capture requests are served to (renderer + optical flow, or an
+    /// exact model).
+    type Source: SlipSource;
+    /// True joint positions at the current tick (model order).
+    fn true_q(&self) -> &[f64];
+    /// The scenario's gaze target at the current tick (world frame, m).
+    fn gaze_target(&self) -> Point3<f64>;
+    /// The slip source.
+    fn source(&self) -> &Self::Source;
+    /// The slip source, mutably.
+    fn source_mut(&mut self) -> &mut Self::Source;
 }
 
 /// The simulator as a [`Backend`]: a [`World`] stepped at 1 kHz, encoders at the control
@@ -254,5 +273,25 @@ impl<S: SlipSource> Backend for SimBackend<S> {
 
     fn is_finished(&self) -> bool {
         self.world.is_finished()
+    }
+}
+
+impl<S: SlipSource> Simulated for SimBackend<S> {
+    type Source = S;
+
+    fn true_q(&self) -> &[f64] {
+        self.world.q()
+    }
+
+    fn gaze_target(&self) -> Point3<f64> {
+        self.world.gaze_target()
+    }
+
+    fn source(&self) -> &S {
+        &self.source
+    }
+
+    fn source_mut(&mut self) -> &mut S {
+        &mut self.source
     }
 }

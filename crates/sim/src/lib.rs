@@ -6,6 +6,7 @@
 //! - [`world`]: the world state, its step, the TV plane and camera views.
 //! - [`sensors`]: encoders, gyroscope, camera clock and the retinal-slip pipeline.
 //! - [`backend`]: the controller/robot boundary and its simulated implementation.
+//! - [`faults`]: sensor faults scheduled by a scenario, injected around any backend.
 //! - [`scenario`]: the scenario TOML files (built in and from paths).
 
 pub mod backend;
@@ -17,7 +18,7 @@ pub mod sensors;
 pub mod servo;
 pub mod world;
 
-pub use backend::{Backend, BackendError, SimBackend};
+pub use backend::{Backend, BackendError, SimBackend, Simulated};
 pub use perturbation::{CsvError, GazeShift, GazeTarget, Signal, Sinusoid, Trajectory};
 pub use scenario::{Scenario, ScenarioError};
 pub use sensors::SensorParams;

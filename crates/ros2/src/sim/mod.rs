@@ -1,4 +1,5 @@
-//! The simulator as a ROS 2 robot: the [`SimBackend`] of a scenario stepped in real time,
+//! The simulator as a ROS 2 robot: the scenario's simulated robot ([`SimRobot`]: the
+//! simulator's backend under the scenario's `[[fault]]`s) stepped in real time,
 //! publishing what a real head publishes and obeying the velocity command topic, so that
 //! the controller ([`super::node`]) runs in another process.
 //!
@@ -8,7 +9,7 @@
 //!   delay), stamped with its measurement time;
 //! * `/camera/image_raw` at the camera rate (30 Hz): mono8 images drawn by
 //!   `gazestab::render` (the kitchen with the TV chessboard, [`Images::Rendered`], default)
-//!   or by [`TextureCamera`] (a procedural texture on the TV plane, [`Images::Texture`]) at
+//!   or by [`crate::TextureCamera`] (a procedural texture on the TV plane, [`Images::Texture`]) at
 //!   the capture instant nearest mid-exposure, published at the first tick after the
 //!   exposure ends, stamped mid-exposure;
 //! * `/gazestab/target` (latched): the scenario's gaze target, at start and on every change;
@@ -22,19 +23,25 @@
 //! command older than `command_timeout_s` is replaced by zero (the robot's safety stop).
 //!
 //! At the end it reports the stabilization index measured from the true camera poses by
-//! [`GeometricCamera`] (mean φ_rmse over frame pairs, eq. 9), the metric `gazestab run`
+//! [`gazestab_sim::experiment::GeometricCamera`] (mean φ_rmse over frame pairs, eq. 9), the metric `gazestab run`
 //! prints, so a two-process run compares with an in-process one.
+//!
+//! Faults act on what is published: the IMU and joint-state samples as the in-process
+//! controller would receive them; `camera_dropped` publishes no image, `camera_late`
+//! publishes images 250 ms late (stamped with their exposure), `slip_low_confidence`
+//! publishes blank images.
+
+mod drawer;
+mod robot;
+
+pub use robot::SimRobot;
 
 use super::config::{Qos, Topics};
 use super::dds;
+use super::error::SimError;
 use super::msg::{Float64MultiArray, Header, Image, Imu, JointState, Point, Time, Vector3};
 use super::node::unix_now;
-use super::texture::TextureCamera;
 use gazestab_core::robot::Robot;
-use gazestab_sim::backend::{Backend, SimBackend};
-use gazestab_sim::experiment::{EvaluationCamera, GeometricCamera};
-use gazestab_sim::sensors::{CaptureRequest, FrameInfo, SlipEstimate, SlipSource};
-use gazestab_sim::world::CameraView;
 use gazestab_sim::Scenario;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -44,7 +51,7 @@ use std::time::{Duration, Instant};
 pub enum Images {
     /// `gazestab::render`: the kitchen scene with the TV chessboard, ray cast.
     Rendered,
-    /// [`TextureCamera`]: a procedural texture on the TV plane (cheaper).
+    /// [`crate::TextureCamera`]: a procedural texture on the TV plane (cheaper).
     Texture,
 }
 
@@ -57,80 +64,6 @@ impl std::str::FromStr for Images {
             _ => Err(format!(
                 "unknown image source '{s}'; valid: rendered, texture"
             )),
-        }
-    }
-}
-
-/// The image source, ready to draw.
-enum Drawer {
-    Rendered(Box<RenderedDrawer>),
-    Texture(TextureCamera),
-}
-
-/// The renderer's scene, renderer and camera.
-struct RenderedDrawer {
-    scene: gazestab_render::Scene,
-    renderer: gazestab_render::Renderer,
-    camera: gazestab_render::PinholeCamera,
-}
-
-impl Drawer {
-    fn new(kind: Images, robot: &Robot, seed: u64) -> Result<Drawer, String> {
-        let k = robot.intrinsics;
-        Ok(match kind {
-            Images::Texture => Drawer::Texture(TextureCamera::new(k, seed)),
-            Images::Rendered => {
-                let camera = gazestab_render::PinholeCamera {
-                    width: k.width as usize,
-                    height: k.height as usize,
-                    fx: k.fx,
-                    fy: k.fy,
-                    cx: k.cx,
-                    cy: k.cy,
-                };
-                camera.validate().map_err(|e| e.to_string())?;
-                Drawer::Rendered(Box::new(RenderedDrawer {
-                    scene: gazestab_render::Scene::kitchen(),
-                    renderer: gazestab_render::Renderer::new(),
-                    camera,
-                }))
-            }
-        })
-    }
-
-    fn draw(&mut self, view: &CameraView, out: &mut Vec<u8>) {
-        match self {
-            Drawer::Texture(t) => t.render(view, out),
-            Drawer::Rendered(r) => {
-                let RenderedDrawer {
-                    scene,
-                    renderer,
-                    camera,
-                } = &mut **r;
-                out.resize(camera.width * camera.height, 0);
-                // As experiment::RenderedCamera: the simulator's target displacement is + to
-                // the right, the renderer's azimuth + to the robot's left.
-                let state = gazestab_render::SceneState {
-                    tv_azimuth_rad: -view.target_displacement[0],
-                    tv_elevation_rad: view.target_displacement[1],
-                    tv_roll_rad: 0.0,
-                };
-                if renderer
-                    .render(scene, &state, camera, &view.world_from_camera, out)
-                    .is_err()
-                {
-                    out.fill(128);
-                }
-            }
-        }
-    }
-
-    fn describe(&self) -> &'static str {
-        match self {
-            Drawer::Rendered(_) => "gazestab::render (kitchen scene, TV chessboard)",
-            Drawer::Texture(_) => {
-                "gazestab::ros2::TextureCamera (procedural texture on the TV plane)"
-            }
         }
     }
 }
@@ -209,38 +142,6 @@ pub struct SimReport {
     pub images_from: String,
 }
 
-/// The simulator's camera: the exact metric of [`GeometricCamera`] plus an image of each
-/// frame drawn by [`TextureCamera`] at the capture instant nearest the frame's timestamp.
-struct RosCamera {
-    geo: GeometricCamera,
-    tex: Drawer,
-    best: Option<CameraView>,
-    /// Completed frames `(timestamp, view)` not yet drawn: drawing waits until the tick's
-    /// joint state and IMU samples are out, so it never delays them.
-    ready: Vec<(f64, CameraView)>,
-}
-
-impl SlipSource for RosCamera {
-    fn capture(&mut self, request: &CaptureRequest, view: &CameraView) {
-        self.geo.capture(request, view);
-        let better = match &self.best {
-            Some(c) => (view.t - request.frame_t).abs() < (c.t - request.frame_t).abs(),
-            None => true,
-        };
-        if better {
-            self.best = Some(*view);
-        }
-    }
-
-    fn frame_complete(&mut self, frame: &FrameInfo) -> Option<SlipEstimate> {
-        let _ = self.geo.frame_complete(frame);
-        if let Some(v) = self.best.take() {
-            self.ready.push((frame.t, v));
-        }
-        None
-    }
-}
-
 fn header(unix_s: f64, frame_id: &str) -> Header {
     Header {
         stamp: Time::from_secs(unix_s).unwrap_or_default(),
@@ -254,25 +155,22 @@ pub fn run(
     scenario: &Scenario,
     options: &SimOptions,
     stop: &AtomicBool,
-) -> Result<SimReport, String> {
-    let camera = RosCamera {
-        geo: GeometricCamera::new(robot.intrinsics),
-        tex: Drawer::new(options.images, robot, scenario.seed ^ 0x7e57)?,
-        best: None,
-        ready: Vec::new(),
-    };
-    let metric = camera.geo.metric_name();
-    let images_from = camera.tex.describe().to_string();
-    let mut backend = SimBackend::new(robot, scenario, camera).map_err(|e| e.to_string())?;
+) -> Result<SimReport, SimError> {
+    let mut backend = SimRobot::new(robot, scenario, options.images)?;
+    let metric = backend.metric();
+    let images_from = backend.images_from().to_string();
     let nq = robot.nq();
     let command_joints: Vec<usize> = match &options.command_joints {
         None => robot.controlled.clone(),
         Some(names) => names
             .iter()
             .map(|n| {
-                (0..nq).find(|&i| robot.joint_name(i) == n).ok_or_else(|| {
-                    format!("command_joints: no joint '{n}' in robot '{}'", robot.name)
-                })
+                (0..nq)
+                    .find(|&i| robot.joint_name(i) == n)
+                    .ok_or_else(|| SimError::UnknownJoint {
+                        joint: n.clone(),
+                        robot: robot.name.clone(),
+                    })
             })
             .collect::<Result<_, _>>()?,
     };
@@ -341,7 +239,7 @@ pub fn run(
         }
         true
     };
-    let publish_js = |backend: &SimBackend<RosCamera>, unix_s: f64| {
+    let publish_js = |backend: &SimRobot, unix_s: f64| {
         let e = backend.encoders();
         let _ = pub_js.publish(JointState {
             header: header(unix_s, ""),
@@ -360,7 +258,7 @@ pub fn run(
     };
 
     // Wait for the controller.
-    let mut target = backend.world().gaze_target();
+    let mut target = backend.gaze_target();
     publish_target(target);
     let wait_end = Instant::now() + Duration::from_secs_f64(options.wait_s.max(0.0));
     let period = backend.control_period_s();
@@ -373,13 +271,14 @@ pub fn run(
     let mut answered: Option<u64> = None;
     let start = loop {
         if stop.load(Ordering::Relaxed) {
-            return Err("stopped before the controller answered".into());
+            return Err(SimError::Stopped);
         }
         if Instant::now() > wait_end {
-            return Err(format!(
-                "no command from the controller on {} within {} s (is `gazestab ros2` running on domain {}?)",
-                t.command, options.wait_s, options.domain_id
-            ));
+            return Err(SimError::NoController {
+                topic: t.command.clone(),
+                wait_s: options.wait_s,
+                domain_id: options.domain_id,
+            });
         }
         let tick = grid0 + Duration::from_secs_f64(n as f64 * period);
         if let Some(d) = tick.checked_duration_since(Instant::now()) {
@@ -403,6 +302,7 @@ pub fn run(
     let mut frames: Vec<(f64, f64)> = Vec::new();
     let mut phi_sum = 0.0;
     let mut gyro = Vec::with_capacity(16);
+    let mut images = Vec::new();
     let mut k: u64 = 0;
     while !backend.is_finished() && !stop.load(Ordering::Relaxed) {
         k += 1;
@@ -432,10 +332,10 @@ pub fn run(
             command.fill(0.0);
             report.stale_command_ticks += 1;
         }
-        backend.command(&command).map_err(|e| e.to_string())?;
+        backend.command(&command)?;
         report.ticks += 1;
         publish_js(&backend, unix0 + backend.time());
-        backend.drain_gyro(&mut gyro);
+        backend.drain_imu(&mut gyro);
         for g in gyro.drain(..) {
             let _ = pub_imu.publish(Imu {
                 header: header(unix0 + g.t, "imu"),
@@ -453,10 +353,8 @@ pub fn run(
             report.imu_samples += 1;
         }
         let intr = robot.intrinsics;
-        let cam = backend.source_mut();
-        for (tf, view) in cam.ready.drain(..) {
-            let mut data = Vec::new();
-            cam.tex.draw(&view, &mut data);
+        backend.drain_images(&mut images);
+        for (tf, data) in images.drain(..) {
             let _ = pub_img.publish(Image {
                 header: header(unix0 + tf, "camera"),
                 height: intr.height,
@@ -468,13 +366,13 @@ pub fn run(
             });
             report.images += 1;
         }
-        backend.source_mut().geo.drain_frame_metrics(&mut frames);
+        backend.drain_frame_metrics(&mut frames);
         for (tf, phi) in frames.drain(..) {
             report.frame_phi.push((tf, phi));
             phi_sum += phi;
             report.frames += 1;
         }
-        let g = backend.world().gaze_target();
+        let g = backend.gaze_target();
         if g != target {
             target = g;
             publish_target(g);

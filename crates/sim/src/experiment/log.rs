@@ -2,9 +2,9 @@
 //! summary with the stabilization index and every parameter.
 
 use crate::scenario::Scenario;
-use crate::world::World;
 use gazestab_core::control::{ControllerConfig, Diagnostics, Method};
 use gazestab_core::robot::Robot;
+use nalgebra::Vector3;
 use serde_json::{json, Value};
 use std::fmt::Write as _;
 
@@ -17,12 +17,47 @@ pub struct TickRow {
     pub q: Vec<f64>,
     /// Commanded velocities (model order).
     pub command: Vec<f64>,
-    /// Gyro afference, reafference, exafference (IMU frame, rad/s).
-    pub gyro: [[f64; 3]; 3],
-    /// Slip afference, reafference, exafference (rad/s).
-    pub slip: [[f64; 2]; 3],
+    /// Gyro rates (IMU frame, rad/s; `z` is the yaw rate).
+    pub gyro: Split<Vector3<f64>>,
+    /// Retinal-slip rates (rad/s).
+    pub slip: Split<SlipRate>,
     /// Fault flags.
     pub faults: u32,
+}
+
+/// A sensor signal split by the reafference principle: the afference (what the sensor
+/// measured) is the reafference (what the robot's own motion explains) plus the exafference
+/// (the rest).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Split<T> {
+    /// What the sensor measured.
+    pub afference: T,
+    /// What the forward model predicted from the robot's own motion.
+    pub reafference: T,
+    /// The afference minus the reafference.
+    pub exafference: T,
+}
+
+impl<T> Split<T> {
+    /// Afference, reafference, exafference (the CSV's order).
+    pub fn parts(&self) -> [&T; 3] {
+        [&self.afference, &self.reafference, &self.exafference]
+    }
+}
+
+/// A retinal-slip rate in the image (rad/s).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SlipRate {
+    /// Horizontal (`u̇`).
+    pub u: f64,
+    /// Vertical (`v̇`).
+    pub v: f64,
+}
+
+impl From<[f64; 2]> for SlipRate {
+    fn from([u, v]: [f64; 2]) -> Self {
+        SlipRate { u, v }
+    }
 }
 
 /// Summary of one run.
@@ -137,12 +172,13 @@ impl RunLog {
         }
     }
 
-    pub(super) fn push_tick(&mut self, world: &World, command: &[f64], d: &Diagnostics) {
-        let v3 = |v: &nalgebra::Vector3<f64>| [v.x, v.y, v.z];
+    /// Records a tick: the true joint positions `q`, the command and the controller's
+    /// diagnostics.
+    pub(super) fn push_tick(&mut self, q: &[f64], command: &[f64], d: &Diagnostics) {
         if !command.iter().all(|v| v.is_finite()) {
             self.non_finite_commands += 1;
         }
-        let q = world.q().to_vec();
+        let q = q.to_vec();
         for (i, &x) in q.iter().enumerate() {
             let (lo, hi) = self.limits[i];
             let over = (x - hi).max(lo - x).max(0.0);
@@ -152,12 +188,16 @@ impl RunLog {
             t: d.t,
             q,
             command: command.to_vec(),
-            gyro: [
-                v3(&d.gyro.afference),
-                v3(&d.gyro.reafference),
-                v3(&d.gyro.exafference),
-            ],
-            slip: [d.slip.afference, d.slip.reafference, d.slip.exafference],
+            gyro: Split {
+                afference: d.gyro.afference,
+                reafference: d.gyro.reafference,
+                exafference: d.gyro.exafference,
+            },
+            slip: Split {
+                afference: d.slip.afference.into(),
+                reafference: d.slip.reafference.into(),
+                exafference: d.slip.exafference.into(),
+            },
             faults: d.faults.0,
         });
     }
@@ -211,13 +251,13 @@ impl RunLog {
             for v in r.q.iter().chain(&r.command) {
                 let _ = write!(s, ",{v:.7}");
             }
-            for k in 0..3 {
-                for v in r.gyro[k] {
+            for g in r.gyro.parts() {
+                for v in [g.x, g.y, g.z] {
                     let _ = write!(s, ",{v:.7}");
                 }
             }
-            for k in 0..3 {
-                for v in r.slip[k] {
+            for p in r.slip.parts() {
+                for v in [p.u, p.v] {
                     let _ = write!(s, ",{v:.7}");
                 }
             }

@@ -1,24 +1,27 @@
-//! One closed-loop run of a method in a scenario: the simulator as a [`Backend`], the
+//! One closed-loop run of a method in a scenario: a simulated robot ([`Simulated`], the
+//! simulator's [`SimBackend`] by default) under the scenario's faults ([`Faulty`]), the
 //! [`Controller`], and a camera model that produces both the OKR's slip and the per-frame
-//! image-motion metric. The same loop serves `gazestab run` and `gazestab paper`.
+//! image-motion metric. The same loop serves `gazestab run` and `gazestab paper`, for any
+//! backend ([`run_backend`]).
 
+mod error;
 mod geometric;
 mod log;
 mod rendered;
 
+pub use error::{CameraError, ExperimentError};
 pub use geometric::GeometricCamera;
-pub use log::{RunLog, RunSummary, RunTiming, TickRow};
+pub use log::{RunLog, RunSummary, RunTiming, SlipRate, Split, TickRow};
 pub use rendered::{FrameRecorder, RenderedCamera};
 
-use crate::backend::{Backend, SimBackend};
-use crate::faults::FaultInjector;
+use crate::backend::{SimBackend, Simulated};
+use crate::faults::Faulty;
 use crate::scenario::Scenario;
 use crate::sensors::SlipSource;
-use gazestab_core::control::{
-    Controller, ControllerConfig, EncoderSample, GyroSample, Method, SlipSample,
-};
+use gazestab_core::control::{Controller, ControllerConfig, GyroSample, Method, SlipSample};
 use gazestab_core::robot::Robot;
 use nalgebra::Vector3;
+use std::time::Instant;
 
 /// A camera model for a run: a [`SlipSource`] for the OKR that also measures the image
 /// motion of each frame pair (φ_rmse of eq. 9, deg/s) for the evaluation.
@@ -62,19 +65,63 @@ impl<C: EvaluationCamera + ?Sized> EvaluationCamera for &mut C {
     }
 }
 
-/// Runs `method` in `scenario` on `robot` to the scenario's end and returns the time series
-/// and the summary. `on_tick(t, duration)` is called every control tick (progress bars).
+/// Runs `method` in `scenario` on `robot` to the scenario's end, in the simulator seen
+/// through `camera` and under the scenario's faults, and returns the time series and the
+/// summary. `on_tick(t, duration)` is called every control tick (progress bars).
 pub fn run<C: EvaluationCamera>(
     robot: &Robot,
     scenario: &Scenario,
     method: Method,
     config: ControllerConfig,
     camera: C,
+    on_tick: impl FnMut(f64, f64),
+) -> Result<RunLog, ExperimentError> {
+    let start = Instant::now();
+    let sim = SimBackend::new(robot, scenario, camera)?;
+    let backend = Faulty::new(sim, &scenario.faults, robot.eye_pan);
+    closed_loop(robot, scenario, method, config, backend, start, on_tick)
+}
+
+/// Runs `method` on `backend` (a simulation of `scenario` on `robot`, its faults already
+/// applied, e.g. by [`Faulty`]) to its end: the loop of [`run`] for any simulated robot.
+pub fn run_backend<B>(
+    robot: &Robot,
+    scenario: &Scenario,
+    method: Method,
+    config: ControllerConfig,
+    backend: B,
+    on_tick: impl FnMut(f64, f64),
+) -> Result<RunLog, ExperimentError>
+where
+    B: Simulated,
+    B::Source: EvaluationCamera,
+{
+    closed_loop(
+        robot,
+        scenario,
+        method,
+        config,
+        backend,
+        Instant::now(),
+        on_tick,
+    )
+}
+
+/// The closed loop; `start` is when building the run began (for its timing).
+fn closed_loop<B>(
+    robot: &Robot,
+    scenario: &Scenario,
+    method: Method,
+    config: ControllerConfig,
+    mut backend: B,
+    start: Instant,
     mut on_tick: impl FnMut(f64, f64),
-) -> Result<RunLog, String> {
-    let start = std::time::Instant::now();
-    let mut backend = SimBackend::new(robot, scenario, camera).map_err(|e| e.to_string())?;
-    let mut ctl = Controller::new(robot, config, method)?;
+) -> Result<RunLog, ExperimentError>
+where
+    B: Simulated,
+    B::Source: EvaluationCamera,
+{
+    let mut ctl = Controller::new(robot, config, method).map_err(ExperimentError::Controller)?;
     let metric_name = backend.source().metric_name();
     let vision = backend.source().vision_parameters();
     let mut gyro: Vec<GyroSample> = Vec::with_capacity(16);
@@ -83,41 +130,27 @@ pub fn run<C: EvaluationCamera>(
     let mut log = RunLog::new(robot, scenario, method, config, &metric_name, vision);
     let mut cmd = vec![0.0; robot.nq()];
     let mut last_target: Option<Vector3<f64>> = None;
-    let mut faults = FaultInjector::new(&scenario.faults);
-    let mut enc_q = vec![0.0; robot.nq()];
-    let mut enc_qd = vec![0.0; robot.nq()];
-    let mut delivered: Vec<SlipSample> = Vec::with_capacity(16);
     while !backend.is_finished() {
         let t = backend.time();
-        let target = backend.world().gaze_target().coords;
+        let target = backend.gaze_target().coords;
         if last_target != Some(target) {
             ctl.set_target(target);
             last_target = Some(target);
         }
-        let enc = backend.encoders();
-        let mut enc_t = enc.t;
-        enc_q.copy_from_slice(enc.q);
-        enc_qd.copy_from_slice(enc.qd);
-        faults.encoders(&mut enc_t, &mut enc_q, robot.eye_pan);
-        ctl.set_encoders(EncoderSample {
-            t: enc_t,
-            q: &enc_q,
-            qd: &enc_qd,
-        });
+        ctl.set_encoders(backend.encoders());
         backend.drain_gyro(&mut gyro);
         for g in gyro.drain(..) {
-            if let Some(g) = faults.gyro(t, g) {
-                ctl.push_gyro(g);
-            }
+            ctl.push_gyro(g);
         }
         backend.drain_slip(&mut slip);
-        faults.slip(t, slip.drain(..), &mut delivered);
-        for s in delivered.drain(..) {
+        for s in slip.drain(..) {
             ctl.push_slip(s);
         }
         cmd.copy_from_slice(ctl.step(t));
-        log.push_tick(backend.world(), &cmd, ctl.diagnostics());
-        backend.command(&cmd).map_err(|e| e.to_string())?;
+        log.push_tick(backend.true_q(), &cmd, ctl.diagnostics());
+        backend
+            .command(&cmd)
+            .map_err(|error| ExperimentError::Backend { t, error })?;
         backend.source_mut().drain_frame_metrics(&mut frames);
         for (tf, phi) in frames.drain(..) {
             log.push_frame(tf, phi);

@@ -4,7 +4,7 @@
 //! perceives: the same flow's half-resolution level, see [`SlipEstimator::estimate_from`]; one
 //! computation serves both).
 
-use super::{EvaluationCamera, StageTimes};
+use super::{CameraError, EvaluationCamera, StageTimes};
 use gazestab_flow::{
     stabilization_index_of_window, Farneback, FlowField, GrayView, Region, SlipConfig,
     SlipEstimator,
@@ -71,18 +71,16 @@ impl RenderedCamera {
     /// the trajectory, so a fixed count gives every run the same numbers whatever the machine's
     /// core count, whether alone (`gazestab run`) or in a parallel batch (`gazestab paper`,
     /// where one thread per flow is also the fastest).
-    pub fn new(intrinsics: Intrinsics, rate_hz: f64) -> Result<RenderedCamera, String> {
+    pub fn new(intrinsics: Intrinsics, rate_hz: f64) -> Result<RenderedCamera, CameraError> {
         let camera = PinholeCamera::from(intrinsics);
-        camera.validate().map_err(|e| e.to_string())?;
+        camera.validate()?;
         let n = camera.width * camera.height;
-        let slip = SlipEstimator::new(SlipConfig::default()).map_err(|e| e.to_string())?;
-        let mut flow = Farneback::new(slip.config().params).map_err(|e| e.to_string())?;
+        let slip = SlipEstimator::new(SlipConfig::default())?;
+        let mut flow = Farneback::new(slip.config().params)?;
         flow.set_max_threads(1);
         // Eq. 9's flow also keeps the level and window the slip reads.
-        let tap = slip
-            .tap_for(camera.width, camera.height)
-            .map_err(|e| e.to_string())?;
-        flow.set_level_tap(Some(tap)).map_err(|e| e.to_string())?;
+        let tap = slip.tap_for(camera.width, camera.height)?;
+        flow.set_level_tap(Some(tap))?;
         Ok(RenderedCamera {
             scene: kitchen(),
             renderer: Renderer::new(),

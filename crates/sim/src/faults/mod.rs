@@ -7,10 +7,18 @@
 //! start_s = 4.0
 //! duration_s = 2.0
 //! ```
+//!
+//! [`Faulty`] wraps any [`crate::backend::Backend`] and applies them to the samples it
+//! yields; [`CameraFaults`] applies the camera faults to any stream of frames or their
+//! products (slip samples, published images).
 
-use gazestab_core::control::{GyroSample, SlipSample};
+mod faulty;
+mod injector;
+
+pub use faulty::Faulty;
+pub use injector::{CameraFaults, FaultInjector};
+
 use serde::Deserialize;
-use std::collections::VecDeque;
 use std::fmt;
 use std::str::FromStr;
 
@@ -152,97 +160,5 @@ impl ScheduledFault {
     /// End (s).
     pub fn end_s(&self) -> f64 {
         self.start_s + self.duration_s
-    }
-}
-
-/// Applies the scheduled faults to the samples flowing to the controller.
-#[derive(Debug, Clone, Default)]
-pub struct FaultInjector {
-    faults: Vec<ScheduledFault>,
-    last_gyro: Option<GyroSample>,
-    late: VecDeque<(f64, SlipSample)>,
-    gyro_count: u64,
-    encoder_count: u64,
-}
-
-impl FaultInjector {
-    /// An injector for `faults`.
-    pub fn new(faults: &[ScheduledFault]) -> FaultInjector {
-        FaultInjector {
-            faults: faults.to_vec(),
-            ..FaultInjector::default()
-        }
-    }
-
-    fn active(&self, kind: FaultKind, t: f64) -> bool {
-        self.faults.iter().any(|f| f.kind == kind && f.active(t))
-    }
-
-    /// The gyro sample the controller receives at control time `t`, if any.
-    pub fn gyro(&mut self, t: f64, mut g: GyroSample) -> Option<GyroSample> {
-        self.gyro_count += 1;
-        if self.active(FaultKind::ImuStale, t) {
-            return None;
-        }
-        if self.active(FaultKind::ImuFrozen, t) {
-            if let Some(last) = self.last_gyro {
-                g.omega = last.omega;
-            }
-        }
-        if self.active(FaultKind::GyroNan, t) {
-            g.omega.x = f64::NAN;
-        }
-        if self.active(FaultKind::GyroSpikes, t) && self.gyro_count.is_multiple_of(2) {
-            g.omega.z += if self.gyro_count.is_multiple_of(4) {
-                50.0
-            } else {
-                -50.0
-            };
-        }
-        self.last_gyro = Some(g);
-        Some(g)
-    }
-
-    /// Slip samples the controller receives at control time `t`: `incoming` in, what is
-    /// delivered now appended to `out`.
-    pub fn slip(
-        &mut self,
-        t: f64,
-        incoming: impl Iterator<Item = SlipSample>,
-        out: &mut Vec<SlipSample>,
-    ) {
-        for mut s in incoming {
-            if self.active(FaultKind::CameraDropped, t) {
-                continue;
-            }
-            if self.active(FaultKind::SlipLowConfidence, t) {
-                s.confidence = 0.05;
-            }
-            if self.active(FaultKind::CameraLate, t) {
-                self.late.push_back((t + 0.25, s));
-            } else {
-                out.push(s);
-            }
-        }
-        while self.late.front().is_some_and(|(due, _)| *due <= t + 1e-9) {
-            if let Some((_, s)) = self.late.pop_front() {
-                out.push(s);
-            }
-        }
-    }
-
-    /// Corrupts an encoder reading in place (`t` is its time stamp, `eye_pan` the joint
-    /// glitched by jumps).
-    pub fn encoders(&mut self, t: &mut f64, q: &mut [f64], eye_pan: usize) {
-        self.encoder_count += 1;
-        let now = *t;
-        if self.active(FaultKind::EncoderJump, now) && self.encoder_count.is_multiple_of(10) {
-            if let Some(x) = q.get_mut(eye_pan) {
-                *x += 0.5;
-            }
-        }
-        if self.active(FaultKind::TimeBackwards, now) && self.encoder_count.is_multiple_of(2) {
-            *t -= 0.05;
-        }
     }
 }
