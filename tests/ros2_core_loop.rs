@@ -7,26 +7,21 @@ use gazestab::robot::Robot;
 use gazestab::ros2::msg::Image;
 use gazestab::ros2::msg::{Header, Imu, JointState, Point, Time, Vector3};
 use gazestab::ros2::{NodeConfig, NodeCore, SlipTracker, TextureCamera};
-use gazestab::sim::sensors::{CaptureRequest, FrameInfo, SlipEstimate, SlipSource};
+use gazestab::sim::sensors::{CaptureRequest, FrameInfo, NearestView, SlipEstimate, SlipSource};
 use gazestab::sim::world::CameraView;
 
 /// The metric of GeometricCamera plus, with `images`, a drawn frame for each exposure.
 struct Cam {
     geo: GeometricCamera,
     tex: Option<TextureCamera>,
-    best: Option<CameraView>,
+    best: NearestView,
     frames: Vec<(FrameInfo, Vec<u8>)>,
 }
 
 impl SlipSource for Cam {
     fn capture(&mut self, r: &CaptureRequest, v: &CameraView) {
         self.geo.capture(r, v);
-        if self
-            .best
-            .is_none_or(|b| (v.t - r.frame_t).abs() < (b.t - r.frame_t).abs())
-        {
-            self.best = Some(*v);
-        }
+        self.best.offer(r, v);
     }
     fn frame_complete(&mut self, f: &FrameInfo) -> Option<SlipEstimate> {
         let geometric = self.geo.frame_complete(f);
@@ -67,7 +62,7 @@ fn core_index(
     let cam = Cam {
         geo: GeometricCamera::new(robot.intrinsics),
         tex: images.then(|| TextureCamera::new(robot.intrinsics, scenario.seed ^ 0x7e57)),
-        best: None,
+        best: NearestView::new(),
         frames: Vec::new(),
     };
     let mut backend = SimBackend::new(robot, scenario, cam).unwrap();
