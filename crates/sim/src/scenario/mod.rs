@@ -34,34 +34,38 @@
 //!
 //! Unknown keys and impossible values are errors naming the file, the key and the problem.
 
-use super::perturbation::{GazeShift, GazeTarget, Signal, Sinusoid, Trajectory};
+mod check;
+mod file;
+
+use super::perturbation::{GazeShift, Signal};
 use super::sensors::SensorParams;
-use super::servo::DEFAULT_TAU_S;
+use check::Checker;
 use gazestab_core::robot::{Robot, Role};
-use serde::Deserialize;
-use std::collections::BTreeMap;
 use std::fmt;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The built-in scenarios: name and TOML text.
 const BUILTIN: &[(&str, &str)] = &[
     (
         "self-robot",
-        include_str!("../../../scenarios/self-robot.toml"),
+        include_str!("../../../../scenarios/self-robot.toml"),
     ),
     (
         "external-robot",
-        include_str!("../../../scenarios/external-robot.toml"),
+        include_str!("../../../../scenarios/external-robot.toml"),
     ),
     (
         "external-target",
-        include_str!("../../../scenarios/external-target.toml"),
+        include_str!("../../../../scenarios/external-target.toml"),
     ),
     (
         "gaze-shift",
-        include_str!("../../../scenarios/gaze-shift.toml"),
+        include_str!("../../../../scenarios/gaze-shift.toml"),
     ),
-    ("combined", include_str!("../../../scenarios/combined.toml")),
+    (
+        "combined",
+        include_str!("../../../../scenarios/combined.toml"),
+    ),
 ];
 
 /// Largest visual-target angle (rad): beyond ~57° the chessboard would leave any TV.
@@ -150,100 +154,6 @@ pub struct Scenario {
     pub controller: gazestab_core::control::ControllerConfig,
 }
 
-// ---- the file as written -------------------------------------------------------------
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ScenarioFile {
-    name: String,
-    #[serde(default)]
-    description: String,
-    #[serde(default = "default_robot")]
-    robot: String,
-    #[serde(default = "default_duration")]
-    duration_s: f64,
-    #[serde(default)]
-    seed: u64,
-    fixation_point: [f64; 3],
-    #[serde(default = "default_control_rate")]
-    control_rate_hz: f64,
-    #[serde(default = "default_tau")]
-    servo_tau_s: f64,
-    #[serde(default = "default_true")]
-    aim_eyes: bool,
-    #[serde(default)]
-    initial_q: BTreeMap<String, f64>,
-    #[serde(default)]
-    joint_perturbation: Vec<JointPerturbationFile>,
-    #[serde(default)]
-    target_perturbation: TargetPerturbationFile,
-    #[serde(default)]
-    gaze_shift: Vec<GazeShiftFile>,
-    #[serde(default)]
-    fault: Vec<super::faults::FaultFile>,
-    #[serde(default)]
-    sensors: SensorParams,
-    #[serde(default)]
-    controller: gazestab_core::control::ControllerConfig,
-}
-
-fn default_robot() -> String {
-    "armar3".into()
-}
-fn default_duration() -> f64 {
-    30.0
-}
-fn default_control_rate() -> f64 {
-    100.0
-}
-fn default_tau() -> f64 {
-    DEFAULT_TAU_S
-}
-fn default_true() -> bool {
-    true
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SinusoidFile {
-    amplitude: f64,
-    frequency_hz: f64,
-    #[serde(default)]
-    phase_rad: f64,
-    #[serde(default)]
-    offset: f64,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SignalFile {
-    sinusoid: Option<SinusoidFile>,
-    csv: Option<String>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct JointPerturbationFile {
-    joint: String,
-    sinusoid: Option<SinusoidFile>,
-    csv: Option<String>,
-}
-
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct TargetPerturbationFile {
-    horizontal: Option<SignalFile>,
-    vertical: Option<SignalFile>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct GazeShiftFile {
-    t_s: f64,
-    point: Option<[f64; 3]>,
-    tv_offset_m: Option<[f64; 2]>,
-}
-
 // ---- loading -------------------------------------------------------------------------
 
 /// Names of the built-in scenarios.
@@ -297,209 +207,16 @@ impl Scenario {
         source: &str,
         base_dir: Option<&Path>,
     ) -> Result<Scenario, ScenarioError> {
-        let err = |key: &str, problem: String| ScenarioError {
-            source: source.to_string(),
-            key: key.to_string(),
-            problem,
-        };
-        let file: ScenarioFile = toml::from_str(text).map_err(|e| {
-            let line = e
-                .span()
-                .map(|span| text[..span.start.min(text.len())].matches('\n').count() + 1);
-            match line {
-                Some(l) => err("", format!("line {l}: {}", e.message().trim_end())),
-                None => err("", e.message().trim_end().to_string()),
-            }
-        })?;
-        let resolve = |p: &str| -> PathBuf {
-            match base_dir {
-                Some(d) if Path::new(p).is_relative() => d.join(p),
-                _ => PathBuf::from(p),
-            }
-        };
-
-        if file.name.trim().is_empty() {
-            return Err(err("name", "must not be empty".into()));
-        }
-        if !(file.duration_s.is_finite() && file.duration_s > 0.0) {
-            return Err(err(
-                "duration_s",
-                format!("{} s must be positive and finite", file.duration_s),
-            ));
-        }
-        if file.duration_s > 86_400.0 {
-            return Err(err(
-                "duration_s",
-                format!("{} s is more than a day", file.duration_s),
-            ));
-        }
-        if !file.fixation_point.iter().all(|v| v.is_finite()) {
-            return Err(err(
-                "fixation_point",
-                format!("{:?} must be finite (m)", file.fixation_point),
-            ));
-        }
-        if !(file.control_rate_hz.is_finite() && file.control_rate_hz > 0.0) {
-            return Err(err(
-                "control_rate_hz",
-                format!("{} Hz must be positive and finite", file.control_rate_hz),
-            ));
-        }
-        if !(file.servo_tau_s.is_finite() && file.servo_tau_s >= 0.0) {
-            return Err(err(
-                "servo_tau_s",
-                format!("{} s must be finite and ≥ 0", file.servo_tau_s),
-            ));
-        }
-        for (name, &v) in &file.initial_q {
-            if !v.is_finite() {
-                return Err(err(
-                    &format!("initial_q.{name}"),
-                    format!("{v} is not finite"),
-                ));
-            }
-        }
-
-        let signal = |key: &str,
-                      sinusoid: Option<SinusoidFile>,
-                      csv: Option<String>|
-         -> Result<Signal, ScenarioError> {
-            match (sinusoid, csv) {
-                (Some(s), None) => {
-                    for (k, v) in [
-                        ("amplitude", s.amplitude),
-                        ("phase_rad", s.phase_rad),
-                        ("offset", s.offset),
-                    ] {
-                        if !v.is_finite() {
-                            return Err(err(
-                                &format!("{key}.sinusoid.{k}"),
-                                format!("{v} is not finite"),
-                            ));
-                        }
-                    }
-                    if !(s.frequency_hz.is_finite() && s.frequency_hz > 0.0) {
-                        return Err(err(
-                            &format!("{key}.sinusoid.frequency_hz"),
-                            format!("{} Hz must be positive and finite", s.frequency_hz),
-                        ));
-                    }
-                    Ok(Signal::Sinusoid(Sinusoid {
-                        amplitude: s.amplitude,
-                        frequency_hz: s.frequency_hz,
-                        phase_rad: s.phase_rad,
-                        offset: s.offset,
-                    }))
-                }
-                (None, Some(path)) => Trajectory::from_csv_file(&resolve(&path))
-                    .map(Signal::Trajectory)
-                    .map_err(|e| err(&format!("{key}.csv"), e.to_string())),
-                (Some(_), Some(_)) => Err(err(key, "give either sinusoid or csv, not both".into())),
-                (None, None) => Err(err(key, "give a sinusoid or a csv trajectory".into())),
-            }
-        };
-
-        let mut joint_perturbations = Vec::new();
-        for (i, jp) in file.joint_perturbation.into_iter().enumerate() {
-            let key = format!("joint_perturbation[{i}]");
-            if joint_perturbations
-                .iter()
-                .any(|p: &JointPerturbation| p.joint == jp.joint)
-            {
-                return Err(err(
-                    &format!("{key}.joint"),
-                    format!("joint '{}' is perturbed twice", jp.joint),
-                ));
-            }
-            let signal = signal(&key, jp.sinusoid, jp.csv)?;
-            joint_perturbations.push(JointPerturbation {
-                joint: jp.joint,
-                signal,
-            });
-        }
-
-        let mut target = TargetPerturbation::default();
-        let tp = file.target_perturbation;
-        for (axis, spec, slot) in [
-            ("horizontal", tp.horizontal, &mut target.horizontal),
-            ("vertical", tp.vertical, &mut target.vertical),
-        ] {
-            if let Some(s) = spec {
-                let key = format!("target_perturbation.{axis}");
-                let sig = signal(&key, s.sinusoid, s.csv)?;
-                if sig.max_abs_value() >= MAX_TARGET_ANGLE_RAD {
-                    return Err(err(
-                        &key,
-                        format!(
-                            "the target angle reaches {:.3} rad; it must stay below {MAX_TARGET_ANGLE_RAD} rad",
-                            sig.max_abs_value()
-                        ),
-                    ));
-                }
-                *slot = Some(sig);
-            }
-        }
-
-        let mut gaze_shifts: Vec<GazeShift> = Vec::new();
-        for (i, g) in file.gaze_shift.iter().enumerate() {
-            let key = format!("gaze_shift[{i}]");
-            if !(g.t_s.is_finite() && g.t_s >= 0.0) {
-                return Err(err(
-                    &format!("{key}.t_s"),
-                    format!("{} s must be finite and ≥ 0", g.t_s),
-                ));
-            }
-            if let Some(prev) = gaze_shifts.last() {
-                if g.t_s <= prev.t_s {
-                    return Err(err(
-                        &format!("{key}.t_s"),
-                        format!(
-                            "{} s does not come after the previous shift ({} s)",
-                            g.t_s, prev.t_s
-                        ),
-                    ));
-                }
-            }
-            let target = match (g.point, g.tv_offset_m) {
-                (Some(p), None) if p.iter().all(|v| v.is_finite()) => GazeTarget::Point(p),
-                (None, Some(o)) if o.iter().all(|v| v.is_finite()) => GazeTarget::TvOffset(o),
-                (Some(p), None) => {
-                    return Err(err(
-                        &format!("{key}.point"),
-                        format!("{p:?} must be finite (m)"),
-                    ))
-                }
-                (None, Some(o)) => {
-                    return Err(err(
-                        &format!("{key}.tv_offset_m"),
-                        format!("{o:?} must be finite (m)"),
-                    ))
-                }
-                _ => return Err(err(&key, "give exactly one of point or tv_offset_m".into())),
-            };
-            gaze_shifts.push(GazeShift { t_s: g.t_s, target });
-        }
-
-        file.sensors
-            .check()
-            .map_err(|(k, p)| err(&format!("sensors.{k}"), p))?;
-        let mut faults = Vec::new();
-        for (i, f) in file.fault.iter().enumerate() {
-            let fault = super::faults::ScheduledFault::from_file(f)
-                .map_err(|(k, p)| err(&format!("fault[{i}].{k}"), p))?;
-            faults.push(fault);
-        }
-        file.controller.validate().map_err(|m| {
-            let (key, problem) = m.split_once(": ").unwrap_or(("controller", m.as_str()));
-            err(key.split(" = ").next().unwrap_or(key), problem.to_string())
-        })?;
-
-        let robot = if gazestab_core::robot::builtin_names().any(|n| n == file.robot) {
-            file.robot
-        } else {
-            resolve(&file.robot).display().to_string()
-        };
-
+        let check = Checker { source, base_dir };
+        let file = check.toml(text)?;
+        check.top_level(&file)?;
+        let joint_perturbations = check.joint_perturbations(file.joint_perturbation)?;
+        let target = check.target_perturbation(file.target_perturbation)?;
+        let gaze_shifts = check.gaze_shifts(&file.gaze_shift)?;
+        check.sensors(&file.sensors)?;
+        let faults = check.faults(&file.fault)?;
+        check.controller(&file.controller)?;
+        let robot = check.robot(file.robot);
         Ok(Scenario {
             name: file.name,
             description: file.description,
