@@ -26,8 +26,7 @@ fn frames_of(scenario: &str, t0: f64) -> (Vec<u8>, Vec<u8>, Vec<f32>, Vec<u8>, P
         tv_elevation_rad: v.target_displacement[1],
         tv_roll_rad: 0.0,
     };
-    let k = robot.intrinsics;
-    let camera = PinholeCamera::from(k);
+    let camera: PinholeCamera = robot.intrinsics;
     let scene = Scene::kitchen();
     let mut renderer = Renderer::new();
     let n = camera.width * camera.height;

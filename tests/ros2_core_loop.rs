@@ -141,10 +141,10 @@ fn core_index(
             let frame = core
                 .on_image(&Image {
                     header: stamp(t0 + f.t),
-                    height: robot.intrinsics.height,
-                    width: robot.intrinsics.width,
+                    height: robot.intrinsics.height as u32,
+                    width: robot.intrinsics.width as u32,
                     encoding: "mono8".into(),
-                    step: robot.intrinsics.width,
+                    step: robot.intrinsics.width as u32,
                     data,
                     ..Image::default()
                 })

@@ -216,14 +216,14 @@ fn images_bad_encodings_and_sizes_are_faults_and_good_ones_give_slip() {
     let k = robot.intrinsics;
     let img = |t: f64, enc: &str, ch: u32, data: Vec<u8>| Image {
         header: h(t),
-        height: k.height,
-        width: k.width,
+        height: k.height as u32,
+        width: k.width as u32,
         encoding: enc.into(),
         is_bigendian: 0,
-        step: k.width * ch,
+        step: k.width as u32 * ch,
         data,
     };
-    let n = (k.width * k.height) as usize;
+    let n = k.width * k.height;
     assert!(core
         .on_image(&img(1.0, "yuv422", 2, vec![0; 2 * n]))
         .is_none());

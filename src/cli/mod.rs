@@ -60,7 +60,12 @@ pub(crate) fn load_robot(
         let bad = |why: String| format!("--resolution {r}: {why}");
         let (w, h) = r
             .split_once(['x', 'X', '×'])
-            .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)))
+            .and_then(|(w, h)| {
+                Some((
+                    w.trim().parse::<usize>().ok()?,
+                    h.trim().parse::<usize>().ok()?,
+                ))
+            })
             .ok_or_else(|| bad("expected WIDTHxHEIGHT in pixels, e.g. 320x240".into()))?;
         robot.intrinsics = robot.intrinsics.resized(w, h).map_err(bad)?;
     }

@@ -101,3 +101,9 @@ impl std::fmt::Display for RenderError {
 }
 
 impl std::error::Error for RenderError {}
+
+impl From<gazestab_core::robot::IntrinsicsError> for RenderError {
+    fn from(e: gazestab_core::robot::IntrinsicsError) -> Self {
+        RenderError::InvalidCamera(e.0)
+    }
+}

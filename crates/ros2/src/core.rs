@@ -574,7 +574,7 @@ impl SlipTracker {
             estimator,
             prev: None,
             focal_px: robot.intrinsics.fx,
-            width: robot.intrinsics.width as usize,
+            width: robot.intrinsics.width,
         })
     }
 

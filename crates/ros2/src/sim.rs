@@ -80,14 +80,7 @@ impl Drawer {
         Ok(match kind {
             Images::Texture => Drawer::Texture(TextureCamera::new(k, seed)),
             Images::Rendered => {
-                let camera = gazestab_render::PinholeCamera {
-                    width: k.width as usize,
-                    height: k.height as usize,
-                    fx: k.fx,
-                    fy: k.fy,
-                    cx: k.cx,
-                    cy: k.cy,
-                };
+                let camera: gazestab_render::PinholeCamera = k;
                 camera.validate().map_err(|e| e.to_string())?;
                 Drawer::Rendered(Box::new(RenderedDrawer {
                     scene: gazestab_render::Scene::kitchen(),
@@ -459,11 +452,11 @@ pub fn run(
             cam.tex.draw(&view, &mut data);
             let _ = pub_img.publish(Image {
                 header: header(unix0 + tf, "camera"),
-                height: intr.height,
-                width: intr.width,
+                height: intr.height as u32,
+                width: intr.width as u32,
                 encoding: "mono8".into(),
                 is_bigendian: 0,
-                step: intr.width,
+                step: intr.width as u32,
                 data,
             });
             report.images += 1;

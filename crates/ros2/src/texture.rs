@@ -71,7 +71,7 @@ impl TextureCamera {
     /// Draws `view` into `out` (mono8, `width × height`, resized).
     pub fn render(&self, view: &CameraView, out: &mut Vec<u8>) {
         let k = &self.intrinsics;
-        let (w, h) = (k.width as usize, k.height as usize);
+        let (w, h) = (k.width, k.height);
         out.resize(w * h, 128);
         let tv = &view.tv;
         let r = view.world_from_camera.rotation.to_rotation_matrix();
@@ -142,7 +142,7 @@ mod tests {
 
     #[test]
     fn farneback_on_the_texture_measures_the_rotation() {
-        let k = Intrinsics::from_hfov(640, 480, 70.0);
+        let k = Intrinsics::from_hfov(640, 480, 70.0).unwrap();
         let cam = TextureCamera::new(k, 7);
         let (mut a, mut b) = (Vec::new(), Vec::new());
         // Yaw to the left (+z) by 0.2 deg/frame: the scene moves right in the image.

@@ -5,8 +5,10 @@
 //! head configuration TOML whose `urdf` key is resolved relative to that file.
 
 mod config;
+mod intrinsics;
 
 pub use config::{CameraSection, HeadFile, ImuSection, JointsSection, LimitsSection};
+pub use intrinsics::{Intrinsics, IntrinsicsError, MIN_DEPTH_M};
 
 use crate::model::{JointType, Model, ModelError};
 use std::fmt;
@@ -60,68 +62,6 @@ impl Role {
     /// True if the controllers may read this joint's encoder.
     pub fn is_known(self) -> bool {
         self != Role::UnknownPerturbation
-    }
-}
-
-/// Pinhole intrinsics of the evaluation camera (OpenCV convention: pixel centres at integer
-/// coordinates, principal point `(cx, cy)`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Intrinsics {
-    /// Image width (px).
-    pub width: u32,
-    /// Image height (px).
-    pub height: u32,
-    /// Horizontal focal length (px).
-    pub fx: f64,
-    /// Vertical focal length (px).
-    pub fy: f64,
-    /// Principal point x (px).
-    pub cx: f64,
-    /// Principal point y (px).
-    pub cy: f64,
-}
-
-impl Intrinsics {
-    /// Square-pixel intrinsics from the horizontal field of view, principal point centred.
-    pub fn from_hfov(width: u32, height: u32, hfov_deg: f64) -> Intrinsics {
-        let fx = 0.5 * width as f64 / (0.5 * hfov_deg.to_radians()).tan();
-        Intrinsics {
-            width,
-            height,
-            fx,
-            fy: fx,
-            cx: (width as f64 - 1.0) / 2.0,
-            cy: (height as f64 - 1.0) / 2.0,
-        }
-    }
-
-    /// The same camera (same field of view and principal point) at `width × height` pixels:
-    /// the focal lengths scale with the image, the principal point keeps its place on the
-    /// sensor (pixel centres at integers). The size must keep the aspect ratio and be 32 to
-    /// 16384 px a side; otherwise the error says why.
-    pub fn resized(&self, width: u32, height: u32) -> Result<Intrinsics, String> {
-        let (w0, h0) = (self.width, self.height);
-        if !(32..=16384).contains(&width) || !(32..=16384).contains(&height) {
-            return Err(format!(
-                "{width}×{height} is impossible (32 to 16384 px a side)"
-            ));
-        }
-        if width as u64 * h0 as u64 != height as u64 * w0 as u64 {
-            return Err(format!(
-                "{width}×{height} changes the camera's aspect ratio ({w0}×{h0}); keep it, e.g. {}×{}",
-                w0 / 2,
-                h0 / 2
-            ));
-        }
-        let s = width as f64 / w0 as f64;
-        Ok(Intrinsics {
-            width,
-            height,
-            fx: self.fx * s,
-            fy: self.fy * s,
-            cx: (self.cx + 0.5) * s - 0.5,
-            cy: (self.cy + 0.5) * s - 0.5,
-        })
     }
 }
 
@@ -392,11 +332,7 @@ impl Robot {
             ));
         }
         let mut intrinsics = match (c.hfov_deg, c.fx) {
-            (_, Some(fx)) => Intrinsics {
-                fx,
-                fy: fx,
-                ..Intrinsics::from_hfov(c.width, c.height, 90.0)
-            },
+            (_, Some(fx)) => Intrinsics::centred(c.width as usize, c.height as usize, fx),
             (Some(hfov), None) => {
                 if !(hfov.is_finite() && hfov > 0.0 && hfov < 180.0) {
                     return Err(err(
@@ -406,7 +342,8 @@ impl Robot {
                         ),
                     ));
                 }
-                Intrinsics::from_hfov(c.width, c.height, hfov)
+                Intrinsics::from_hfov(c.width as usize, c.height as usize, hfov)
+                    .map_err(|e| err("camera.hfov_deg", e.to_string()))?
             }
             (None, None) => {
                 return Err(err(

@@ -54,11 +54,11 @@ fn builtin_armar3_has_the_papers_roles() {
 
 #[test]
 fn a_resized_camera_keeps_its_field_of_view() {
-    let cam = Intrinsics::from_hfov(640, 480, 70.0);
+    let cam = Intrinsics::from_hfov(640, 480, 70.0).unwrap();
     // Halving the image: exactly the camera configured at 320×240 with the same field of view.
     assert_eq!(
         cam.resized(320, 240).unwrap(),
-        Intrinsics::from_hfov(320, 240, 70.0)
+        Intrinsics::from_hfov(320, 240, 70.0).unwrap()
     );
     assert_eq!(cam.resized(640, 480).unwrap(), cam);
     // An off-centre principal point stays at the same place on the sensor.

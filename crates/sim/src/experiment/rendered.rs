@@ -72,7 +72,7 @@ impl RenderedCamera {
     /// core count, whether alone (`gazestab run`) or in a parallel batch (`gazestab paper`,
     /// where one thread per flow is also the fastest).
     pub fn new(intrinsics: Intrinsics, rate_hz: f64) -> Result<RenderedCamera, String> {
-        let camera = PinholeCamera::from(intrinsics);
+        let camera: PinholeCamera = intrinsics;
         camera.validate().map_err(|e| e.to_string())?;
         let n = camera.width * camera.height;
         let slip = SlipEstimator::new(SlipConfig::default()).map_err(|e| e.to_string())?;
