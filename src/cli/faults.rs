@@ -1,6 +1,6 @@
 //! `gazestab faults`: the fault matrix.
 
-use gazestab::fault_matrix;
+use gazestab::fault_matrix::{self, FaultRow};
 use gazestab::robot::Robot;
 use gazestab::sim::faults::FaultKind;
 use gazestab::sim::Scenario;
@@ -9,7 +9,7 @@ use gazestab::sim::Scenario;
 #[derive(Debug, clap::Args)]
 pub struct FaultsArgs {
     /// Seconds simulated per run (the fault starts at 30% of it and lasts 30%).
-    #[arg(long, default_value_t = 12.0)]
+    #[arg(long, default_value_t = 12.0, value_parser = super::args::positive_seconds)]
     pub duration: f64,
     /// Only the three paper scenarios, 6 s runs.
     #[arg(long)]
@@ -19,13 +19,49 @@ pub struct FaultsArgs {
     pub json: bool,
 }
 
+/// One row of `--json`. The fields are in alphabetical order: the order of the keys that
+/// the output had when it was built as a `serde_json::Value` (whose maps sort their keys).
+#[derive(serde::Serialize)]
+struct RowJson<'a> {
+    detected: bool,
+    fault: &'static str,
+    index_fault_deg_s: f64,
+    index_fault_free_deg_s: f64,
+    index_none_deg_s: f64,
+    index_remaining_modalities_deg_s: f64,
+    limit_violation_rad: f64,
+    nan_commands: usize,
+    pass: bool,
+    recovery_s: Option<f64>,
+    scenario: &'a str,
+}
+
+impl<'a> RowJson<'a> {
+    /// The JSON of a row.
+    fn of(r: &'a FaultRow) -> RowJson<'a> {
+        RowJson {
+            detected: r.detected,
+            fault: r.fault.as_str(),
+            index_fault_deg_s: r.index_fault,
+            index_fault_free_deg_s: r.index_clean,
+            index_none_deg_s: r.index_none,
+            index_remaining_modalities_deg_s: r.index_remaining,
+            limit_violation_rad: r.limit_violation_rad,
+            nan_commands: r.nan_commands,
+            pass: r.passes(),
+            recovery_s: r.recovery_s,
+            scenario: &r.scenario,
+        }
+    }
+}
+
 /// Runs `gazestab faults`.
 pub fn run(args: FaultsArgs) -> Result<(), String> {
     let duration = if args.quick { 6.0 } else { args.duration };
-    if !(duration.is_finite() && duration > 1.0) {
+    if duration <= 1.0 {
         return Err(format!("--duration {duration}: must be more than 1 s"));
     }
-    let robot = Robot::load("armar3").map_err(|e| e.to_string())?;
+    let robot = Robot::load(super::args::DEFAULT_ROBOT).map_err(|e| e.to_string())?;
     let all: Vec<&str> = Scenario::builtin_names().collect();
     let scenarios: Vec<&str> = if args.quick {
         all.into_iter().take(3).collect()
@@ -41,19 +77,8 @@ pub fn run(args: FaultsArgs) -> Result<(), String> {
         0.3 * duration,
     )?;
     if args.json {
-        let v: Vec<serde_json::Value> = rows
-            .iter()
-            .map(|r| {
-                serde_json::json!({
-                    "fault": r.fault.as_str(), "scenario": r.scenario,
-                    "limit_violation_rad": r.limit_violation_rad, "nan_commands": r.nan_commands,
-                    "index_fault_deg_s": r.index_fault, "index_fault_free_deg_s": r.index_clean,
-                    "index_none_deg_s": r.index_none, "index_remaining_modalities_deg_s": r.index_remaining, "detected": r.detected,
-                    "recovery_s": r.recovery_s, "pass": r.passes(),
-                })
-            })
-            .collect();
-        println!("{}", serde_json::Value::Array(v));
+        let v: Vec<RowJson<'_>> = rows.iter().map(RowJson::of).collect();
+        println!("{}", serde_json::to_string(&v).map_err(|e| e.to_string())?);
     } else {
         println!(
             "Fault matrix under Reafference ({duration} s runs, fault from {:.1} s for {:.1} s):\n",

@@ -8,9 +8,8 @@ use serde_json::{json, Map, Value};
 /// Arguments of `gazestab inspect`.
 #[derive(Debug, clap::Args)]
 pub struct InspectArgs {
-    /// Built-in robot name (armar3) or path to a head configuration TOML.
-    #[arg(long, default_value = "armar3")]
-    pub robot: String,
+    #[command(flatten)]
+    pub robot: super::args::RobotArg,
     /// Joint positions, e.g. `--q Hip_Yaw=0.3,Eye_Left=-0.1` (rad or m); others are 0.
     #[arg(long, value_delimiter = ',')]
     pub q: Vec<String>,
@@ -60,7 +59,7 @@ fn finite_or_null(x: f64) -> Value {
 
 /// Runs `gazestab inspect`.
 pub fn run(args: InspectArgs) -> Result<(), String> {
-    let robot = Robot::load(&args.robot).map_err(|e| e.to_string())?;
+    let robot = args.robot.load()?;
     let q = parse_joint_values(&robot, &args.q, "--q")?;
     let qd = parse_joint_values(&robot, &args.qdot, "--qdot")?;
     let model = &robot.model;

@@ -1,5 +1,6 @@
 //! Argument parsing and dispatch; each subcommand lives in its own module.
 
+mod args;
 mod faults;
 mod flow;
 mod inspect;
@@ -47,49 +48,4 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Ros2(a) => ros2::run(a),
         Command::Sim(a) => sim::run(a),
     }
-}
-
-/// Loads a robot by name or path and, with `resolution` (`--resolution WxH`), gives its
-/// evaluation camera that image size (same field of view).
-pub(crate) fn load_robot(
-    name_or_path: &str,
-    resolution: Option<&str>,
-) -> Result<gazestab::robot::Robot, String> {
-    let mut robot = gazestab::robot::Robot::load(name_or_path).map_err(|e| e.to_string())?;
-    if let Some(r) = resolution {
-        let bad = |why: String| format!("--resolution {r}: {why}");
-        let (w, h) = r
-            .split_once(['x', 'X', '×'])
-            .and_then(|(w, h)| {
-                Some((
-                    w.trim().parse::<usize>().ok()?,
-                    h.trim().parse::<usize>().ok()?,
-                ))
-            })
-            .ok_or_else(|| bad("expected WIDTHxHEIGHT in pixels, e.g. 320x240".into()))?;
-        robot.intrinsics = robot.intrinsics.resized(w, h).map_err(bad)?;
-    }
-    Ok(robot)
-}
-
-/// Loads a scenario by name or path and applies the `--duration` and `--seed` overrides that
-/// `run` and `sim` share.
-pub(crate) fn load_scenario(
-    name_or_path: &str,
-    duration: Option<f64>,
-    seed: Option<u64>,
-) -> Result<gazestab::sim::Scenario, String> {
-    let mut scenario = gazestab::sim::Scenario::load(name_or_path).map_err(|e| e.to_string())?;
-    if let Some(d) = duration {
-        if !(d.is_finite() && d > 0.0) {
-            return Err(format!(
-                "--duration {d}: must be a positive number of seconds"
-            ));
-        }
-        scenario.duration_s = d;
-    }
-    if let Some(s) = seed {
-        scenario.seed = s;
-    }
-    Ok(scenario)
 }

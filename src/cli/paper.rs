@@ -4,6 +4,8 @@ use gazestab::paper::{self, CameraKind, PaperOptions, EXTRA_SCENARIOS, PAPER_SCE
 use gazestab::report;
 use std::path::PathBuf;
 
+use super::args::{positive_seconds, CameraArg, EvaluationRobotArgs, DEFAULT_ROBOT};
+
 /// Simulated seconds per run with `--quick`.
 const QUICK_DURATION_S: f64 = 6.0;
 
@@ -16,21 +18,15 @@ pub struct PaperArgs {
     /// Short runs (6 s simulated each) with the geometric camera, for a quick look and tests.
     #[arg(long)]
     pub quick: bool,
-    /// Evaluation camera: `rendered` (rendered frames, Farnebäck flow: the paper's measure;
-    /// default) or `geometric` (exact image motion of a planar scene; default with --quick).
-    #[arg(long)]
-    pub camera: Option<String>,
+    /// The evaluation camera (default: rendered; geometric with --quick).
+    #[arg(long, value_enum)]
+    pub camera: Option<CameraArg>,
     /// Simulated seconds per run (default: each scenario's, 30 s for the paper's; 6 with --quick).
-    #[arg(long)]
+    #[arg(long, value_parser = positive_seconds)]
     pub duration: Option<f64>,
-    /// Built-in robot name or path to a head configuration TOML (its URDF beside it): the
-    /// experiment on another head, or on ARMAR-III with other sensors.
-    #[arg(long, default_value = "armar3")]
-    pub robot: String,
-    /// The evaluation camera's image size, WIDTHxHEIGHT (same field of view; default the
-    /// robot's, 640x480 for ARMAR-III), e.g. 320x240 for a run about 3.5× shorter.
-    #[arg(long)]
-    pub resolution: Option<String>,
+    // The experiment on another head, or on ARMAR-III with other sensors.
+    #[command(flatten)]
+    pub robot: EvaluationRobotArgs,
 }
 
 impl PaperArgs {
@@ -40,16 +36,16 @@ impl PaperArgs {
         if self.quick {
             c.push_str(" --quick");
         }
-        if let Some(cam) = &self.camera {
+        if let Some(cam) = self.camera {
             c.push_str(&format!(" --camera {cam}"));
         }
         if let Some(d) = self.duration {
             c.push_str(&format!(" --duration {d}"));
         }
-        if self.robot != "armar3" {
-            c.push_str(&format!(" --robot {}", self.robot));
+        if self.robot.head.name != DEFAULT_ROBOT {
+            c.push_str(&format!(" --robot {}", self.robot.head.name));
         }
-        if let Some(r) = &self.resolution {
+        if let Some(r) = &self.robot.resolution {
             c.push_str(&format!(" --resolution {r}"));
         }
         c
@@ -58,24 +54,12 @@ impl PaperArgs {
 
 /// Runs `gazestab paper`.
 pub fn run(args: PaperArgs) -> Result<(), String> {
-    let robot = super::load_robot(&args.robot, args.resolution.as_deref())?;
-    let camera = match args.camera.as_deref() {
+    let robot = args.robot.load()?;
+    let camera = match args.camera {
         None if args.quick => CameraKind::Geometric,
-        None | Some("rendered") => CameraKind::Rendered,
-        Some("geometric") => CameraKind::Geometric,
-        Some(other) => {
-            return Err(format!(
-                "--camera '{other}': expected 'rendered' or 'geometric'"
-            ))
-        }
+        None => CameraKind::Rendered,
+        Some(c) => c.into(),
     };
-    if let Some(d) = args.duration {
-        if !(d.is_finite() && d > 0.0) {
-            return Err(format!(
-                "--duration {d}: must be a positive number of seconds"
-            ));
-        }
-    }
     let options = PaperOptions {
         duration_s: args.duration.or(args.quick.then_some(QUICK_DURATION_S)),
         camera,

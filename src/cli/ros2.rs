@@ -1,9 +1,8 @@
 //! `gazestab ros2`: the stabilizer as a ROS 2 node (see `docs/ros2.md`).
 
+use super::args::{positive_seconds, MethodArg, NodeConfigArgs, RobotArg};
 use gazestab::control::Method;
-use gazestab::robot::Robot;
 use gazestab::ros2::node::{self, RunOptions};
-use gazestab::ros2::NodeConfig;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -11,22 +10,17 @@ use std::sync::Arc;
 /// Arguments of `gazestab ros2`.
 #[derive(Debug, clap::Args)]
 pub struct Ros2Args {
-    /// Built-in robot name or path to a head configuration TOML.
-    #[arg(long, default_value = "armar3")]
-    pub robot: String,
-    /// none, ik, vor, okr, sum, mean, reafference (or reafference-full, ours); can be changed
-    /// at run time on the method topic.
-    #[arg(long, default_value = "reafference")]
-    pub method: String,
-    /// Node configuration (topics, QoS, timeouts, controller); default: built-in defaults.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    /// DDS domain, overriding the configuration's `domain_id`.
-    #[arg(long)]
-    pub domain_id: Option<u16>,
+    #[command(flatten)]
+    pub robot: RobotArg,
+    /// The stabilization method (reafference-full is ours); can be changed at run time on the
+    /// method topic.
+    #[arg(long, value_enum, default_value_t = MethodArg(Method::Reafference))]
+    pub method: MethodArg,
+    #[command(flatten)]
+    pub node: NodeConfigArgs,
     /// Stop after this many seconds (default: until Ctrl-C, SIGINT or SIGTERM; the node then
     /// publishes a zero velocity command and exits).
-    #[arg(long)]
+    #[arg(long, value_parser = positive_seconds)]
     pub duration: Option<f64>,
     /// Print the end-to-end latency (sensor message in → command out) every 5 s and at the end.
     #[arg(long)]
@@ -38,23 +32,9 @@ pub struct Ros2Args {
 
 /// Runs `gazestab ros2`.
 pub fn run(args: Ros2Args) -> Result<(), String> {
-    let method: Method = args.method.parse()?;
-    let robot = Robot::load(&args.robot).map_err(|e| e.to_string())?;
-    let mut config = match &args.config {
-        Some(p) => NodeConfig::load(p)?,
-        None => NodeConfig::default(),
-    };
-    if let Some(d) = args.domain_id {
-        config.domain_id = d;
-        config.check().map_err(|e| format!("--domain-id: {e}"))?;
-    }
-    if let Some(d) = args.duration {
-        if !(d.is_finite() && d > 0.0) {
-            return Err(format!(
-                "--duration {d}: must be a positive number of seconds"
-            ));
-        }
-    }
+    let MethodArg(method) = args.method;
+    let robot = args.robot.load()?;
+    let config = args.node.load()?;
     let options = RunOptions {
         duration_s: args.duration,
         stats_every_s: args.stats.then_some(5.0),

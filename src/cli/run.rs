@@ -3,36 +3,24 @@
 
 use gazestab::control::Method;
 use gazestab::experiment::{self, GeometricCamera, RenderedCamera};
+use gazestab::paper::CameraKind;
+
+use super::args::{CameraArg, EvaluationRobotArgs, MethodArg, ScenarioArgs};
 use std::path::PathBuf;
 
 /// Arguments of `gazestab run`.
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
-    /// Built-in scenario (self-robot, external-robot, external-target, gaze-shift, combined)
-    /// or path to a scenario TOML.
-    #[arg(long)]
-    pub scenario: String,
-    /// none, ik, vor, okr, sum, mean, reafference (or reafference-full, ours).
-    #[arg(long, default_value = "reafference")]
-    pub method: String,
-    /// Built-in robot name or path to a head configuration TOML.
-    #[arg(long, default_value = "armar3")]
-    pub robot: String,
-    /// The evaluation camera's image size, WIDTHxHEIGHT (same field of view; default the
-    /// robot's, 640x480 for ARMAR-III).
-    #[arg(long)]
-    pub resolution: Option<String>,
-    /// Simulated duration (s); default: the scenario's.
-    #[arg(long)]
-    pub duration: Option<f64>,
-    /// Random seed of the sensors; default: the scenario's.
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Evaluation camera: `rendered` (frames rendered and measured with Farnebäck flow, the
-    /// paper's metric; the OKR sees the rendered frames) or `geometric` (exact image motion of
-    /// a planar scene, no rendering, ~100× faster).
-    #[arg(long, default_value = "rendered")]
-    pub camera: String,
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// The stabilization method (reafference-full is ours).
+    #[arg(long, value_enum, default_value_t = MethodArg(Method::Reafference))]
+    pub method: MethodArg,
+    #[command(flatten)]
+    pub robot: EvaluationRobotArgs,
+    /// The evaluation camera.
+    #[arg(long, value_enum, default_value_t = CameraArg::Rendered)]
+    pub camera: CameraArg,
     /// Output folder for `timeseries.csv` and `summary.json`.
     #[arg(long, default_value = "out/run")]
     pub out: PathBuf,
@@ -40,9 +28,9 @@ pub struct RunArgs {
 
 /// Runs `gazestab run`.
 pub fn run(args: RunArgs) -> Result<(), String> {
-    let method: Method = args.method.parse()?;
-    let robot = super::load_robot(&args.robot, args.resolution.as_deref())?;
-    let scenario = super::load_scenario(&args.scenario, args.duration, args.seed)?;
+    let MethodArg(method) = args.method;
+    let robot = args.robot.load()?;
+    let scenario = args.scenario.load()?;
     let bar = indicatif::ProgressBar::new(1000);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -52,8 +40,8 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     );
     bar.set_message(format!("{} / {}", scenario.name, method));
     let progress = |t: f64, d: f64| bar.set_position((1000.0 * t / d) as u64);
-    let log = match args.camera.as_str() {
-        "geometric" => experiment::run(
+    let log = match CameraKind::from(args.camera) {
+        CameraKind::Geometric => experiment::run(
             &robot,
             &scenario,
             method,
@@ -61,7 +49,7 @@ pub fn run(args: RunArgs) -> Result<(), String> {
             GeometricCamera::new(robot.intrinsics),
             progress,
         )?,
-        "rendered" => {
+        CameraKind::Rendered => {
             let camera = RenderedCamera::new(robot.intrinsics, robot.camera_rate_hz)?;
             experiment::run(
                 &robot,
@@ -71,11 +59,6 @@ pub fn run(args: RunArgs) -> Result<(), String> {
                 camera,
                 progress,
             )?
-        }
-        other => {
-            return Err(format!(
-                "--camera '{other}': expected 'rendered' or 'geometric'"
-            ))
         }
     };
     bar.finish_and_clear();

@@ -1,10 +1,10 @@
 //! `gazestab sim --ros2`: the simulator as a ROS 2 robot, in real time (see `docs/ros2.md`).
 
-use gazestab::robot::Robot;
 use gazestab::ros2::sim::{self, SimOptions};
-use gazestab::ros2::NodeConfig;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
+
+use super::args::{ImagesArg, NodeConfigArgs, RobotArg, ScenarioArgs};
 
 /// Arguments of `gazestab sim`.
 #[derive(Debug, clap::Args)]
@@ -12,34 +12,21 @@ pub struct SimArgs {
     /// Serve the simulated robot over ROS 2 (the only mode; `gazestab run` is in-process).
     #[arg(long)]
     pub ros2: bool,
-    /// Built-in scenario or path to a scenario TOML.
-    #[arg(long)]
-    pub scenario: String,
-    /// Simulated (= wall-clock) duration (s); default: the scenario's.
-    #[arg(long)]
-    pub duration: Option<f64>,
-    /// Built-in robot name or path to a head configuration TOML.
-    #[arg(long, default_value = "armar3")]
-    pub robot: String,
-    /// Random seed of the sensors; default: the scenario's.
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Node configuration whose domain, topics, QoS and command joints to use.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    /// DDS domain, overriding the configuration's.
-    #[arg(long)]
-    pub domain_id: Option<u16>,
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    #[command(flatten)]
+    pub robot: RobotArg,
+    #[command(flatten)]
+    pub node: NodeConfigArgs,
     /// Longest wait for the controller's first command (s).
     #[arg(long, default_value_t = 30.0)]
     pub wait: f64,
     /// Longest wait for a late command at a tick (s) before the previous one is reused.
     #[arg(long, default_value_t = 0.002)]
     pub command_grace: f64,
-    /// Camera images: rendered (gazestab::render, the kitchen) or texture (procedural
-    /// texture on the TV plane, cheaper).
-    #[arg(long, default_value = "rendered")]
-    pub images: String,
+    /// What draws the camera images.
+    #[arg(long, value_enum, default_value_t = ImagesArg::Rendered)]
+    pub images: ImagesArg,
     /// Write the report as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -50,8 +37,8 @@ pub fn run(args: SimArgs) -> Result<(), String> {
     if !args.ros2 {
         return Err("gazestab sim needs --ros2 (for an in-process run use `gazestab run`)".into());
     }
-    let robot = Robot::load(&args.robot).map_err(|e| e.to_string())?;
-    let scenario = super::load_scenario(&args.scenario, args.duration, args.seed)?;
+    let robot = args.robot.load()?;
+    let scenario = args.scenario.load()?;
     if !(args.wait.is_finite() && args.wait >= 0.0) {
         return Err(format!(
             "--wait {}: must be a number of seconds ≥ 0",
@@ -64,14 +51,7 @@ pub fn run(args: SimArgs) -> Result<(), String> {
             args.command_grace
         ));
     }
-    let mut config = match &args.config {
-        Some(p) => NodeConfig::load(p)?,
-        None => NodeConfig::default(),
-    };
-    if let Some(d) = args.domain_id {
-        config.domain_id = d;
-        config.check().map_err(|e| format!("--domain-id: {e}"))?;
-    }
+    let config = args.node.load()?;
     let options = SimOptions {
         domain_id: config.domain_id,
         topics: config.topics.clone(),
@@ -79,7 +59,7 @@ pub fn run(args: SimArgs) -> Result<(), String> {
         command_joints: config.command_joints.clone(),
         wait_s: args.wait,
         command_grace_s: args.command_grace,
-        images: args.images.parse()?,
+        images: args.images.into(),
         ..SimOptions::default()
     };
     eprintln!(

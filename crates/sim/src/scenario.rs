@@ -67,6 +67,9 @@ const BUILTIN: &[(&str, &str)] = &[
 /// Largest visual-target angle (rad): beyond ~57° the chessboard would leave any TV.
 pub const MAX_TARGET_ANGLE_RAD: f64 = 1.0;
 
+/// Longest duration (s) a scenario may have: a day.
+pub const MAX_DURATION_S: f64 = 86_400.0;
+
 /// A scenario that cannot be used: the file, the key (dotted path, arrays 0-based) and the
 /// problem.
 #[derive(Debug, Clone, PartialEq)]
@@ -327,7 +330,7 @@ impl Scenario {
                 format!("{} s must be positive and finite", file.duration_s),
             ));
         }
-        if file.duration_s > 86_400.0 {
+        if file.duration_s > MAX_DURATION_S {
             return Err(err(
                 "duration_s",
                 format!("{} s is more than a day", file.duration_s),
