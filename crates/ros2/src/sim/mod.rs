@@ -357,11 +357,11 @@ pub fn run(
         for (tf, data) in images.drain(..) {
             let _ = pub_img.publish(Image {
                 header: header(unix0 + tf, "camera"),
-                height: intr.height,
-                width: intr.width,
+                height: intr.height as u32,
+                width: intr.width as u32,
                 encoding: "mono8".into(),
                 is_bigendian: 0,
-                step: intr.width,
+                step: intr.width as u32,
                 data,
             });
             report.images += 1;

@@ -86,3 +86,9 @@ impl From<FlowError> for CameraError {
         CameraError::Flow(e)
     }
 }
+
+impl From<gazestab_core::robot::IntrinsicsError> for CameraError {
+    fn from(e: gazestab_core::robot::IntrinsicsError) -> Self {
+        CameraError::Render(e.into())
+    }
+}

@@ -63,7 +63,7 @@ impl Checker<'_> {
                 format!("{} s must be positive and finite", file.duration_s),
             ));
         }
-        if file.duration_s > 86_400.0 {
+        if file.duration_s > super::MAX_DURATION_S {
             return Err(err(
                 "duration_s",
                 format!("{} s is more than a day", file.duration_s),

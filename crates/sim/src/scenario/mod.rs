@@ -71,6 +71,9 @@ const BUILTIN: &[(&str, &str)] = &[
 /// Largest visual-target angle (rad): beyond ~57° the chessboard would leave any TV.
 pub const MAX_TARGET_ANGLE_RAD: f64 = 1.0;
 
+/// Longest duration (s) a scenario may have: a day.
+pub const MAX_DURATION_S: f64 = 86_400.0;
+
 /// A scenario that cannot be used: the file, the key (dotted path, arrays 0-based) and the
 /// problem.
 #[derive(Debug, Clone, PartialEq)]
