@@ -270,6 +270,7 @@ fn images_bad_encodings_and_sizes_are_faults_and_good_ones_give_slip() {
         target_offset_m: [0.0; 2],
         target_centre: tv.centre,
         tv,
+        scene_from_world: None,
     };
     let mut samples = vec![];
     for (i, t) in [3.0, 3.0 + 1.0 / 30.0].into_iter().enumerate() {

@@ -137,6 +137,7 @@ mod tests {
             target_offset_m: [0.0; 2],
             target_centre: tv.centre,
             tv,
+            scene_from_world: None,
         }
     }
 

@@ -3,6 +3,7 @@
 //!
 //! - [`servo`]: joint servos (first-order velocity lag, velocity/acceleration/position limits).
 //! - [`perturbation`]: sinusoid and CSV perturbation signals, voluntary gaze shifts.
+//! - [`layout`]: where the kitchen and its TV stand, from the robot's eye.
 //! - [`world`]: the world state, its step, the TV plane and camera views.
 //! - [`sensors`]: encoders, gyroscope, camera clock and the retinal-slip pipeline.
 //! - [`backend`]: the controller/robot boundary and its simulated implementation.
@@ -12,6 +13,7 @@
 pub mod backend;
 pub mod experiment;
 pub mod faults;
+pub mod layout;
 pub mod perturbation;
 pub mod scenario;
 pub mod sensors;

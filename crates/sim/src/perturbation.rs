@@ -281,6 +281,24 @@ impl Signal {
             Signal::Trajectory(s) => s.max_abs_rate(),
         }
     }
+
+    /// The signal with the opposite sign (exactly `−value(t)`, `−rate(t)`).
+    pub fn negated(&self) -> Signal {
+        match self {
+            Signal::Sinusoid(s) => Signal::Sinusoid(Sinusoid {
+                amplitude: -s.amplitude,
+                offset: -s.offset,
+                ..*s
+            }),
+            Signal::Trajectory(s) => {
+                let mut s = s.clone();
+                for v in &mut s.values {
+                    *v = -*v;
+                }
+                Signal::Trajectory(s)
+            }
+        }
+    }
 }
 
 /// Where a voluntary gaze shift sends the fixation point.

@@ -6,6 +6,7 @@
 //! (position and derivative imposed); every other joint is a [`Servo`] tracking the velocity
 //! command it is given (zero for held joints).
 
+use super::layout::Layout;
 use super::perturbation::{GazeShift, GazeTarget, Signal};
 use super::scenario::{Scenario, ScenarioError};
 use super::servo::{Servo, ServoParams};
@@ -89,6 +90,19 @@ pub struct CameraView {
     pub target_centre: Point3<f64>,
     /// The TV plane.
     pub tv: TvPlane,
+    /// Pose of the world in the renderer's scene frame ([`Layout`]); `None` = the identity.
+    pub scene_from_world: Option<Isometry3<f64>>,
+}
+
+impl CameraView {
+    /// Pose of the camera's optical frame in the renderer's scene frame (what to render the
+    /// kitchen from): [`CameraView::world_from_camera`] itself when the scene is not moved.
+    pub fn scene_from_camera(&self) -> Isometry3<f64> {
+        match &self.scene_from_world {
+            None => self.world_from_camera,
+            Some(s) => s * self.world_from_camera,
+        }
+    }
 }
 
 /// A bad call to the world.
@@ -164,6 +178,8 @@ pub struct World {
     target_rate: [f64; 2],
     gaze_shifts: Vec<GazeShift>,
     tv: TvPlane,
+    layout: Layout,
+    scene_from_world: Option<Isometry3<f64>>,
     data: Data,
     scratch: Data,
     step: u64,
@@ -172,18 +188,18 @@ pub struct World {
 
 impl World {
     /// Builds the world of `scenario` for `robot` at t = 0: joints at 0 or their
-    /// `initial_q`, driven joints at their generator's value and rate, the evaluation eye
-    /// aimed at the fixation point if `aim_eyes`. Errors name the scenario key at fault.
+    /// `initial_q`, driven joints at their generator's value and rate, the kitchen placed
+    /// ([`Layout`]), the evaluation eye aimed at the fixation point if `aim_eyes`. Errors
+    /// name the scenario key at fault.
     pub fn new(robot: &Robot, scenario: &Scenario) -> Result<World, ScenarioError> {
-        let driven = scenario.check_joints(robot)?;
+        let driven = scenario.resolve_joints(robot)?;
+        let layout = Layout::new(robot, scenario, &driven)?;
         let model = &robot.model;
         let nq = model.nq();
         let mut drives = Vec::with_capacity(nq);
         for qi in 0..nq {
-            if let Some(k) = driven.iter().position(|&d| d == qi) {
-                drives.push(Drive::Driven(
-                    scenario.joint_perturbations[k].signal.clone(),
-                ));
+            if let Some(p) = driven.iter().find(|p| p.qi == qi) {
+                drives.push(Drive::Driven(p.signal.clone()));
                 continue;
             }
             let (lower, upper) = model.q_limits(qi);
@@ -203,20 +219,14 @@ impl World {
             })?;
             drives.push(Drive::Servo(servo));
         }
-        let mut q = vec![0.0; nq];
+        let mut q = scenario.initial_configuration(robot, &driven);
         let mut qd = vec![0.0; nq];
-        for (name, v) in &scenario.initial_q {
-            if let Some(qi) = model.q_index(name) {
-                q[qi] = *v;
-            }
-        }
         for (qi, d) in drives.iter().enumerate() {
             if let Drive::Driven(s) = d {
-                q[qi] = s.value(0.0);
                 qd[qi] = s.rate(0.0);
             }
         }
-        let fixation = Point3::from(scenario.fixation_point);
+        let fixation = layout.fixation_point;
         let mut data = Data::new(model);
         if scenario.aim_eyes {
             aim_eyes(robot, &mut data, &mut q, &fixation)
@@ -224,16 +234,18 @@ impl World {
         }
         let _ = forward_velocities(model, &mut data, &q, &qd);
         let eye = Point3::from(data.link_pose[robot.camera_link].translation.vector);
-        let tv = TvPlane::facing(fixation, eye).ok_or_else(|| {
+        let tv = TvPlane::facing(layout.tv_centre, eye).ok_or_else(|| {
+            let c = layout.tv_centre;
             scenario.error(
-                "fixation_point",
+                "scene",
                 format!(
-                    "{:?} is less than 10 cm (horizontally) from the camera at {:?}",
-                    scenario.fixation_point,
+                    "the TV's centre {:?} is less than 10 cm (horizontally) from the camera at {:?}",
+                    [c.x, c.y, c.z],
                     [eye.x, eye.y, eye.z]
                 ),
             )
         })?;
+        let scene_from_world = layout.world_from_scene.map(|w| w.inverse());
         let target_signals = [
             scenario.target.horizontal.clone(),
             scenario.target.vertical.clone(),
@@ -251,6 +263,8 @@ impl World {
             target_rate: [0.0; 2],
             gaze_shifts: scenario.gaze_shifts.clone(),
             tv,
+            layout,
+            scene_from_world,
             scratch: data.clone(),
             data,
             step: 0,
@@ -403,9 +417,14 @@ impl World {
         &self.tv
     }
 
-    /// The scenario's fixation point (TV centre, world, m).
+    /// The initial fixation point (world, m): the scenario's, or the TV's centre.
     pub fn fixation_point(&self) -> Point3<f64> {
-        self.tv.centre
+        self.layout.fixation_point
+    }
+
+    /// Where the kitchen and the TV stand, and the scenario's warnings about them.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
     }
 
     /// The voluntary fixation target now (world, m): the fixation point until the first
@@ -413,7 +432,7 @@ impl World {
     pub fn gaze_target(&self) -> Point3<f64> {
         let t = self.time() + 1e-9;
         match self.gaze_shifts.iter().rev().find(|g| g.t_s <= t) {
-            None => self.tv.centre,
+            None => self.layout.fixation_point,
             Some(g) => match g.target {
                 GazeTarget::Point(p) => Point3::from(p),
                 GazeTarget::TvOffset(o) => self.tv.point(o),
@@ -456,6 +475,7 @@ impl World {
             target_offset_m: offset,
             target_centre: self.tv.point(offset),
             tv: self.tv,
+            scene_from_world: self.scene_from_world,
         })
     }
 }

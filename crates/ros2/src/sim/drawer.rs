@@ -64,7 +64,7 @@ impl Drawer {
                     tv_roll_rad: 0.0,
                 };
                 if renderer
-                    .render(scene, &state, camera, &view.world_from_camera, out)
+                    .render(scene, &state, camera, &view.scene_from_camera(), out)
                     .is_err()
                 {
                     out.fill(128);

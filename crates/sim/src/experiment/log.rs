@@ -96,6 +96,9 @@ pub struct RunLog {
     pub non_finite_commands: usize,
     /// Where the run's time went (machine-dependent; not part of the results).
     pub timing: RunTiming,
+    /// Warnings about the scenario on this robot (e.g. a fixation point off the TV, see
+    /// [`crate::layout::Layout::warnings`]), each naming the scenario file and key.
+    pub warnings: Vec<String>,
     limits: Vec<(f64, f64)>,
 }
 
@@ -119,6 +122,10 @@ impl RunLog {
         metric: &str,
         vision: Value,
     ) -> RunLog {
+        let layout = crate::layout::Layout::of(robot, scenario).ok();
+        let fixation_point = layout
+            .as_ref()
+            .map(|l| [l.fixation_point.x, l.fixation_point.y, l.fixation_point.z]);
         let parameters = json!({
             "robot": robot.name,
             "scenario": {
@@ -127,7 +134,7 @@ impl RunLog {
                 "source": scenario.source,
                 "duration_s": scenario.duration_s,
                 "seed": scenario.seed,
-                "fixation_point": scenario.fixation_point,
+                "fixation_point": fixation_point,
                 "control_rate_hz": scenario.control_rate_hz,
                 "servo_tau_s": scenario.servo_tau_s,
                 "perturbations": format!("{:?}", scenario.joint_perturbations),
@@ -149,6 +156,7 @@ impl RunLog {
             "version": env!("CARGO_PKG_VERSION"),
         });
         RunLog {
+            warnings: layout.map(|l| l.warnings).unwrap_or_default(),
             joint_names: (0..robot.nq())
                 .map(|i| robot.joint_name(i).to_string())
                 .collect(),

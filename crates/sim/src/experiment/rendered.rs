@@ -128,7 +128,7 @@ impl SlipSource for RenderedCamera {
             &self.scene,
             &state,
             &self.camera,
-            &view.world_from_camera,
+            &view.scene_from_camera(),
             target,
         ) {
             Ok(_) => {

@@ -3,9 +3,13 @@
 //! problem.
 
 use super::file::{
-    GazeShiftFile, JointPerturbationFile, ScenarioFile, SinusoidFile, TargetPerturbationFile,
+    GazeShiftFile, JointPerturbationFile, ScenarioFile, SceneFile, SinusoidFile,
+    TargetPerturbationFile,
 };
-use super::{JointPerturbation, ScenarioError, TargetPerturbation, MAX_TARGET_ANGLE_RAD};
+use super::{
+    JointPerturbation, Placement, ScenarioError, SceneSpec, TargetPerturbation,
+    MAX_TARGET_ANGLE_RAD,
+};
 use crate::faults::{FaultFile, ScheduledFault};
 use crate::perturbation::{GazeShift, GazeTarget, Signal, Sinusoid, Trajectory};
 use crate::sensors::SensorParams;
@@ -69,11 +73,10 @@ impl Checker<'_> {
                 format!("{} s is more than a day", file.duration_s),
             ));
         }
-        if !file.fixation_point.iter().all(|v| v.is_finite()) {
-            return Err(err(
-                "fixation_point",
-                format!("{:?} must be finite (m)", file.fixation_point),
-            ));
+        if let Some(p) = file.fixation_point {
+            if !p.iter().all(|v| v.is_finite()) {
+                return Err(err("fixation_point", format!("{p:?} must be finite (m)")));
+            }
         }
         if !(file.control_rate_hz.is_finite() && file.control_rate_hz > 0.0) {
             return Err(err(
@@ -162,6 +165,7 @@ impl Checker<'_> {
             let signal = self.signal(&key, jp.sinusoid, jp.csv)?;
             joint_perturbations.push(JointPerturbation {
                 joint: jp.joint,
+                about: jp.about,
                 signal,
             });
         }
@@ -243,6 +247,31 @@ impl Checker<'_> {
             gaze_shifts.push(GazeShift { t_s: g.t_s, target });
         }
         Ok(gaze_shifts)
+    }
+
+    /// The `[scene]` table: a TV distance only with the robot placement, within the room.
+    pub(super) fn scene(&self, scene: &SceneFile) -> Result<SceneSpec, ScenarioError> {
+        if let Some(d) = scene.tv_distance_m {
+            let (lo, hi) = crate::layout::TV_DISTANCE_RANGE_M;
+            if !(d.is_finite() && (lo..=hi).contains(&d)) {
+                return Err(self.err(
+                    "scene.tv_distance_m",
+                    format!(
+                        "{d} m must lie in [{lo}, {hi}] m (the eye must stay inside the kitchen)"
+                    ),
+                ));
+            }
+            if scene.placement == Placement::World {
+                return Err(self.err(
+                    "scene.tv_distance_m",
+                    "applies to placement = \"robot\" only; with \"world\" the TV stays at its world position".into(),
+                ));
+            }
+        }
+        Ok(SceneSpec {
+            placement: scene.placement,
+            tv_distance_m: scene.tv_distance_m,
+        })
     }
 
     /// The `[sensors.*]` tables.

@@ -21,7 +21,10 @@ pub(super) struct ScenarioFile {
     pub(super) duration_s: f64,
     #[serde(default)]
     pub(super) seed: u64,
-    pub(super) fixation_point: [f64; 3],
+    #[serde(default)]
+    pub(super) fixation_point: Option<[f64; 3]>,
+    #[serde(default)]
+    pub(super) scene: SceneFile,
     #[serde(default = "default_control_rate")]
     pub(super) control_rate_hz: f64,
     #[serde(default = "default_tau")]
@@ -85,6 +88,8 @@ pub(super) struct SignalFile {
 #[serde(deny_unknown_fields)]
 pub(super) struct JointPerturbationFile {
     pub(super) joint: String,
+    #[serde(default)]
+    pub(super) about: super::About,
     pub(super) sinusoid: Option<SinusoidFile>,
     pub(super) csv: Option<String>,
 }
@@ -104,4 +109,13 @@ pub(super) struct GazeShiftFile {
     pub(super) t_s: f64,
     pub(super) point: Option<[f64; 3]>,
     pub(super) tv_offset_m: Option<[f64; 2]>,
+}
+
+/// The `[scene]` table.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct SceneFile {
+    #[serde(default)]
+    pub(super) placement: super::Placement,
+    pub(super) tv_distance_m: Option<f64>,
 }
