@@ -40,6 +40,11 @@ pub struct PaperResults {
     pub wall_s: f64,
     /// Recorded evaluation-camera frames for animations: (scenario, method, frames).
     pub recordings: Vec<(String, Method, FrameRecorder)>,
+    /// Scenarios not run on this robot and why (it lacks a joint or role they name).
+    pub skipped: Vec<(String, String)>,
+    /// Warnings about the scenarios on this robot, once per scenario (e.g. a fixation point
+    /// off the TV).
+    pub warnings: Vec<String>,
 }
 
 impl PaperResults {
@@ -57,18 +62,28 @@ impl PaperResults {
     }
 }
 
-/// Runs every (scenario, method) pair in parallel; `progress(done, total)` after each.
+/// Runs every (scenario, method) pair in parallel; `progress(done, total)` after each. A
+/// scenario that names a joint or role `robot` lacks ([`Scenario::skip_reason`]) is skipped
+/// and listed in [`PaperResults::skipped`].
 pub fn run_all(
     robot: &Robot,
     options: &PaperOptions,
     progress: impl Fn(usize, usize) + Sync,
 ) -> Result<PaperResults, String> {
     let mut jobs: Vec<(Scenario, Method)> = Vec::new();
+    let mut skipped = Vec::new();
+    let mut warnings = Vec::new();
     for name in PAPER_SCENARIOS.iter().chain(EXTRA_SCENARIOS.iter()) {
         let mut sc = Scenario::load(name).map_err(|e| e.to_string())?;
         if let Some(d) = options.duration_s {
             sc.duration_s = d;
         }
+        if let Some(why) = sc.skip_reason(robot) {
+            skipped.push((sc.name.clone(), why));
+            continue;
+        }
+        let layout = crate::sim::layout::Layout::of(robot, &sc).map_err(|e| e.to_string())?;
+        warnings.extend(layout.warnings);
         for m in Method::ALL {
             jobs.push((sc.clone(), m));
         }
@@ -121,5 +136,7 @@ pub fn run_all(
         runs: logs,
         wall_s: start.elapsed().as_secs_f64(),
         recordings,
+        skipped,
+        warnings,
     })
 }

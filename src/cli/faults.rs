@@ -25,13 +25,18 @@ pub fn run(args: FaultsArgs) -> Result<(), String> {
     if !(duration.is_finite() && duration > 1.0) {
         return Err(format!("--duration {duration}: must be more than 1 s"));
     }
-    let robot = Robot::load("armar3").map_err(|e| e.to_string())?;
     let all: Vec<&str> = Scenario::builtin_names().collect();
     let scenarios: Vec<&str> = if args.quick {
         all.into_iter().take(3).collect()
     } else {
         all
     };
+    // The built-in scenarios' robot (their `robot` key).
+    let loaded = scenarios
+        .iter()
+        .map(|s| Scenario::load(s).map_err(|e| e.to_string()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let robot: Robot = super::scenario_robot(None, &loaded.iter().collect::<Vec<_>>(), None)?;
     let rows = fault_matrix::run(
         &robot,
         &scenarios,

@@ -75,6 +75,40 @@ pub(crate) fn load_robot(
     Ok(robot)
 }
 
+/// The robot of a run of `scenarios`: `--robot` (`cli_robot`) if given, saying so in one
+/// line when it overrides a scenario's `robot` key; else the scenarios' `robot` key (they must
+/// agree), an error naming the scenario file and key if it cannot be loaded.
+pub(crate) fn scenario_robot(
+    cli_robot: Option<&str>,
+    scenarios: &[&gazestab::sim::Scenario],
+    resolution: Option<&str>,
+) -> Result<gazestab::robot::Robot, String> {
+    if let Some(r) = cli_robot {
+        if let Some(s) = scenarios.iter().find(|s| s.robot != r) {
+            eprintln!(
+                "--robot {r} overrides the robot '{}' of {} (key robot)",
+                s.robot, s.source
+            );
+        }
+        return load_robot(r, resolution);
+    }
+    let Some(first) = scenarios.first() else {
+        return load_robot("armar3", resolution);
+    };
+    if let Some(other) = scenarios.iter().find(|s| s.robot != first.robot) {
+        return Err(format!(
+            "{}: robot: '{}' differs from {}'s '{}'; give --robot",
+            other.source, other.robot, first.source, first.robot
+        ));
+    }
+    load_robot(&first.robot, resolution).map_err(|e| {
+        format!(
+            "{}: robot: cannot load '{}': {e}",
+            first.source, first.robot
+        )
+    })
+}
+
 /// Loads a scenario by name or path and applies the `--duration` and `--seed` overrides that
 /// `run` and `sim` share.
 pub(crate) fn load_scenario(

@@ -25,8 +25,9 @@ pub struct PaperArgs {
     pub duration: Option<f64>,
     /// Built-in robot name or path to a head configuration TOML (its URDF beside it): the
     /// experiment on another head, or on ARMAR-III with other sensors.
-    #[arg(long, default_value = "armar3")]
-    pub robot: String,
+    /// Default: the built-in scenarios' `robot` key (armar3).
+    #[arg(long)]
+    pub robot: Option<String>,
     /// The evaluation camera's image size, WIDTHxHEIGHT (same field of view; default the
     /// robot's, 640x480 for ARMAR-III), e.g. 320x240 for a run about 3.5× shorter.
     #[arg(long)]
@@ -46,8 +47,8 @@ impl PaperArgs {
         if let Some(d) = self.duration {
             c.push_str(&format!(" --duration {d}"));
         }
-        if self.robot != "armar3" {
-            c.push_str(&format!(" --robot {}", self.robot));
+        if let Some(r) = &self.robot {
+            c.push_str(&format!(" --robot {r}"));
         }
         if let Some(r) = &self.resolution {
             c.push_str(&format!(" --resolution {r}"));
@@ -58,7 +59,16 @@ impl PaperArgs {
 
 /// Runs `gazestab paper`.
 pub fn run(args: PaperArgs) -> Result<(), String> {
-    let robot = super::load_robot(&args.robot, args.resolution.as_deref())?;
+    let scenarios = PAPER_SCENARIOS
+        .iter()
+        .chain(EXTRA_SCENARIOS.iter())
+        .map(|s| gazestab::sim::Scenario::load(s).map_err(|e| e.to_string()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let robot = super::scenario_robot(
+        args.robot.as_deref(),
+        &scenarios.iter().collect::<Vec<_>>(),
+        args.resolution.as_deref(),
+    )?;
     let camera = match args.camera.as_deref() {
         None if args.quick => CameraKind::Geometric,
         None | Some("rendered") => CameraKind::Rendered,
@@ -95,6 +105,12 @@ pub fn run(args: PaperArgs) -> Result<(), String> {
         bar.set_position(done as u64);
     })?;
     bar.finish_and_clear();
+    for (sc, why) in &results.skipped {
+        println!("skipped {sc} on robot {}: {why}", robot.name);
+    }
+    for w in &results.warnings {
+        eprintln!("warning: {w}");
+    }
     report::write(&results, &args.out, &args.command())?;
     println!("Stabilization index (deg/s), the paper's scenarios:\n");
     println!("{}", report::index_table(&results, &PAPER_SCENARIOS));

@@ -15,9 +15,10 @@ pub struct RunArgs {
     /// none, ik, vor, okr, sum, mean, reafference (or reafference-full, ours).
     #[arg(long, default_value = "reafference")]
     pub method: String,
-    /// Built-in robot name or path to a head configuration TOML.
-    #[arg(long, default_value = "armar3")]
-    pub robot: String,
+    /// Built-in robot name or path to a head configuration TOML; default: the scenario's
+    /// `robot` key.
+    #[arg(long)]
+    pub robot: Option<String>,
     /// The evaluation camera's image size, WIDTHxHEIGHT (same field of view; default the
     /// robot's, 640x480 for ARMAR-III).
     #[arg(long)]
@@ -41,8 +42,18 @@ pub struct RunArgs {
 /// Runs `gazestab run`.
 pub fn run(args: RunArgs) -> Result<(), String> {
     let method: Method = args.method.parse()?;
-    let robot = super::load_robot(&args.robot, args.resolution.as_deref())?;
     let scenario = super::load_scenario(&args.scenario, args.duration, args.seed)?;
+    let robot = super::scenario_robot(
+        args.robot.as_deref(),
+        &[&scenario],
+        args.resolution.as_deref(),
+    )?;
+    for w in gazestab::sim::layout::Layout::of(&robot, &scenario)
+        .map(|l| l.warnings)
+        .unwrap_or_default()
+    {
+        eprintln!("warning: {w}");
+    }
     let bar = indicatif::ProgressBar::new(1000);
     bar.set_style(
         indicatif::ProgressStyle::with_template(

@@ -18,9 +18,10 @@ pub struct SimArgs {
     /// Simulated (= wall-clock) duration (s); default: the scenario's.
     #[arg(long)]
     pub duration: Option<f64>,
-    /// Built-in robot name or path to a head configuration TOML.
-    #[arg(long, default_value = "armar3")]
-    pub robot: String,
+    /// Built-in robot name or path to a head configuration TOML; default: the scenario's
+    /// `robot` key.
+    #[arg(long)]
+    pub robot: Option<String>,
     /// Random seed of the sensors; default: the scenario's.
     #[arg(long)]
     pub seed: Option<u64>,
@@ -50,8 +51,14 @@ pub fn run(args: SimArgs) -> Result<(), String> {
     if !args.ros2 {
         return Err("gazestab sim needs --ros2 (for an in-process run use `gazestab run`)".into());
     }
-    let robot = Robot::load(&args.robot).map_err(|e| e.to_string())?;
     let scenario = super::load_scenario(&args.scenario, args.duration, args.seed)?;
+    let robot: Robot = super::scenario_robot(args.robot.as_deref(), &[&scenario], None)?;
+    for w in gazestab::sim::layout::Layout::of(&robot, &scenario)
+        .map(|l| l.warnings)
+        .unwrap_or_default()
+    {
+        eprintln!("warning: {w}");
+    }
     if !(args.wait.is_finite() && args.wait >= 0.0) {
         return Err(format!(
             "--wait {}: must be a number of seconds ≥ 0",

@@ -176,6 +176,12 @@ pub fn write(r: &PaperResults, dir: &Path, command: &str) -> Result<String, Stri
         r.runs.len(),
         r.wall_s
     );
+    for (sc, why) in &r.skipped {
+        let _ = writeln!(md, "Skipped `{sc}` on {robot}: {why}.\n");
+    }
+    for w in &r.warnings {
+        let _ = writeln!(md, "Warning: {w}\n");
+    }
     let _ = writeln!(md, "Stabilization index (eq. 9): mean over the run of the RMS image speed over the centred window of half the width and height, in deg/s. Lower is better. `reafference-full` is ours, not the paper's.\n");
     let _ = writeln!(
         md,
