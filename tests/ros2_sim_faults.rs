@@ -32,7 +32,7 @@ fn publish(faults: &[ScheduledFault]) -> Published {
         out.imu.extend(gyro.drain(..).map(|g| (t, g.omega.x)));
         sim.drain_images(&mut images);
         for (stamp, data) in images.drain(..) {
-            let n = (robot.intrinsics.width * robot.intrinsics.height) as usize;
+            let n = robot.intrinsics.width * robot.intrinsics.height;
             assert_eq!(data.len(), n);
             out.images.push((t, stamp));
         }

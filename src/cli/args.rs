@@ -10,22 +10,63 @@ use gazestab::sim::scenario::MAX_DURATION_S;
 use gazestab::sim::Scenario;
 use std::path::PathBuf;
 
-/// The robot of every subcommand unless `--robot` says otherwise.
+/// The robot of the subcommands that have no scenario (`inspect`, `ros2`) unless `--robot`
+/// says otherwise; the built-in scenarios name it too.
 pub const DEFAULT_ROBOT: &str = "armar3";
 
 /// `--robot`: which head.
 #[derive(Debug, clap::Args)]
 pub struct RobotArg {
     /// Built-in robot name (armar3) or path to a head configuration TOML (its URDF beside it).
-    #[arg(long = "robot", value_name = "ROBOT", default_value = DEFAULT_ROBOT)]
-    pub name: String,
+    /// Default: the scenario's `robot` key, armar3 where there is no scenario.
+    #[arg(long = "robot", value_name = "ROBOT")]
+    pub name: Option<String>,
 }
 
 impl RobotArg {
-    /// Loads the robot.
+    /// Loads `--robot`, or the default robot; prints the loading warnings once.
     pub fn load(&self) -> Result<Robot, String> {
-        Robot::load(&self.name).map_err(|e| e.to_string())
+        load_warning_once(self.name.as_deref().unwrap_or(DEFAULT_ROBOT))
     }
+
+    /// The robot of a run of `scenarios`: `--robot` if given, saying so in one line when it
+    /// overrides a scenario's `robot` key; else the scenarios' `robot` key (they must agree),
+    /// an error naming the scenario file and key if it cannot be loaded.
+    pub fn load_for(&self, scenarios: &[&Scenario]) -> Result<Robot, String> {
+        if let Some(r) = &self.name {
+            if let Some(s) = scenarios.iter().find(|s| &s.robot != r) {
+                eprintln!(
+                    "--robot {r} overrides the robot '{}' of {} (key robot)",
+                    s.robot, s.source
+                );
+            }
+            return load_warning_once(r);
+        }
+        let Some(first) = scenarios.first() else {
+            return self.load();
+        };
+        if let Some(other) = scenarios.iter().find(|s| s.robot != first.robot) {
+            return Err(format!(
+                "{}: robot: '{}' differs from {}'s '{}'; give --robot",
+                other.source, other.robot, first.source, first.robot
+            ));
+        }
+        load_warning_once(&first.robot).map_err(|e| {
+            format!(
+                "{}: robot: cannot load '{}': {e}",
+                first.source, first.robot
+            )
+        })
+    }
+}
+
+/// Loads a robot and prints what loading found suspicious ([`Robot::warnings`]).
+fn load_warning_once(name_or_path: &str) -> Result<Robot, String> {
+    let robot = Robot::load(name_or_path).map_err(|e| e.to_string())?;
+    for w in &robot.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(robot)
 }
 
 /// `--robot` and `--resolution`: the head whose evaluation camera measures the runs.
@@ -40,10 +81,10 @@ pub struct EvaluationRobotArgs {
 }
 
 impl EvaluationRobotArgs {
-    /// Loads the robot and, with `--resolution`, gives its evaluation camera that image size
-    /// (same field of view).
-    pub fn load(&self) -> Result<Robot, String> {
-        let mut robot = self.head.load()?;
+    /// The robot of a run of `scenarios` ([`RobotArg::load_for`]) and, with `--resolution`,
+    /// its evaluation camera at that image size (same field of view).
+    pub fn load_for(&self, scenarios: &[&Scenario]) -> Result<Robot, String> {
+        let mut robot = self.head.load_for(scenarios)?;
         if let Some(r) = &self.resolution {
             let bad = |why: String| format!("--resolution {r}: {why}");
             let (w, h) = r

@@ -61,13 +61,19 @@ pub fn run(args: FaultsArgs) -> Result<(), String> {
     if duration <= 1.0 {
         return Err(format!("--duration {duration}: must be more than 1 s"));
     }
-    let robot = Robot::load(super::args::DEFAULT_ROBOT).map_err(|e| e.to_string())?;
     let all: Vec<&str> = Scenario::builtin_names().collect();
     let scenarios: Vec<&str> = if args.quick {
         all.into_iter().take(3).collect()
     } else {
         all
     };
+    // The built-in scenarios' robot (their `robot` key).
+    let loaded = scenarios
+        .iter()
+        .map(|s| Scenario::load(s).map_err(|e| e.to_string()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let robot: Robot =
+        super::args::RobotArg { name: None }.load_for(&loaded.iter().collect::<Vec<_>>())?;
     let rows = fault_matrix::run(
         &robot,
         &scenarios,

@@ -4,7 +4,7 @@ use gazestab::paper::{self, CameraKind, PaperOptions, EXTRA_SCENARIOS, PAPER_SCE
 use gazestab::report;
 use std::path::PathBuf;
 
-use super::args::{positive_seconds, CameraArg, EvaluationRobotArgs, DEFAULT_ROBOT};
+use super::args::{positive_seconds, CameraArg, EvaluationRobotArgs};
 
 /// Simulated seconds per run with `--quick`.
 const QUICK_DURATION_S: f64 = 6.0;
@@ -42,8 +42,8 @@ impl PaperArgs {
         if let Some(d) = self.duration {
             c.push_str(&format!(" --duration {d}"));
         }
-        if self.robot.head.name != DEFAULT_ROBOT {
-            c.push_str(&format!(" --robot {}", self.robot.head.name));
+        if let Some(r) = &self.robot.head.name {
+            c.push_str(&format!(" --robot {r}"));
         }
         if let Some(r) = &self.robot.resolution {
             c.push_str(&format!(" --resolution {r}"));
@@ -54,7 +54,12 @@ impl PaperArgs {
 
 /// Runs `gazestab paper`.
 pub fn run(args: PaperArgs) -> Result<(), String> {
-    let robot = args.robot.load()?;
+    let scenarios = PAPER_SCENARIOS
+        .iter()
+        .chain(EXTRA_SCENARIOS.iter())
+        .map(|s| gazestab::sim::Scenario::load(s).map_err(|e| e.to_string()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let robot = args.robot.load_for(&scenarios.iter().collect::<Vec<_>>())?;
     let camera = match args.camera {
         None if args.quick => CameraKind::Geometric,
         None => CameraKind::Rendered,
@@ -79,6 +84,12 @@ pub fn run(args: PaperArgs) -> Result<(), String> {
         bar.set_position(done as u64);
     })?;
     bar.finish_and_clear();
+    for (sc, why) in &results.skipped {
+        println!("skipped {sc} on robot {}: {why}", robot.name);
+    }
+    for w in &results.warnings {
+        eprintln!("warning: {w}");
+    }
     report::write(&results, &args.out, &args.command())?;
     println!("Stabilization index (deg/s), the paper's scenarios:\n");
     println!("{}", report::index_table(&results, &PAPER_SCENARIOS));

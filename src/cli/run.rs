@@ -29,8 +29,14 @@ pub struct RunArgs {
 /// Runs `gazestab run`.
 pub fn run(args: RunArgs) -> Result<(), String> {
     let MethodArg(method) = args.method;
-    let robot = args.robot.load()?;
     let scenario = args.scenario.load()?;
+    let robot = args.robot.load_for(&[&scenario])?;
+    for w in gazestab::sim::layout::Layout::of(&robot, &scenario)
+        .map(|l| l.warnings)
+        .unwrap_or_default()
+    {
+        eprintln!("warning: {w}");
+    }
     let bar = indicatif::ProgressBar::new(1000);
     bar.set_style(
         indicatif::ProgressStyle::with_template(

@@ -37,8 +37,14 @@ pub fn run(args: SimArgs) -> Result<(), String> {
     if !args.ros2 {
         return Err("gazestab sim needs --ros2 (for an in-process run use `gazestab run`)".into());
     }
-    let robot = args.robot.load()?;
     let scenario = args.scenario.load()?;
+    let robot = args.robot.load_for(&[&scenario])?;
+    for w in gazestab::sim::layout::Layout::of(&robot, &scenario)
+        .map(|l| l.warnings)
+        .unwrap_or_default()
+    {
+        eprintln!("warning: {w}");
+    }
     if !(args.wait.is_finite() && args.wait >= 0.0) {
         return Err(format!(
             "--wait {}: must be a number of seconds ≥ 0",

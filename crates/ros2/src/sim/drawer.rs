@@ -27,14 +27,7 @@ impl Drawer {
         Ok(match kind {
             Images::Texture => Drawer::Texture(TextureCamera::new(k, seed)),
             Images::Rendered => {
-                let camera = gazestab_render::PinholeCamera {
-                    width: k.width as usize,
-                    height: k.height as usize,
-                    fx: k.fx,
-                    fy: k.fy,
-                    cx: k.cx,
-                    cy: k.cy,
-                };
+                let camera: gazestab_render::PinholeCamera = k;
                 camera.validate()?;
                 Drawer::Rendered(Box::new(RenderedDrawer {
                     scene: gazestab_render::Scene::kitchen(),
@@ -64,7 +57,7 @@ impl Drawer {
                     tv_roll_rad: 0.0,
                 };
                 if renderer
-                    .render(scene, &state, camera, &view.world_from_camera, out)
+                    .render(scene, &state, camera, &view.scene_from_camera(), out)
                     .is_err()
                 {
                     out.fill(128);

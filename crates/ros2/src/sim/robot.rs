@@ -153,7 +153,7 @@ impl SimRobot {
         for f in self.due.drain(..) {
             let mut data = Vec::new();
             if f.blank {
-                data.resize(w as usize * h as usize, BLANK);
+                data.resize(w * h, BLANK);
             } else {
                 self.drawer.draw(&f.view, &mut data);
             }
