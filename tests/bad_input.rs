@@ -86,3 +86,51 @@ fn a_urdf_given_as_robot_points_to_init_head() {
         ],
     );
 }
+
+#[test]
+fn numeric_arguments_are_bounded() {
+    // A duration the scenario file would refuse is refused on the command line too (it used to
+    // abort allocating the log for 10⁹ s of ticks).
+    fails_cleanly(
+        &["run", "--scenario", "self-robot", "--duration", "1e9"],
+        &["--duration", "at most 86400 s"],
+    );
+    for d in ["0", "-1", "nan", "inf", "x"] {
+        fails_cleanly(
+            &["paper", "--quick", &format!("--duration={d}")],
+            &["--duration"],
+        );
+    }
+    fails_cleanly(
+        &[
+            "sim",
+            "--ros2",
+            "--scenario",
+            "self-robot",
+            "--wait",
+            "1e12",
+        ],
+        &["--wait"],
+    );
+    fails_cleanly(
+        &["run", "--scenario", "self-robot", "--seed=-3"],
+        &["--seed"],
+    );
+    fails_cleanly(&["ros2", "--domain-id", "70000"], &["--domain-id"]);
+    fails_cleanly(
+        &["flow", "a.png", "b.png", "--iterations", "100000"],
+        &["iterations"],
+    );
+    fails_cleanly(&["flow", "a.png", "b.png", "--repeat", "0"], &["--repeat"]);
+    fails_cleanly(
+        &[
+            "run",
+            "--scenario",
+            "self-robot",
+            "--resolution",
+            "99999x99999",
+        ],
+        &["--resolution"],
+    );
+    fails_cleanly(&["inspect", "--q", "Hip_Yaw=1e999"], &["--q"]);
+}

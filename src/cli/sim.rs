@@ -32,6 +32,9 @@ pub struct SimArgs {
     pub json: Option<PathBuf>,
 }
 
+/// The longest `--wait` for the controller's first command (s): an hour.
+const MAX_WAIT_S: f64 = 3600.0;
+
 /// Runs `gazestab sim`.
 pub fn run(args: SimArgs) -> Result<(), String> {
     if !args.ros2 {
@@ -45,9 +48,9 @@ pub fn run(args: SimArgs) -> Result<(), String> {
     {
         eprintln!("warning: {w}");
     }
-    if !(args.wait.is_finite() && args.wait >= 0.0) {
+    if !(args.wait.is_finite() && (0.0..=MAX_WAIT_S).contains(&args.wait)) {
         return Err(format!(
-            "--wait {}: must be a number of seconds ≥ 0",
+            "--wait {}: must be a number of seconds from 0 to {MAX_WAIT_S}",
             args.wait
         ));
     }
