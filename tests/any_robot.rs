@@ -62,6 +62,9 @@ fn paper_quick_runs_every_scenario_on_the_test_head() {
         for r in of_sc {
             let phi = r["stabilization_index_deg_s"].as_f64().unwrap();
             assert!(phi.is_finite() && phi > 0.0, "{sc}: index {phi}");
+            // The elbow, whose zero lies outside its limits, starts at its limit: no joint
+            // ever leaves its limits.
+            assert_eq!(r["worst_limit_violation_rad"], 0.0, "{sc}: {}", r["method"]);
         }
     }
     let _ = std::fs::remove_dir_all(&dir);

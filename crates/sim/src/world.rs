@@ -220,6 +220,14 @@ impl World {
             drives.push(Drive::Servo(servo));
         }
         let mut q = scenario.initial_configuration(robot, &driven);
+        // A servoed joint starts within its limits: a model whose zero lies outside them
+        // (Robot::warnings says so) starts at the nearest limit, not with a violation.
+        for (qi, d) in drives.iter().enumerate() {
+            if matches!(d, Drive::Servo(_)) {
+                let (lower, upper) = model.q_limits(qi);
+                q[qi] = q[qi].clamp(lower, upper);
+            }
+        }
         let mut qd = vec![0.0; nq];
         for (qi, d) in drives.iter().enumerate() {
             if let Drive::Driven(s) = d {
