@@ -6,6 +6,7 @@
 //! *Multimodal Gaze Stabilization of a Humanoid Robot based on Reafferences* ([`control`]).
 
 pub mod control;
+pub mod flags;
 pub mod kinematics;
 pub mod model;
 pub mod rng;

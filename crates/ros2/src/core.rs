@@ -15,73 +15,41 @@ use gazestab_flow::{rgb_to_gray, GrayView, SlipConfig, SlipEstimator};
 use nalgebra::Vector3;
 use std::collections::HashMap;
 
-/// Node-level problems (bit flags), beside the controller's [`gazestab_core::control::Faults`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct NodeFaults(pub u32);
+gazestab_core::flag_set! {
+    /// Node-level problems (bit flags), beside the controller's
+    /// [`gazestab_core::control::Faults`].
+    pub struct NodeFaults {
+        /// The last joint state lacked a joint the controllers need (held until one is
+        /// complete).
+        const JOINT_MISSING = 1 << 0, "joint_missing";
+        /// A joint state with inconsistent array lengths or a bad stamp (since the last tick).
+        const JOINT_STATE_MALFORMED = 1 << 1, "joint_state_malformed";
+        /// An IMU message with a bad stamp (since the last tick).
+        const IMU_MALFORMED = 1 << 2, "imu_malformed";
+        /// The last image had an unsupported encoding (held until a readable image).
+        const IMAGE_ENCODING = 1 << 3, "image_encoding";
+        /// An image whose size, step or data length disagree, or a bad stamp (since the last
+        /// tick).
+        const IMAGE_MALFORMED = 1 << 4, "image_malformed";
+        /// A sample not newer than the last of its sensor was dropped (since the last tick).
+        const OUT_OF_ORDER = 1 << 5, "out_of_order";
+        /// An unknown method name arrived (since the last tick).
+        const BAD_METHOD = 1 << 6, "bad_method";
+        /// A non-finite target arrived (since the last tick).
+        const BAD_TARGET = 1 << 7, "bad_target";
+        /// A message could not be decoded (since the last tick).
+        const UNDECODABLE = 1 << 8, "undecodable";
+        /// The optical flow failed on a frame pair (since the last tick).
+        const FLOW_FAILED = 1 << 9, "flow_failed";
+        /// A publisher's clock jumped back: the controller was restarted (since the last
+        /// tick).
+        const CLOCK_RESET = 1 << 10, "clock_reset";
+    }
+}
 
 impl NodeFaults {
-    /// The last joint state lacked a joint the controllers need (held until one is complete).
-    pub const JOINT_MISSING: NodeFaults = NodeFaults(1 << 0);
-    /// A joint state with inconsistent array lengths or a bad stamp (since the last tick).
-    pub const JOINT_STATE_MALFORMED: NodeFaults = NodeFaults(1 << 1);
-    /// An IMU message with a bad stamp (since the last tick).
-    pub const IMU_MALFORMED: NodeFaults = NodeFaults(1 << 2);
-    /// The last image had an unsupported encoding (held until a readable image).
-    pub const IMAGE_ENCODING: NodeFaults = NodeFaults(1 << 3);
-    /// An image whose size, step or data length disagree, or a bad stamp (since the last tick).
-    pub const IMAGE_MALFORMED: NodeFaults = NodeFaults(1 << 4);
-    /// A sample not newer than the last of its sensor was dropped (since the last tick).
-    pub const OUT_OF_ORDER: NodeFaults = NodeFaults(1 << 5);
-    /// An unknown method name arrived (since the last tick).
-    pub const BAD_METHOD: NodeFaults = NodeFaults(1 << 6);
-    /// A non-finite target arrived (since the last tick).
-    pub const BAD_TARGET: NodeFaults = NodeFaults(1 << 7);
-    /// A message could not be decoded (since the last tick).
-    pub const UNDECODABLE: NodeFaults = NodeFaults(1 << 8);
-    /// The optical flow failed on a frame pair (since the last tick).
-    pub const FLOW_FAILED: NodeFaults = NodeFaults(1 << 9);
-    /// A publisher's clock jumped back: the controller was restarted (since the last tick).
-    pub const CLOCK_RESET: NodeFaults = NodeFaults(1 << 10);
-
-    const NAMES: [(NodeFaults, &'static str); 11] = [
-        (NodeFaults::JOINT_MISSING, "joint_missing"),
-        (NodeFaults::JOINT_STATE_MALFORMED, "joint_state_malformed"),
-        (NodeFaults::IMU_MALFORMED, "imu_malformed"),
-        (NodeFaults::IMAGE_ENCODING, "image_encoding"),
-        (NodeFaults::IMAGE_MALFORMED, "image_malformed"),
-        (NodeFaults::OUT_OF_ORDER, "out_of_order"),
-        (NodeFaults::BAD_METHOD, "bad_method"),
-        (NodeFaults::BAD_TARGET, "bad_target"),
-        (NodeFaults::UNDECODABLE, "undecodable"),
-        (NodeFaults::FLOW_FAILED, "flow_failed"),
-        (NodeFaults::CLOCK_RESET, "clock_reset"),
-    ];
-
     /// Flags that describe a condition, held until a good message clears them.
     const HELD: NodeFaults = NodeFaults(NodeFaults::JOINT_MISSING.0 | NodeFaults::IMAGE_ENCODING.0);
-
-    /// True if every flag of `o` is set.
-    pub fn contains(self, o: NodeFaults) -> bool {
-        self.0 & o.0 == o.0
-    }
-
-    /// Sets the flags of `o`.
-    pub fn insert(&mut self, o: NodeFaults) {
-        self.0 |= o.0;
-    }
-
-    /// Clears the flags of `o`.
-    pub fn remove(&mut self, o: NodeFaults) {
-        self.0 &= !o.0;
-    }
-
-    /// The names of the set flags.
-    pub fn names(self) -> impl Iterator<Item = &'static str> {
-        NodeFaults::NAMES
-            .into_iter()
-            .filter(move |(f, _)| self.contains(*f))
-            .map(|(_, n)| n)
-    }
 }
 
 /// Counters of what the handlers received and dropped.
