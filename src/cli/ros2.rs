@@ -38,7 +38,7 @@ pub struct Ros2Args {
 
 /// Runs `gazestab ros2`.
 pub fn run(args: Ros2Args) -> Result<(), String> {
-    let method: Method = args.method.parse()?;
+    let method = args.method.parse::<Method>().map_err(|e| e.to_string())?;
     let robot = Robot::load(&args.robot).map_err(|e| e.to_string())?;
     let mut config = match &args.config {
         Some(p) => NodeConfig::load(p)?,

@@ -40,7 +40,7 @@ pub struct RunArgs {
 
 /// Runs `gazestab run`.
 pub fn run(args: RunArgs) -> Result<(), String> {
-    let method: Method = args.method.parse()?;
+    let method = args.method.parse::<Method>().map_err(|e| e.to_string())?;
     let robot = super::load_robot(&args.robot, args.resolution.as_deref())?;
     let scenario = super::load_scenario(&args.scenario, args.duration, args.seed)?;
     let bar = indicatif::ProgressBar::new(1000);

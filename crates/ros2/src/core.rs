@@ -200,7 +200,8 @@ impl NodeCore {
         config: &NodeConfig,
         origin_sec: i64,
     ) -> Result<NodeCore, String> {
-        let ctl = Controller::new(robot, config.controller_config(), method)?;
+        let ctl = Controller::new(robot, config.controller_config(), method)
+            .map_err(|e| e.to_string())?;
         let nq = robot.nq();
         let joint_index: HashMap<String, usize> = (0..nq)
             .map(|i| (robot.joint_name(i).to_string(), i))
@@ -437,7 +438,7 @@ impl NodeCore {
             }
             Err(e) => {
                 self.faults.insert(NodeFaults::BAD_METHOD);
-                Err(e)
+                Err(e.to_string())
             }
         }
     }
@@ -464,7 +465,7 @@ impl NodeCore {
             diagnostics.extend_from_slice(v.as_slice());
         }
         for v in [d.slip.afference, d.slip.reafference, d.slip.exafference] {
-            diagnostics.extend_from_slice(&v);
+            diagnostics.extend_from_slice(&v.to_array());
         }
         diagnostics.push(d.faults.0 as f64);
         diagnostics.push(self.faults.0 as f64);

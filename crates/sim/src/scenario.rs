@@ -489,7 +489,8 @@ impl Scenario {
                 .map_err(|(k, p)| err(&format!("fault[{i}].{k}"), p))?;
             faults.push(fault);
         }
-        file.controller.validate().map_err(|m| {
+        file.controller.validate().map_err(|e| {
+            let m = e.to_string();
             let (key, problem) = m.split_once(": ").unwrap_or(("controller", m.as_str()));
             err(key.split(" = ").next().unwrap_or(key), problem.to_string())
         })?;

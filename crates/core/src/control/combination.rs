@@ -1,6 +1,10 @@
 //! How the three mechanisms are combined (Section III, Fig. 4): the strategy is data, and
 //! one code path in [`super::Controller`] serves all of them.
 
+use super::comparison::Afferences;
+use super::error::ControlError;
+use super::rates::EyeRates;
+use crate::robot::Robot;
 use std::fmt;
 use std::str::FromStr;
 
@@ -13,6 +17,17 @@ pub enum ReflexInput {
     Afference,
     /// Measurement minus the forward model's prediction (exafference).
     Exafference,
+}
+
+impl ReflexInput {
+    /// The signal this input feeds the reflex from a modality's comparison; `None` when off.
+    pub fn select<T: Copy>(self, signals: &Afferences<T>) -> Option<T> {
+        match self {
+            ReflexInput::Off => None,
+            ReflexInput::Afference => Some(signals.afference),
+            ReflexInput::Exafference => Some(signals.exafference),
+        }
+    }
 }
 
 /// A combination strategy: which blocks run, on what, and how their outputs are mixed.
@@ -29,6 +44,37 @@ pub struct Combination {
     /// Also subtract from the slip the image motion that the gyro's exafference explains
     /// (a fuller forward model, ours; see [`Method::ReafferenceFull`]).
     pub slip_prediction_uses_gyro: bool,
+}
+
+impl Combination {
+    /// The command (model order, rad/s) from the contributions (Fig. 4's sum): the IK's joint
+    /// velocities `ik`, plus the VOR's and OKR's eye rates on tilt and pan, the pan copied to
+    /// its followers, all scaled by [`Combination::scale`]; joints not controlled get zero.
+    /// `ik` and `command` have one entry per joint (`robot.nq()`).
+    pub fn combine(
+        &self,
+        robot: &Robot,
+        ik: &[f64],
+        vor: EyeRates,
+        okr: EyeRates,
+        command: &mut [f64],
+    ) {
+        for (v, &x) in command.iter_mut().zip(ik) {
+            *v = x;
+        }
+        command[robot.eye_tilt] += vor.tilt + okr.tilt;
+        command[robot.eye_pan] += vor.pan + okr.pan;
+        for &f in &robot.eye_pan_followers {
+            command[f] = command[robot.eye_pan];
+        }
+        for (qi, v) in command.iter_mut().enumerate() {
+            *v = if robot.joints[qi].controlled {
+                *v * self.scale
+            } else {
+                0.0
+            };
+        }
+    }
 }
 
 /// The named methods of the paper (Fig. 5–6), plus ours.
@@ -125,15 +171,14 @@ impl fmt::Display for Method {
 }
 
 impl FromStr for Method {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Method, String> {
+    type Err = ControlError;
+    fn from_str(s: &str) -> Result<Method, ControlError> {
         Method::ALL
             .iter()
             .copied()
             .find(|m| m.as_str() == s)
-            .ok_or_else(|| {
-                let names: Vec<&str> = Method::ALL.iter().map(|m| m.as_str()).collect();
-                format!("unknown method '{s}'; valid: {}", names.join(", "))
+            .ok_or_else(|| ControlError::UnknownMethod {
+                name: s.to_string(),
             })
     }
 }
@@ -147,7 +192,53 @@ mod tests {
         for m in Method::ALL {
             assert_eq!(m.as_str().parse::<Method>().unwrap(), m);
         }
-        let e = "reaff".parse::<Method>().unwrap_err();
+        let e = "reaff".parse::<Method>().unwrap_err().to_string();
         assert!(e.contains("reafference") && e.contains("none"));
+    }
+
+    #[test]
+    fn combine_sums_the_contributions_on_the_eyes_and_scales() {
+        let robot = Robot::load("armar3").unwrap();
+        let ik: Vec<f64> = (0..robot.nq()).map(|i| 0.01 * (i + 1) as f64).collect();
+        let vor = EyeRates {
+            tilt: 0.1,
+            pan: -0.2,
+        };
+        let okr = EyeRates {
+            tilt: 0.03,
+            pan: 0.04,
+        };
+        let mut cmd = vec![f64::NAN; robot.nq()];
+        Method::Mean
+            .combination()
+            .combine(&robot, &ik, vor, okr, &mut cmd);
+        let s = 1.0 / 3.0;
+        let pan = (ik[robot.eye_pan] + (vor.pan + okr.pan)) * s;
+        assert_eq!(
+            cmd[robot.eye_tilt],
+            (ik[robot.eye_tilt] + (vor.tilt + okr.tilt)) * s
+        );
+        assert_eq!(cmd[robot.eye_pan], pan);
+        for (qi, j) in robot.joints.iter().enumerate() {
+            if !j.controlled {
+                assert_eq!(cmd[qi], 0.0);
+            } else if robot.eye_pan_followers.contains(&qi) {
+                assert_eq!(cmd[qi], pan);
+            } else if qi != robot.eye_tilt && qi != robot.eye_pan {
+                assert_eq!(cmd[qi], ik[qi] * s);
+            }
+        }
+    }
+
+    #[test]
+    fn reflex_input_selects_the_signal() {
+        let a = Afferences {
+            afference: 1.0,
+            reafference: 0.75,
+            exafference: 0.25,
+        };
+        assert_eq!(ReflexInput::Off.select(&a), None);
+        assert_eq!(ReflexInput::Afference.select(&a), Some(1.0));
+        assert_eq!(ReflexInput::Exafference.select(&a), Some(0.25));
     }
 }

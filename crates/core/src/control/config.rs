@@ -1,5 +1,7 @@
 //! Controller parameters: gains, IK weights, timeouts. One set for every method.
 
+use super::error::ControlError;
+use super::gaze_ik::GazeIkParams;
 use serde::Deserialize;
 
 /// Every tunable of the controller, with the paper's values as defaults.
@@ -10,22 +12,11 @@ pub struct ControllerConfig {
     pub k_vor: f64,
     /// OKR gain `k_okr` of eq. (2). Paper: 0.8.
     pub k_okr: f64,
-    /// IK feedback gain `K_p` of eq. (3) (1/s). Paper: 0 (pure stabilization); > 0 gives
-    /// drift correction and voluntary gaze shifts.
-    pub kp: f64,
-    /// IK weight of the camera angular velocity (s/rad) in the redundancy cost (SPEC §2.4).
-    pub w_camera: f64,
-    /// IK weight of neck joint velocities (s/rad).
-    pub w_neck: f64,
-    /// IK weight of eye joint velocities (s/rad): small, so the light eyes do the fast work.
-    pub w_eye: f64,
-    /// IK weight of the virtual prismatic joint's velocity (s/m): small, so the fixation
-    /// distance adapts freely.
-    pub w_virtual: f64,
-    /// Damping of the pseudo-inverse (m/s): regularises near-singular gaze geometry.
-    pub damping: f64,
-    /// Gain of the null-space joint-limit avoidance (rad/s per unit of normalised offset).
-    pub k_joint_limits: f64,
+    /// The IK's gains and weights (eqs. 3–4); in a `[controller]` table their keys (`kp`,
+    /// `w_camera`, `w_neck`, `w_eye`, `w_virtual`, `damping`, `k_joint_limits`) sit beside
+    /// the others.
+    #[serde(flatten)]
+    pub ik: GazeIkParams,
     /// Control period (s) used for the position-limit check. Default 10 ms (100 Hz).
     pub dt: f64,
     /// Encoders older than this disable every pathway (s).
@@ -68,13 +59,7 @@ impl Default for ControllerConfig {
         ControllerConfig {
             k_vor: 1.0,
             k_okr: 0.8,
-            kp: 0.0,
-            w_camera: 1.0,
-            w_neck: 0.3,
-            w_eye: 0.05,
-            w_virtual: 0.01,
-            damping: 1e-3,
-            k_joint_limits: 0.2,
+            ik: GazeIkParams::default(),
             dt: 0.01,
             encoder_timeout: 0.05,
             gyro_timeout: 0.04,
@@ -94,27 +79,31 @@ impl Default for ControllerConfig {
 }
 
 impl ControllerConfig {
-    /// Checks every value; the message names the key.
-    pub fn validate(&self) -> Result<(), String> {
+    /// Checks every value; the error names the key.
+    pub fn validate(&self) -> Result<(), ControlError> {
         let nonneg = [
             ("k_vor", self.k_vor),
             ("k_okr", self.k_okr),
-            ("kp", self.kp),
-            ("w_camera", self.w_camera),
-            ("damping", self.damping),
-            ("k_joint_limits", self.k_joint_limits),
+            ("kp", self.ik.kp),
+            ("w_camera", self.ik.w_camera),
+            ("damping", self.ik.damping),
+            ("k_joint_limits", self.ik.k_joint_limits),
             ("min_slip_confidence", self.min_slip_confidence),
             ("recovery_time", self.recovery_time),
         ];
         for (k, v) in nonneg {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("controller.{k} = {v}: must be a finite number ≥ 0"));
+                return Err(ControlError::InvalidParameter {
+                    key: k,
+                    value: v,
+                    requirement: "a finite number ≥ 0",
+                });
             }
         }
         let positive = [
-            ("w_neck", self.w_neck),
-            ("w_eye", self.w_eye),
-            ("w_virtual", self.w_virtual),
+            ("w_neck", self.ik.w_neck),
+            ("w_eye", self.ik.w_eye),
+            ("w_virtual", self.ik.w_virtual),
             ("dt", self.dt),
             ("encoder_timeout", self.encoder_timeout),
             ("gyro_timeout", self.gyro_timeout),
@@ -128,9 +117,100 @@ impl ControllerConfig {
         ];
         for (k, v) in positive {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("controller.{k} = {v}: must be a finite number > 0"));
+                return Err(ControlError::InvalidParameter {
+                    key: k,
+                    value: v,
+                    requirement: "a finite number > 0",
+                });
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every key of a `[controller]` table, the IK's included, stays a flat key.
+    #[test]
+    fn every_flat_toml_key_is_read_and_unknown_keys_are_rejected() {
+        let text = "k_vor = 1.5\nk_okr = 0.5\nkp = 4\nw_camera = 2.0\nw_neck = 0.4\n\
+                    w_eye = 0.06\nw_virtual = 0.02\ndamping = 0.002\nk_joint_limits = 0.3\n\
+                    dt = 0.005\nencoder_timeout = 0.06\ngyro_timeout = 0.05\n\
+                    slip_timeout = 0.3\nmin_slip_confidence = 0.4\nslip_max_latency = 0.2\n\
+                    gyro_frozen_time = 0.2\ngyro_max_rate = 11.0\ngyro_max_jump = 4.0\n\
+                    encoder_jump_factor = 5.0\nrecovery_time = 0.3\nvor_enabled = false\n\
+                    okr_enabled = false\nfixation_distance = 3.0\n";
+        let c: ControllerConfig = toml::from_str(text).unwrap();
+        let want = ControllerConfig {
+            k_vor: 1.5,
+            k_okr: 0.5,
+            ik: GazeIkParams {
+                kp: 4.0,
+                w_camera: 2.0,
+                w_neck: 0.4,
+                w_eye: 0.06,
+                w_virtual: 0.02,
+                damping: 0.002,
+                k_joint_limits: 0.3,
+            },
+            dt: 0.005,
+            encoder_timeout: 0.06,
+            gyro_timeout: 0.05,
+            slip_timeout: 0.3,
+            min_slip_confidence: 0.4,
+            slip_max_latency: 0.2,
+            gyro_frozen_time: 0.2,
+            gyro_max_rate: 11.0,
+            gyro_max_jump: 4.0,
+            encoder_jump_factor: 5.0,
+            recovery_time: 0.3,
+            vor_enabled: false,
+            okr_enabled: false,
+            fixation_distance: 3.0,
+        };
+        assert_eq!(c, want);
+        // Missing keys keep the paper's values, inside the IK's parameters too.
+        let c: ControllerConfig = toml::from_str("kp = 4.0").unwrap();
+        assert_eq!(
+            c,
+            ControllerConfig {
+                ik: GazeIkParams {
+                    kp: 4.0,
+                    ..GazeIkParams::default()
+                },
+                ..ControllerConfig::default()
+            }
+        );
+        let e = toml::from_str::<ControllerConfig>("kpp = 4.0").unwrap_err();
+        assert!(e.to_string().contains("unknown field") && e.to_string().contains("kpp"));
+        // Serialized flat, in the same key order as before.
+        let t = toml::to_string(&ControllerConfig::default()).unwrap();
+        let keys: Vec<&str> = t.lines().filter_map(|l| l.split(" = ").next()).collect();
+        assert_eq!(&keys[..4], ["k_vor", "k_okr", "kp", "w_camera"]);
+        assert_eq!(
+            toml::from_str::<ControllerConfig>(&t).unwrap(),
+            ControllerConfig::default()
+        );
+    }
+
+    #[test]
+    fn validate_names_the_key() {
+        let c = ControllerConfig {
+            ik: GazeIkParams {
+                w_eye: 0.0,
+                ..GazeIkParams::default()
+            },
+            ..ControllerConfig::default()
+        };
+        assert_eq!(
+            c.validate().unwrap_err(),
+            ControlError::InvalidParameter {
+                key: "w_eye",
+                value: 0.0,
+                requirement: "a finite number > 0"
+            }
+        );
     }
 }

@@ -1,39 +1,47 @@
 //! The controller interface shared by every backend: timestamped samples in, a velocity
 //! command and a diagnostics record out (Fig. 4 wired by a [`Combination`]).
 //!
-//! Inputs arrive at different rates; the controller holds the latest of each. Each
-//! [`Controller::step`] runs the forward model on the latest encoders, stores its prediction
-//! in a short history, and compares each late measurement with the prediction for the
-//! instants it was measured at: the gyro with the prediction at its sample time, the slip
-//! with the prediction averaged over its two frames' capture times.
+//! Inputs arrive at different rates; each sensor's [pathway](super::pathway) holds the
+//! latest. Each [`Controller::step`] runs Fig. 4 as a sequence of stages, each a value in,
+//! a value out:
+//!
+//! 1. the encoder gate ([`EncoderPathway::check`]): no block runs without fresh encoders;
+//! 2. the forward model ([`ForwardModel::predict`], eqs. 5–8) at the encoder state, into a
+//!    short history of predictions;
+//! 3. the gyro's and the slip's readings ([`GyroPathway::check`], [`SlipPathway::check`]);
+//! 4. the comparison ([`Comparison`]): each late measurement against the prediction for the
+//!    instants it was measured at (the gyro at its sample time, the slip averaged over its
+//!    two frames' capture times);
+//! 5. the gaze IK (eqs. 3–4, [`GazeIk::solve`]);
+//! 6. the reflexes ([`Reflexes`], eqs. 1–2) on the inputs the [`Combination`] selects;
+//! 7. their combination ([`Combination::combine`]);
+//! 8. the limits ([`limits::apply`]).
+//!
+//! What persists between steps is the controller's state (pathways, history, target, the
+//! last gaze geometry); the [`Diagnostics`] are only written from the stages' values.
 //!
 //! The step allocates nothing and never panics: non-finite, stale or inconsistent input
 //! disables only the pathway it feeds and is reported in [`Diagnostics::faults`].
 
-use super::combination::{Combination, Method, ReflexInput};
+use super::combination::{Combination, Method};
+use super::comparison::{Afferences, Comparison};
+use super::error::ControlError;
 use super::eyes::EyeMap;
 use super::faults::Faults;
 use super::forward_model::{ForwardModel, Reafference};
-use super::gaze_ik::{GazeIk, GazeIkOutput, GazeIkParams};
-use super::health::{FaultLog, Health, Pathway};
+use super::gaze_ik::{GazeIk, GazeIkOutput};
+use super::health::FaultLog;
 use super::history::PredictionHistory;
+use super::limits;
 use super::okr::Okr;
+use super::pathway::{EncoderPathway, GyroPathway, SlipPathway};
+use super::rates::{EyeRates, ImageRate};
+use super::reflexes::Reflexes;
 use super::samples::{EncoderSample, GyroSample, SlipSample};
 use super::vor::Vor;
 use super::ControllerConfig;
 use crate::robot::Robot;
 use nalgebra::Vector3;
-
-/// A measured signal, its prediction and their difference.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Afferences<T> {
-    /// The measurement (afference).
-    pub afference: T,
-    /// The forward model's prediction (reafference).
-    pub reafference: T,
-    /// Measurement minus prediction (exafference).
-    pub exafference: T,
-}
 
 /// Everything one step computed, for logs, plots and fault handling.
 #[derive(Debug, Clone)]
@@ -44,16 +52,16 @@ pub struct Diagnostics {
     pub method: Method,
     /// Gyro signals (rad/s, IMU frame). Zero when the gyro is unavailable.
     pub gyro: Afferences<Vector3<f64>>,
-    /// Slip signals `[u̇, v̇]` (rad/s). Zero when the slip is unavailable.
-    pub slip: Afferences<[f64; 2]>,
+    /// Slip signals `(u̇, v̇)` (rad/s). Zero when the slip is unavailable.
+    pub slip: Afferences<ImageRate>,
     /// The forward model's prediction at this step's encoder time.
     pub reafference_now: Reafference,
     /// IK contribution per joint (model order, rad/s), before the combination's scale.
     pub ik: Vec<f64>,
-    /// VOR contribution `[q̇_tilt, q̇_pan]` (rad/s).
-    pub vor: [f64; 2],
-    /// OKR contribution `[q̇_tilt, q̇_pan]` (rad/s).
-    pub okr: [f64; 2],
+    /// VOR contribution (rad/s).
+    pub vor: EyeRates,
+    /// OKR contribution (rad/s).
+    pub okr: EyeRates,
     /// The IK's fixation point, λ and task velocities.
     pub gaze: GazeIkOutput,
     /// The target fixation point (controller's frame, m).
@@ -62,6 +70,22 @@ pub struct Diagnostics {
     pub saturation_scale: f64,
     /// What went wrong or was limited.
     pub faults: Faults,
+}
+
+impl Diagnostics {
+    /// A step that commanded nothing (no usable encoders): the contributions zero; the
+    /// prediction, gaze and target those of the last full step.
+    fn record_idle(&mut self, t: f64, method: Method, faults: Faults) {
+        self.t = t;
+        self.method = method;
+        self.gyro = Afferences::default();
+        self.slip = Afferences::default();
+        self.ik.fill(0.0);
+        self.vor = EyeRates::default();
+        self.okr = EyeRates::default();
+        self.saturation_scale = 1.0;
+        self.faults = faults;
+    }
 }
 
 /// The gaze stabilization controller of one robot head.
@@ -76,51 +100,29 @@ pub struct Controller {
     okr: Okr,
     ik: GazeIk,
     history: PredictionHistory,
-    enc_t: f64,
-    enc_q: Vec<f64>,
-    enc_qd: Vec<f64>,
-    enc_valid: bool,
-    enc_detect: Faults,
-    gyro: Option<GyroSample>,
-    gyro_detect: Faults,
-    gyro_last_raw: Option<GyroSample>,
-    gyro_frozen_since: Option<f64>,
-    slip: Option<SlipSample>,
-    slip_detect: Faults,
-    slip_new: bool,
-    enc_health: Health,
-    gyro_health: Health,
-    slip_health: Health,
+    encoders: EncoderPathway,
+    gyro: GyroPathway,
+    slip: SlipPathway,
     fault_log: FaultLog,
     target: Option<Vector3<f64>>,
+    /// The last gaze geometry: its λ is the forward model's depth (eq. 7) at the next step.
+    gaze: GazeIkOutput,
+    /// The IK's joint velocities of this step (model order).
+    ik_rates: Vec<f64>,
     command: Vec<f64>,
     diag: Diagnostics,
 }
 
-fn finite(v: &[f64]) -> bool {
-    v.iter().all(|x| x.is_finite())
-}
-
 impl Controller {
-    /// A controller for `robot` running `method`.
+    /// A controller for `robot` running `method`; fails on an invalid `config` or a robot
+    /// the IK cannot drive.
     pub fn new(
         robot: &Robot,
         config: ControllerConfig,
         method: Method,
-    ) -> Result<Controller, String> {
+    ) -> Result<Controller, ControlError> {
         config.validate()?;
-        let ik = GazeIk::new(
-            robot,
-            GazeIkParams {
-                kp: config.kp,
-                w_camera: config.w_camera,
-                w_neck: config.w_neck,
-                w_eye: config.w_eye,
-                w_virtual: config.w_virtual,
-                damping: config.damping,
-                k_joint_limits: config.k_joint_limits,
-            },
-        )?;
+        let ik = GazeIk::new(robot, config.ik)?;
         let nq = robot.nq();
         Ok(Controller {
             robot: robot.clone(),
@@ -132,23 +134,13 @@ impl Controller {
             okr: Okr { gain: config.k_okr },
             ik,
             history: PredictionHistory::default(),
-            enc_t: f64::NEG_INFINITY,
-            enc_q: vec![0.0; nq],
-            enc_qd: vec![0.0; nq],
-            enc_valid: false,
-            enc_detect: Faults::NONE,
-            gyro: None,
-            gyro_detect: Faults::NONE,
-            gyro_last_raw: None,
-            gyro_frozen_since: None,
-            slip: None,
-            slip_detect: Faults::NONE,
-            slip_new: false,
-            enc_health: Health::new(Pathway::Encoders),
-            gyro_health: Health::new(Pathway::Gyro),
-            slip_health: Health::new(Pathway::Slip),
+            encoders: EncoderPathway::new(nq),
+            gyro: GyroPathway::default(),
+            slip: SlipPathway::default(),
             fault_log: FaultLog::default(),
             target: None,
+            gaze: GazeIkOutput::default(),
+            ik_rates: vec![0.0; nq],
             command: vec![0.0; nq],
             diag: Diagnostics {
                 t: 0.0,
@@ -157,8 +149,8 @@ impl Controller {
                 slip: Afferences::default(),
                 reafference_now: Reafference::default(),
                 ik: vec![0.0; nq],
-                vor: [0.0; 2],
-                okr: [0.0; 2],
+                vor: EyeRates::default(),
+                okr: EyeRates::default(),
                 gaze: GazeIkOutput::default(),
                 target: Vector3::zeros(),
                 saturation_scale: 1.0,
@@ -207,85 +199,17 @@ impl Controller {
 
     /// Latest encoder sample. Wrong lengths or non-finite values are held as a fault.
     pub fn set_encoders(&mut self, s: EncoderSample<'_>) {
-        if s.q.len() != self.enc_q.len()
-            || s.qd.len() != self.enc_qd.len()
-            || !finite(s.q)
-            || !finite(s.qd)
-            || !s.t.is_finite()
-        {
-            self.enc_detect.insert(Faults::ENCODER_INVALID);
-            return;
-        }
-        if s.t < self.enc_t {
-            self.enc_detect.insert(Faults::TIME_BACKWARDS);
-            return;
-        }
-        if self.enc_valid {
-            let dt = s.t - self.enc_t;
-            for (qi, info) in self.robot.joints.iter().enumerate() {
-                let lim = info.velocity_limit;
-                if info.role.is_known()
-                    && lim.is_finite()
-                    && (s.q[qi] - self.enc_q[qi]).abs()
-                        > self.config.encoder_jump_factor * lim * dt + 0.01
-                {
-                    // Accepted (it may be the new truth), but every block waits out the
-                    // recovery time.
-                    self.enc_detect.insert(Faults::ENCODER_JUMP);
-                }
-            }
-        }
-        self.enc_t = s.t;
-        self.enc_q.copy_from_slice(s.q);
-        self.enc_qd.copy_from_slice(s.qd);
-        self.enc_valid = true;
+        self.encoders.receive(s, &self.robot, &self.config);
     }
 
     /// Latest gyro sample.
     pub fn push_gyro(&mut self, s: GyroSample) {
-        if !(s.t.is_finite() && s.omega.iter().all(|x| x.is_finite())) {
-            self.gyro_detect.insert(Faults::GYRO_INVALID);
-            return;
-        }
-        if self.gyro_last_raw.is_some_and(|g| s.t < g.t) {
-            self.gyro_detect.insert(Faults::TIME_BACKWARDS);
-            return;
-        }
-        let previous = self.gyro_last_raw.replace(s);
-        let spike = s.omega.amax() > self.config.gyro_max_rate
-            || previous.is_some_and(|p| {
-                s.t - p.t < 0.05 && (s.omega - p.omega).amax() > self.config.gyro_max_jump
-            });
-        if spike {
-            self.gyro_detect.insert(Faults::GYRO_SPIKE);
-            return;
-        }
-        // Identical readings: real MEMS output always carries noise.
-        match (previous, self.gyro_frozen_since) {
-            (Some(p), None) if p.omega == s.omega => self.gyro_frozen_since = Some(p.t),
-            (Some(p), Some(_)) if p.omega == s.omega => {}
-            _ => self.gyro_frozen_since = None,
-        }
-        self.gyro = Some(s);
+        self.gyro.receive(s, &self.config);
     }
 
     /// Latest retinal-slip sample.
     pub fn push_slip(&mut self, s: SlipSample) {
-        let ok = s.t_prev.is_finite()
-            && s.t_next.is_finite()
-            && s.t_next > s.t_prev
-            && s.rate.iter().all(|x| x.is_finite())
-            && s.confidence.is_finite();
-        if !ok {
-            self.slip_detect.insert(Faults::SLIP_INVALID);
-            return;
-        }
-        if self.slip.is_some_and(|p| s.t_next < p.t_next) {
-            self.slip_detect.insert(Faults::TIME_BACKWARDS);
-            return;
-        }
-        self.slip = Some(s);
-        self.slip_new = true;
+        self.slip.receive(s);
     }
 
     /// Every pathway change (fault raised or cleared) so far, oldest first.
@@ -307,263 +231,119 @@ impl Controller {
     /// order; zero for joints not controlled) and fills the diagnostics.
     pub fn step(&mut self, t: f64) -> &[f64] {
         self.command.fill(0.0);
+        let robot = &self.robot;
+        let config = &self.config;
+        let c = self.combination;
+
+        // 1. Encoders: without them nothing is safe to do.
+        let enc = self.encoders.check(t, config, &mut self.fault_log);
+        let mut faults = enc.faults;
+        let Some(enc) = enc.sample else {
+            self.diag.record_idle(t, self.method, faults);
+            return &self.command;
+        };
+
+        // 2. Forward model at the encoder state (eqs. 5–8), into the history.
+        let depth = if self.target.is_some() {
+            self.gaze.lambda.max(0.05)
+        } else {
+            config.fixation_distance
+        };
+        let Some(now) = self.forward.predict(robot, enc.q, enc.qd, depth) else {
+            faults.insert(Faults::ENCODER_INVALID);
+            self.diag.record_idle(t, self.method, faults);
+            return &self.command;
+        };
+        self.history.push(enc.t, now.gyro, now.slip);
+        let data = self.forward.data();
+        let cam_pose = data.link_pose[robot.camera_link];
+        let camera_from_imu = cam_pose.rotation.inverse() * data.link_pose[robot.imu_link].rotation;
+        let target = *self.target.get_or_insert_with(|| {
+            cam_pose.translation.vector
+                + cam_pose.rotation * Vector3::z() * config.fixation_distance
+        });
+
+        // 3. The gyro's and the slip's readings.
+        let gyro = self.gyro.check(t, config, &mut self.fault_log);
+        faults.insert(gyro.faults);
+        let slip = self
+            .slip
+            .check(t, config, robot.camera_rate_hz, &mut self.fault_log);
+        faults.insert(slip.faults);
+
+        // 4. Afference − reafference = exafference, per modality.
+        let compared = Comparison::new(
+            &self.history,
+            &now,
+            gyro.sample,
+            slip.sample,
+            c.slip_prediction_uses_gyro.then_some(&camera_from_imu),
+        );
+
+        // 5. IK (eqs. 3–4); without it, λ and the fixation point still follow the target.
+        self.ik_rates.fill(0.0);
+        let gaze = if c.ik {
+            let out = self
+                .ik
+                .solve(robot, data, enc.q, enc.qd, &target, &mut self.ik_rates);
+            if out.is_none() {
+                self.ik_rates.fill(0.0);
+                faults.insert(Faults::IK_FAILED);
+            }
+            out
+        } else {
+            Some(GazeIkOutput::along_line_of_sight(&cam_pose, &target))
+        };
+        if let Some(g) = gaze {
+            self.gaze = g;
+        }
+
+        // 6. Reflexes (eqs. 1–2) on what the combination feeds them.
+        let vor_input = compared
+            .gyro
+            .and_then(|a| c.vor.select(&a))
+            .filter(|_| config.vor_enabled);
+        let okr_input = compared
+            .slip
+            .filter(|_| slip.healthy)
+            .and_then(|a| c.okr.select(&a))
+            .filter(|_| config.okr_enabled);
+        let reflexes = Reflexes::new(
+            &EyeMap::new(robot, data),
+            &self.vor,
+            &self.okr,
+            vor_input,
+            okr_input,
+            &camera_from_imu,
+        );
+        faults.insert(reflexes.faults);
+
+        // 7. Combination: one code path for every method.
+        c.combine(
+            robot,
+            &self.ik_rates,
+            reflexes.vor,
+            reflexes.okr,
+            &mut self.command,
+        );
+
+        // 8. Limits.
+        let limited = limits::apply(robot, enc.q, config.dt, &mut self.command);
+        faults.insert(limited.faults);
+
         let d = &mut self.diag;
         d.t = t;
         d.method = self.method;
-        d.ik.fill(0.0);
-        d.vor = [0.0; 2];
-        d.okr = [0.0; 2];
-        d.gyro = Afferences::default();
-        d.slip = Afferences::default();
-        d.saturation_scale = 1.0;
-        d.faults = Faults::NONE;
-
-        // Encoders: without them nothing is safe to do.
-        let recovery = self.config.recovery_time;
-        let mut faults = std::mem::take(&mut self.enc_detect);
-        let age = t - self.enc_t;
-        if !self.enc_valid || !t.is_finite() || age.is_nan() || age > self.config.encoder_timeout {
-            faults.insert(Faults::ENCODER_STALE);
-        }
-        let t_log = if t.is_finite() { t } else { self.enc_t };
-        if !self
-            .enc_health
-            .update(t_log, faults, &mut self.fault_log, recovery)
-        {
-            if faults.without(Faults::INFORMATION).is_empty() {
-                faults.insert(Faults::RECOVERING);
-            }
-            self.diag.faults = faults;
-            return &self.command;
-        }
-
-        // Forward model at the encoder state, into the history.
-        let fixation_distance = self.diag.gaze.lambda.max(0.05);
-        let z = if self.target.is_some() {
-            fixation_distance
-        } else {
-            self.config.fixation_distance
-        };
-        let Some(pred) = self
-            .forward
-            .predict(&self.robot, &self.enc_q, &self.enc_qd, z)
-        else {
-            faults.insert(Faults::ENCODER_INVALID);
-            self.diag.faults = faults;
-            return &self.command;
-        };
-        self.history.push(self.enc_t, pred.gyro, pred.slip);
-        self.diag.reafference_now = pred;
-        let data = self.forward.data();
-        let cam_pose = data.link_pose[self.robot.camera_link];
-        let camera_from_imu =
-            cam_pose.rotation.inverse() * data.link_pose[self.robot.imu_link].rotation;
-        let target = *self.target.get_or_insert_with(|| {
-            cam_pose.translation.vector
-                + cam_pose.rotation * Vector3::z() * self.config.fixation_distance
-        });
-        self.diag.target = target;
-        let c = self.combination;
-
-        // Gyro pathway.
-        let mut vor_input: Option<Vector3<f64>> = None;
-        let mut gyro_faults = std::mem::take(&mut self.gyro_detect);
-        match self.gyro {
-            Some(g) if t - g.t <= self.config.gyro_timeout => {
-                if self
-                    .gyro_frozen_since
-                    .is_some_and(|f| g.t - f > self.config.gyro_frozen_time)
-                {
-                    gyro_faults.insert(Faults::GYRO_FROZEN);
-                }
-            }
-            _ => gyro_faults.insert(Faults::GYRO_STALE),
-        }
-        let gyro_ok = self
-            .gyro_health
-            .update(t, gyro_faults, &mut self.fault_log, recovery);
-        if !gyro_ok && gyro_faults.is_empty() {
-            gyro_faults.insert(Faults::RECOVERING);
-        }
-        faults.insert(gyro_faults);
-        match self.gyro {
-            Some(g) if gyro_ok => {
-                let pred_g = self.history.gyro_at(g.t).unwrap_or(pred.gyro);
-                let a = Afferences {
-                    afference: g.omega,
-                    reafference: pred_g,
-                    exafference: g.omega - pred_g,
-                };
-                self.diag.gyro = a;
-                vor_input = match c.vor {
-                    ReflexInput::Off => None,
-                    ReflexInput::Afference => Some(a.afference),
-                    ReflexInput::Exafference => Some(a.exafference),
-                };
-            }
-            _ => {}
-        }
-
-        // Slip pathway.
-        let mut okr_input: Option<[f64; 2]> = None;
-        let mut slip_faults = std::mem::take(&mut self.slip_detect);
-        if let Some(s) = self.slip {
-            if std::mem::take(&mut self.slip_new) && t - s.t_next > self.config.slip_max_latency {
-                slip_faults.insert(Faults::SLIP_LATE);
-                self.slip = None;
-            }
-        }
-        match self.slip {
-            Some(s) if t - s.t_next <= self.config.slip_timeout => {
-                if s.confidence < self.config.min_slip_confidence {
-                    slip_faults.insert(Faults::SLIP_LOW_CONFIDENCE);
-                }
-                if s.t_next - s.t_prev > 1.5 / self.robot.camera_rate_hz {
-                    slip_faults.insert(Faults::FRAMES_DROPPED);
-                }
-            }
-            _ => slip_faults.insert(Faults::SLIP_STALE),
-        }
-        let slip_ok = self
-            .slip_health
-            .update(t, slip_faults, &mut self.fault_log, recovery);
-        if !slip_ok && slip_faults.without(Faults::INFORMATION).is_empty() {
-            slip_faults.insert(Faults::RECOVERING);
-        }
-        faults.insert(slip_faults);
-        match self.slip {
-            Some(s) if t - s.t_next <= self.config.slip_timeout => {
-                let mut pred_s = self
-                    .history
-                    .slip_mean(s.t_prev, s.t_next)
-                    .unwrap_or(pred.slip);
-                if c.slip_prediction_uses_gyro {
-                    // Image motion explained by the gyro's exafference (a rotation of the body
-                    // the kinematics cannot see): u̇ = −ω_y, v̇ = +ω_x in the camera frame.
-                    let w = camera_from_imu * self.diag.gyro.exafference;
-                    pred_s[0] -= w.y;
-                    pred_s[1] += w.x;
-                }
-                let ex = [s.rate[0] - pred_s[0], s.rate[1] - pred_s[1]];
-                self.diag.slip = Afferences {
-                    afference: s.rate,
-                    reafference: pred_s,
-                    exafference: ex,
-                };
-                if slip_ok {
-                    okr_input = match c.okr {
-                        ReflexInput::Off => None,
-                        ReflexInput::Afference => Some(s.rate),
-                        ReflexInput::Exafference => Some(ex),
-                    };
-                }
-            }
-            _ => {}
-        }
-
-        // IK (eqs. 3–4).
-        let robot = &self.robot;
-        if c.ik {
-            match self.ik.solve(
-                robot,
-                data,
-                &self.enc_q,
-                &self.enc_qd,
-                &target,
-                &mut self.diag.ik,
-            ) {
-                Some(out) => self.diag.gaze = out,
-                None => {
-                    self.diag.ik.fill(0.0);
-                    faults.insert(Faults::IK_FAILED);
-                }
-            }
-        } else {
-            // Keep λ and the fixation point current for the forward model and the logs.
-            let p = cam_pose.translation.vector;
-            let zc = cam_pose.rotation * Vector3::z();
-            let lambda = (target - p).dot(&zc).max(0.05);
-            self.diag.gaze = GazeIkOutput {
-                fixation_point: p + zc * lambda,
-                lambda,
-                ..GazeIkOutput::default()
-            };
-        }
-
-        // Reflexes (eqs. 1–2), as camera rates mapped onto tilt and pan.
-        let eyes = EyeMap::new(robot, data);
-        let reflex_rate = |rate: [f64; 2], faults: &mut Faults| -> [f64; 2] {
-            match eyes.solve(rate) {
-                Some(v) => v,
-                None => {
-                    faults.insert(Faults::EYES_SINGULAR);
-                    [0.0; 2]
-                }
-            }
-        };
-        if !self.config.vor_enabled {
-            vor_input = None;
-        }
-        if !self.config.okr_enabled {
-            okr_input = None;
-        }
-        if let Some(w) = vor_input {
-            self.diag.vor = reflex_rate(self.vor.camera_rate(&w, &camera_from_imu), &mut faults);
-        }
-        if let Some(s) = okr_input {
-            self.diag.okr = reflex_rate(self.okr.camera_rate(s), &mut faults);
-        }
-
-        // Combination: one code path for every method.
-        for (qi, v) in self.command.iter_mut().enumerate() {
-            *v = self.diag.ik[qi];
-        }
-        for k in 0..2 {
-            let qi = [robot.eye_tilt, robot.eye_pan][k];
-            self.command[qi] += self.diag.vor[k] + self.diag.okr[k];
-        }
-        for &f in &robot.eye_pan_followers {
-            self.command[f] = self.command[robot.eye_pan];
-        }
-        for (qi, v) in self.command.iter_mut().enumerate() {
-            *v = if robot.joints[qi].controlled {
-                *v * c.scale
-            } else {
-                0.0
-            };
-        }
-
-        // Safety: no non-finite command, velocity limits by scaling the whole vector,
-        // and no joint pushed past its position limit.
-        if !finite(&self.command) {
-            self.command.fill(0.0);
-            faults.insert(Faults::IK_FAILED);
-        }
-        let mut ratio: f64 = 1.0;
-        for (qi, v) in self.command.iter().enumerate() {
-            let lim = robot.joints[qi].velocity_limit;
-            if v.abs() > lim {
-                ratio = ratio.max(v.abs() / lim);
-            }
-        }
-        if ratio > 1.0 {
-            let s = 1.0 / ratio;
-            self.command.iter_mut().for_each(|v| *v *= s);
-            self.diag.saturation_scale = s;
-            faults.insert(Faults::SATURATED);
-        }
-        let dt = self.config.dt;
-        for (qi, v) in self.command.iter_mut().enumerate() {
-            let (lo, hi) = robot.model.q_limits(qi);
-            let q = self.enc_q[qi];
-            let max_v = ((hi - q) / dt).max(0.0);
-            let min_v = ((lo - q) / dt).min(0.0);
-            if *v > max_v || *v < min_v {
-                *v = v.clamp(min_v, max_v);
-                faults.insert(Faults::POSITION_LIMITED);
-            }
-        }
-        self.diag.faults = faults;
+        d.gyro = compared.gyro.unwrap_or_default();
+        d.slip = compared.slip.unwrap_or_default();
+        d.reafference_now = now;
+        d.ik.copy_from_slice(&self.ik_rates);
+        d.vor = reflexes.vor;
+        d.okr = reflexes.okr;
+        d.gaze = self.gaze;
+        d.target = target;
+        d.saturation_scale = limited.saturation_scale;
+        d.faults = faults;
         &self.command
     }
 }

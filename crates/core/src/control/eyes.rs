@@ -7,6 +7,7 @@
 //! components, from the joints' current axes. At ARMAR-III's zero pose this is exactly
 //! eqs. (1)–(2) up to the joints' signs.
 
+use super::rates::{CameraRate, EyeRates};
 use crate::kinematics::Data;
 use crate::robot::Robot;
 use nalgebra::{Matrix2, Vector2, Vector3};
@@ -37,16 +38,19 @@ impl EyeMap {
         EyeMap { a, inv }
     }
 
-    /// Tilt and pan velocities `[q̇_tilt, q̇_pan]` giving camera rates `[ω_x, ω_y]` (rad/s);
-    /// `None` when the eye joints cannot produce them (gimbal lock).
-    pub fn solve(&self, omega_xy: [f64; 2]) -> Option<[f64; 2]> {
-        let x = self.inv? * Vector2::new(omega_xy[0], omega_xy[1]);
-        Some([x[0], x[1]])
+    /// Tilt and pan velocities giving the camera rates `(ω_x, ω_y)` (rad/s); `None` when the
+    /// eye joints cannot produce them (gimbal lock).
+    pub fn solve(&self, omega: CameraRate) -> Option<EyeRates> {
+        let x = self.inv? * Vector2::new(omega.x, omega.y);
+        Some(EyeRates {
+            tilt: x[0],
+            pan: x[1],
+        })
     }
 
-    /// Camera rates `[ω_x, ω_y]` produced by `[q̇_tilt, q̇_pan]`.
-    pub fn apply(&self, eye_rates: [f64; 2]) -> [f64; 2] {
-        let w = self.a * Vector2::new(eye_rates[0], eye_rates[1]);
-        [w[0], w[1]]
+    /// Camera rates `(ω_x, ω_y)` produced by the eye joints' velocities.
+    pub fn apply(&self, eyes: EyeRates) -> CameraRate {
+        let w = self.a * Vector2::new(eyes.tilt, eyes.pan);
+        CameraRate { x: w[0], y: w[1] }
     }
 }

@@ -2,6 +2,7 @@
 //! whose motion the robot knows, the gyro reading and the image-centre slip that this motion
 //! causes (the reafference).
 
+use super::rates::ImageRate;
 use crate::kinematics::{forward_velocities, Data};
 use crate::robot::Robot;
 use nalgebra::Vector3;
@@ -11,9 +12,9 @@ use nalgebra::Vector3;
 pub struct Reafference {
     /// Eq. (5): angular velocity of the IMU link in the IMU frame (rad/s).
     pub gyro: Vector3<f64>,
-    /// Eq. (7): scene velocity at the image centre, `[u̇, v̇]` (rad/s), same sign convention
+    /// Eq. (7): scene velocity at the image centre, `(u̇, v̇)` (rad/s), same sign convention
     /// as [`super::SlipSample::rate`].
-    pub slip: [f64; 2],
+    pub slip: ImageRate,
     /// Eq. (8): camera linear velocity in the camera frame (m/s).
     pub camera_linear: Vector3<f64>,
     /// Eq. (8): camera angular velocity in the camera frame (rad/s).
@@ -29,8 +30,11 @@ pub struct Reafference {
 /// writes the opposite sign (`(f/Z)v_x + fω_y`): it describes the camera's motion relative
 /// to the scene; we report the scene's motion in the image, which is what optical flow
 /// measures. The finite-difference test of the projection decides.
-pub fn image_centre_slip(linear: &Vector3<f64>, angular: &Vector3<f64>, z: f64) -> [f64; 2] {
-    [-linear.x / z - angular.y, -linear.y / z + angular.x]
+pub fn image_centre_slip(linear: &Vector3<f64>, angular: &Vector3<f64>, z: f64) -> ImageRate {
+    ImageRate {
+        u: -linear.x / z - angular.y,
+        v: -linear.y / z + angular.x,
+    }
 }
 
 /// Eqs. (5)–(8) on a reusable workspace; allocation-free after construction.
@@ -153,8 +157,8 @@ mod tests {
             forward_kinematics(model, &mut a, &step(1.0)).unwrap();
             let slip_fd = (project(&a) - project(&b)) / (2.0 * h);
             worst_slip = worst_slip
-                .max((slip_fd.x - pred.slip[0]).abs())
-                .max((slip_fd.y - pred.slip[1]).abs());
+                .max((slip_fd.x - pred.slip.u).abs())
+                .max((slip_fd.y - pred.slip.v).abs());
         }
         assert!(worst_gyro < 1e-9, "gyro error {worst_gyro:e} rad/s");
         assert!(worst_slip < 1e-6, "slip error {worst_slip:e} rad/s");
@@ -173,6 +177,6 @@ mod tests {
         let r = fm.predict(&robot, &q, &qd, 2.0).unwrap();
         assert!((r.gyro.z - 0.5).abs() < 1e-12);
         // Turning left moves the scene right in the image.
-        assert!(r.slip[0] > 0.4, "{:?}", r.slip);
+        assert!(r.slip.u > 0.4, "{:?}", r.slip);
     }
 }

@@ -13,10 +13,12 @@
 //! the line of sight, so it cannot drift; the error `x_des − x` is then the gaze error,
 //! orthogonal to the line of sight.
 
+use super::error::ControlError;
 use crate::kinematics::Data;
 use crate::model::JointType;
 use crate::robot::{Robot, Role};
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{Isometry3, Matrix3, SMatrix, SVector, Vector3};
+use serde::{Deserialize, Serialize};
 
 /// The largest number of IK unknowns (IK joints + the virtual joint).
 pub const MAX_IK: usize = 12;
@@ -25,23 +27,41 @@ type Mat = SMatrix<f64, MAX_IK, MAX_IK>;
 type Jac = SMatrix<f64, 3, MAX_IK>;
 type Vec12 = SVector<f64, MAX_IK>;
 
-/// IK weights and gains (see [`super::ControllerConfig`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The IK's gains and weights (eqs. 3–4), with the paper's values as defaults. Part of
+/// [`super::ControllerConfig`], whose `[controller]` table holds these keys flat.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(default)]
 pub struct GazeIkParams {
-    /// `K_p` of eq. (3) (1/s).
+    /// IK feedback gain `K_p` of eq. (3) (1/s). Paper: 0 (pure stabilization); > 0 gives
+    /// drift correction and voluntary gaze shifts.
     pub kp: f64,
-    /// Camera angular-velocity weight.
+    /// IK weight of the camera angular velocity (s/rad) in the redundancy cost (SPEC §2.4).
     pub w_camera: f64,
-    /// Neck velocity weight.
+    /// IK weight of neck joint velocities (s/rad).
     pub w_neck: f64,
-    /// Eye velocity weight.
+    /// IK weight of eye joint velocities (s/rad): small, so the light eyes do the fast work.
     pub w_eye: f64,
-    /// Virtual joint velocity weight.
+    /// IK weight of the virtual prismatic joint's velocity (s/m): small, so the fixation
+    /// distance adapts freely.
     pub w_virtual: f64,
-    /// Pseudo-inverse damping.
+    /// Damping of the pseudo-inverse (m/s): regularises near-singular gaze geometry.
     pub damping: f64,
-    /// Null-space joint-limit avoidance gain.
+    /// Gain of the null-space joint-limit avoidance (rad/s per unit of normalised offset).
     pub k_joint_limits: f64,
+}
+
+impl Default for GazeIkParams {
+    fn default() -> Self {
+        GazeIkParams {
+            kp: 0.0,
+            w_camera: 1.0,
+            w_neck: 0.3,
+            w_eye: 0.05,
+            w_virtual: 0.01,
+            damping: 1e-3,
+            k_joint_limits: 0.2,
+        }
+    }
 }
 
 /// What one IK step computed, for diagnostics.
@@ -58,6 +78,22 @@ pub struct GazeIkOutput {
     pub x_dot_des: Vector3<f64>,
     /// `λ̇` of the solution (m/s).
     pub lambda_dot: f64,
+}
+
+impl GazeIkOutput {
+    /// The fixation point without the IK: `target` projected on the camera's line of sight
+    /// (λ at least 5 cm), the velocities zero. Keeps λ current for the forward model (eq. 7)
+    /// and the logs when the IK does not run.
+    pub fn along_line_of_sight(camera: &Isometry3<f64>, target: &Vector3<f64>) -> GazeIkOutput {
+        let p = camera.translation.vector;
+        let zc = camera.rotation * Vector3::z();
+        let lambda = (target - p).dot(&zc).max(0.05);
+        GazeIkOutput {
+            fixation_point: p + zc * lambda,
+            lambda,
+            ..GazeIkOutput::default()
+        }
+    }
 }
 
 /// The IK gaze controller; allocation-free after construction.
@@ -77,7 +113,7 @@ pub struct GazeIk {
 impl GazeIk {
     /// Sets up the IK for `robot`. Fails if the robot has more controlled joints than
     /// [`MAX_IK`] − 1.
-    pub fn new(robot: &Robot, params: GazeIkParams) -> Result<GazeIk, String> {
+    pub fn new(robot: &Robot, params: GazeIkParams) -> Result<GazeIk, ControlError> {
         let vars: Vec<usize> = robot
             .controlled
             .iter()
@@ -86,12 +122,11 @@ impl GazeIk {
             .filter(|&qi| robot.model.moves_link(qi, robot.camera_link))
             .collect();
         if vars.len() + 1 > MAX_IK {
-            return Err(format!(
-                "the IK supports at most {} controlled joints moving the camera, robot '{}' has {}",
-                MAX_IK - 1,
-                robot.name,
-                vars.len()
-            ));
+            return Err(ControlError::TooManyIkJoints {
+                robot: robot.name.clone(),
+                joints: vars.len(),
+                max: MAX_IK - 1,
+            });
         }
         let weight = vars
             .iter()

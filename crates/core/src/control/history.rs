@@ -2,6 +2,7 @@
 //! gyro one sample late, the slip a frame interval plus processing late) are compared with
 //! the prediction for the instants they were measured at.
 
+use super::rates::ImageRate;
 use nalgebra::Vector3;
 
 /// Capacity: 128 control steps (1.28 s at 100 Hz), far beyond any sensor latency.
@@ -11,7 +12,7 @@ pub const HISTORY_LEN: usize = 128;
 struct Entry {
     t: f64,
     gyro: Vector3<f64>,
-    slip: [f64; 2],
+    slip: ImageRate,
 }
 
 /// Predictions indexed by encoder time; fixed capacity, no allocation.
@@ -40,7 +41,7 @@ impl PredictionHistory {
 
     /// Appends the prediction for time `t`. A time not after the newest replaces nothing and
     /// is ignored (clocks never go back in the history).
-    pub fn push(&mut self, t: f64, gyro: Vector3<f64>, slip: [f64; 2]) {
+    pub fn push(&mut self, t: f64, gyro: Vector3<f64>, slip: ImageRate) {
         if self.len > 0 && t <= self.at(self.len - 1).t {
             return;
         }
@@ -89,11 +90,11 @@ impl PredictionHistory {
     /// linear prediction divided by the interval (what a flow between frames at `t0` and `t1`
     /// measures). Outside the stored span the end values are held. `None` when empty or for
     /// an empty interval.
-    pub fn slip_mean(&self, t0: f64, t1: f64) -> Option<[f64; 2]> {
+    pub fn slip_mean(&self, t0: f64, t1: f64) -> Option<ImageRate> {
         if self.len == 0 || t1.is_nan() || t0.is_nan() || t1 <= t0 {
             return None;
         }
-        let value = |t: f64| -> [f64; 2] {
+        let value = |t: f64| -> ImageRate {
             let first = self.at(0);
             if t <= first.t {
                 return first.slip;
@@ -102,16 +103,16 @@ impl PredictionHistory {
                 let (a, b) = (self.at(i - 1), self.at(i));
                 if t <= b.t {
                     let s = (t - a.t) / (b.t - a.t);
-                    return [
-                        a.slip[0] * (1.0 - s) + b.slip[0] * s,
-                        a.slip[1] * (1.0 - s) + b.slip[1] * s,
-                    ];
+                    return ImageRate {
+                        u: a.slip.u * (1.0 - s) + b.slip.u * s,
+                        v: a.slip.v * (1.0 - s) + b.slip.v * s,
+                    };
                 }
             }
             self.at(self.len - 1).slip
         };
         // Breakpoints: t0, every stored time inside (t0, t1), t1; trapezoids between them.
-        let mut acc = [0.0; 2];
+        let mut acc = ImageRate::default();
         let mut prev_t = t0;
         let mut prev_v = value(t0);
         for i in 0..=self.len {
@@ -125,13 +126,16 @@ impl PredictionHistory {
                 (t1, value(t1))
             };
             let dt = t - prev_t;
-            acc[0] += 0.5 * (prev_v[0] + v[0]) * dt;
-            acc[1] += 0.5 * (prev_v[1] + v[1]) * dt;
+            acc.u += 0.5 * (prev_v.u + v.u) * dt;
+            acc.v += 0.5 * (prev_v.v + v.v) * dt;
             prev_t = t;
             prev_v = v;
         }
         let span = t1 - t0;
-        Some([acc[0] / span, acc[1] / span])
+        Some(ImageRate {
+            u: acc.u / span,
+            v: acc.v / span,
+        })
     }
 }
 
@@ -144,7 +148,7 @@ mod tests {
         let mut h = PredictionHistory::default();
         for k in 0..300 {
             let t = k as f64 * 0.01;
-            h.push(t, Vector3::new(t, 0.0, 0.0), [2.0 * t, -t]);
+            h.push(t, Vector3::new(t, 0.0, 0.0), ImageRate::new(2.0 * t, -t));
         }
         assert_eq!(h.len(), HISTORY_LEN);
         let g = h.gyro_at(2.555).unwrap();
@@ -152,12 +156,12 @@ mod tests {
         // Mean of 2t over [2.5, 2.6] is 2·2.55.
         let s = h.slip_mean(2.5, 2.6).unwrap();
         assert!(
-            (s[0] - 5.1).abs() < 1e-12 && (s[1] + 2.55).abs() < 1e-12,
+            (s.u - 5.1).abs() < 1e-12 && (s.v + 2.55).abs() < 1e-12,
             "{s:?}"
         );
         // A sub-sample interval too.
         let s = h.slip_mean(2.503, 2.507).unwrap();
-        assert!((s[0] - 2.0 * 2.505).abs() < 1e-12);
+        assert!((s.u - 2.0 * 2.505).abs() < 1e-12);
         assert!(h.slip_mean(2.6, 2.5).is_none());
         // Older than the buffer: held at the oldest.
         assert!((h.gyro_at(0.0).unwrap().x - (300 - HISTORY_LEN) as f64 * 0.01).abs() < 1e-12);

@@ -253,8 +253,8 @@ fn reafference_cancels_pure_self_motion_down_to_sensor_noise() {
             ng += 1;
         }
         if !d.faults.contains(Faults::SLIP_STALE) {
-            s2 += (d.slip.exafference[0].powi(2) + d.slip.exafference[1].powi(2)) / 2.0;
-            s_af = s_af.max(d.slip.reafference[0].abs());
+            s2 += (d.slip.exafference.u.powi(2) + d.slip.exafference.v.powi(2)) / 2.0;
+            s_af = s_af.max(d.slip.reafference.u.abs());
             ns += 1;
         }
     });
@@ -286,8 +286,8 @@ fn late_slip_is_compared_with_the_prediction_for_its_own_frames() {
     let (mut worst, mut biggest): (f64, f64) = (0.0, 0.0);
     h.run(6.0, &[(hip, 0.48, 0.125)], |plant, d| {
         if plant.t > 0.5 && !d.faults.contains(Faults::SLIP_STALE) {
-            worst = worst.max(d.slip.exafference[0].abs());
-            biggest = biggest.max(d.slip.afference[0].abs());
+            worst = worst.max(d.slip.exafference.u.abs());
+            biggest = biggest.max(d.slip.afference.u.abs());
         }
     });
     // VOR alone leaves the translation-induced slip: still large, still predicted.
@@ -301,7 +301,10 @@ fn late_slip_is_compared_with_the_prediction_for_its_own_frames() {
 /// Time for the gaze to settle within 5% of a 0.2 m shift on a plane 2 m away.
 fn gaze_shift_settling_time(method: Method) -> f64 {
     let config = ControllerConfig {
-        kp: 5.0,
+        ik: GazeIkParams {
+            kp: 5.0,
+            ..GazeIkParams::default()
+        },
         ..ControllerConfig::default()
     };
     let mut h = Harness::new(method, config);

@@ -157,7 +157,11 @@ impl RunLog {
                 v3(&d.gyro.reafference),
                 v3(&d.gyro.exafference),
             ],
-            slip: [d.slip.afference, d.slip.reafference, d.slip.exafference],
+            slip: [
+                d.slip.afference.into(),
+                d.slip.reafference.into(),
+                d.slip.exafference.into(),
+            ],
             faults: d.faults.0,
         });
     }

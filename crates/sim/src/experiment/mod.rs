@@ -74,7 +74,7 @@ pub fn run<C: EvaluationCamera>(
 ) -> Result<RunLog, String> {
     let start = std::time::Instant::now();
     let mut backend = SimBackend::new(robot, scenario, camera).map_err(|e| e.to_string())?;
-    let mut ctl = Controller::new(robot, config, method)?;
+    let mut ctl = Controller::new(robot, config, method).map_err(|e| e.to_string())?;
     let metric_name = backend.source().metric_name();
     let vision = backend.source().vision_parameters();
     let mut gyro: Vec<GyroSample> = Vec::with_capacity(16);
