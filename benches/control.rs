@@ -2,10 +2,9 @@
 //! Run: `cargo bench --bench control`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use gazestab::control::{
-    Controller, ControllerConfig, EncoderSample, GyroSample, Method, SlipSample,
+use gazestab_core::{
+    Controller, ControllerConfig, EncoderSample, GyroSample, Method, Robot, SlipSample,
 };
-use gazestab::robot::Robot;
 use nalgebra::Vector3;
 use std::hint::black_box;
 

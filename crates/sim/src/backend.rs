@@ -4,15 +4,23 @@
 //!
 //! The control loop, for any backend:
 //!
-//! ```text
-//! let mut gyro = Vec::with_capacity(16);
-//! let mut slip = Vec::with_capacity(16);
-//! while !backend.is_finished() {
-//!     let enc = backend.encoders();          // sampled at this tick, t = backend.time()
-//!     gyro.clear(); backend.drain_gyro(&mut gyro);   // arrived since the last tick
-//!     slip.clear(); backend.drain_slip(&mut slip);   // arrived since the last tick
-//!     let qd = controller.update(enc, &gyro, &slip); // one velocity per joint, q order
-//!     backend.command(&qd)?;                 // applied over the next control period
+//! ```
+//! use gazestab_core::control::Controller;
+//! use gazestab_sim::backend::{Backend, BackendError};
+//!
+//! fn control_loop(backend: &mut impl Backend, ctl: &mut Controller) -> Result<(), BackendError> {
+//!     let mut gyro = Vec::with_capacity(16);
+//!     let mut slip = Vec::with_capacity(16);
+//!     while !backend.is_finished() {
+//!         ctl.set_encoders(backend.encoders()); // sampled at this tick, t = backend.time()
+//!         backend.drain_gyro(&mut gyro); // arrived since the last tick
+//!         gyro.drain(..).for_each(|g| ctl.push_gyro(g));
+//!         backend.drain_slip(&mut slip); // arrived since the last tick
+//!         slip.drain(..).for_each(|s| ctl.push_slip(s));
+//!         let qd = ctl.step(backend.time()); // one velocity per joint, q order
+//!         backend.command(qd)?; // applied over the next control period
+//!     }
+//!     Ok(())
 //! }
 //! ```
 

@@ -89,6 +89,30 @@ impl Diagnostics {
 }
 
 /// The gaze stabilization controller of one robot head.
+///
+/// Feed it the latest samples as they arrive, call [`Controller::step`] at the control
+/// rate, send the command to the joints:
+///
+/// ```
+/// use gazestab_core::{Controller, ControllerConfig, EncoderSample, GyroSample, Method, Robot};
+/// use nalgebra::Vector3;
+///
+/// let robot = Robot::load("armar3").unwrap();
+/// let mut ctl = Controller::new(&robot, ControllerConfig::default(), Method::Vor).unwrap();
+/// let (q, qd) = (vec![0.0; robot.nq()], vec![0.0; robot.nq()]);
+/// for k in 0..30 {
+///     let t = 0.01 * k as f64;
+///     ctl.set_encoders(EncoderSample { t, q: &q, qd: &qd });
+///     // The head turns left at 0.2 rad/s, which the encoders do not see (with the noise
+///     // of a real gyro: a reading repeated for 0.1 s is a frozen gyro).
+///     let yaw = 0.2 + 1e-3 * (k % 2) as f64;
+///     ctl.push_gyro(GyroSample { t, omega: Vector3::new(0.0, 0.0, yaw) });
+///     ctl.step(t);
+/// }
+/// // The VOR turns the eyes right (eq. 1), against the head.
+/// assert!(ctl.command()[robot.eye_pan] > 0.1);
+/// assert!(ctl.diagnostics().vor.pan > 0.1);
+/// ```
 #[derive(Debug, Clone)]
 pub struct Controller {
     robot: Robot,
