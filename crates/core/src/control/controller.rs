@@ -131,7 +131,7 @@ pub struct Controller {
     target: Option<Vector3<f64>>,
     /// The last gaze geometry: its λ is the forward model's depth (eq. 7) at the next step.
     gaze: GazeIkOutput,
-    /// The IK's joint velocities of this step (model order).
+    /// The IK stage's output buffer (model order); swapped into the diagnostics after a step.
     ik_rates: Vec<f64>,
     command: Vec<f64>,
     diag: Diagnostics,
@@ -332,14 +332,18 @@ impl Controller {
             .filter(|_| slip.healthy)
             .and_then(|a| c.okr.select(&a))
             .filter(|_| config.okr_enabled);
-        let reflexes = Reflexes::new(
-            &EyeMap::new(robot, data),
-            &self.vor,
-            &self.okr,
-            vor_input,
-            okr_input,
-            &camera_from_imu,
-        );
+        let reflexes = if vor_input.is_some() || okr_input.is_some() {
+            Reflexes::new(
+                &EyeMap::new(robot, data),
+                &self.vor,
+                &self.okr,
+                vor_input,
+                okr_input,
+                &camera_from_imu,
+            )
+        } else {
+            Reflexes::default() // what they give without input, without the eye map's cost
+        };
         faults.insert(reflexes.faults);
 
         // 7. Combination: one code path for every method.
@@ -361,7 +365,9 @@ impl Controller {
         d.gyro = compared.gyro.unwrap_or_default();
         d.slip = compared.slip.unwrap_or_default();
         d.reafference_now = now;
-        d.ik.copy_from_slice(&self.ik_rates);
+        // The IK's rates become the diagnostics' (a swap, not a copy); the stage refills its
+        // buffer next step.
+        std::mem::swap(&mut d.ik, &mut self.ik_rates);
         d.vor = reflexes.vor;
         d.okr = reflexes.okr;
         d.gaze = self.gaze;
