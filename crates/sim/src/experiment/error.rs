@@ -2,6 +2,7 @@
 
 use crate::backend::BackendError;
 use crate::scenario::ScenarioError;
+use gazestab_core::control::ControlError;
 use gazestab_flow::FlowError;
 use gazestab_render::RenderError;
 use std::fmt;
@@ -12,7 +13,7 @@ pub enum ExperimentError {
     /// The scenario cannot be simulated on the robot (the key at fault is named).
     Scenario(ScenarioError),
     /// The controller refused its configuration.
-    Controller(String),
+    Controller(ControlError),
     /// The backend refused a command at control time `t` (s).
     Backend {
         /// Control time of the refused command (s).
@@ -36,7 +37,7 @@ impl std::error::Error for ExperimentError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
             ExperimentError::Scenario(e) => Some(e),
-            ExperimentError::Controller(_) => None,
+            ExperimentError::Controller(e) => Some(e),
             ExperimentError::Backend { error, .. } => Some(error),
         }
     }

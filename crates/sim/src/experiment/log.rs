@@ -2,7 +2,7 @@
 //! summary with the stabilization index and every parameter.
 
 use crate::scenario::Scenario;
-use gazestab_core::control::{ControllerConfig, Diagnostics, Method};
+use gazestab_core::control::{ControllerConfig, Diagnostics, ImageRate, Method};
 use gazestab_core::robot::Robot;
 use nalgebra::Vector3;
 use serde_json::{json, Value};
@@ -20,7 +20,7 @@ pub struct TickRow {
     /// Gyro rates (IMU frame, rad/s; `z` is the yaw rate).
     pub gyro: Split<Vector3<f64>>,
     /// Retinal-slip rates (rad/s).
-    pub slip: Split<SlipRate>,
+    pub slip: Split<ImageRate>,
     /// Fault flags.
     pub faults: u32,
 }
@@ -42,21 +42,6 @@ impl<T> Split<T> {
     /// Afference, reafference, exafference (the CSV's order).
     pub fn parts(&self) -> [&T; 3] {
         [&self.afference, &self.reafference, &self.exafference]
-    }
-}
-
-/// A retinal-slip rate in the image (rad/s).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct SlipRate {
-    /// Horizontal (`u̇`).
-    pub u: f64,
-    /// Vertical (`v̇`).
-    pub v: f64,
-}
-
-impl From<[f64; 2]> for SlipRate {
-    fn from([u, v]: [f64; 2]) -> Self {
-        SlipRate { u, v }
     }
 }
 
@@ -202,9 +187,9 @@ impl RunLog {
                 exafference: d.gyro.exafference,
             },
             slip: Split {
-                afference: d.slip.afference.into(),
-                reafference: d.slip.reafference.into(),
-                exafference: d.slip.exafference.into(),
+                afference: d.slip.afference,
+                reafference: d.slip.reafference,
+                exafference: d.slip.exafference,
             },
             faults: d.faults.0,
         });

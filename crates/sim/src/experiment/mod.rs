@@ -11,7 +11,7 @@ mod rendered;
 
 pub use error::{CameraError, ExperimentError};
 pub use geometric::GeometricCamera;
-pub use log::{RunLog, RunSummary, RunTiming, SlipRate, Split, TickRow};
+pub use log::{RunLog, RunSummary, RunTiming, Split, TickRow};
 pub use rendered::{FrameRecorder, RenderedCamera};
 
 use crate::backend::{SimBackend, Simulated};

@@ -294,7 +294,8 @@ impl Checker<'_> {
 
     /// The `[controller]` table (the key at fault taken from the controller's message).
     pub(super) fn controller(&self, controller: &ControllerConfig) -> Result<(), ScenarioError> {
-        controller.validate().map_err(|m| {
+        controller.validate().map_err(|e| {
+            let m = e.to_string();
             let (key, problem) = m.split_once(": ").unwrap_or(("controller", m.as_str()));
             self.err(key.split(" = ").next().unwrap_or(key), problem.to_string())
         })
