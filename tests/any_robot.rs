@@ -249,3 +249,64 @@ fn a_scenarios_robot_key_is_honoured() {
     assert_eq!(summary["parameters"]["robot"], "testhead");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The test head's eyes have mirrored pan ranges (left [−0.52, 0.96], right [−0.96, 0.52]).
+/// In `combined` the eyes swing past 0.52 rad to the left: the right eye stops at its limit
+/// while the left goes on. Driven with the leader's velocity alone, the right eye stayed
+/// 0.375 rad behind for the rest of the run; tracking the leader's angle, it comes back.
+#[test]
+fn the_eyes_keep_their_version_at_mirrored_limits() {
+    use gazestab::control::Method;
+    use gazestab::experiment::{self, GeometricCamera};
+    let robot = testhead();
+    let s = Scenario::load("combined").unwrap();
+    let log = experiment::run(
+        &robot,
+        &s,
+        Method::ReafferenceFull,
+        s.controller,
+        GeometricCamera::new(robot.intrinsics),
+        |_, _| {},
+    )
+    .unwrap();
+    let (l, r) = (robot.eye_pan, robot.eye_pan_followers[0]);
+    let vergence = |row: &gazestab::experiment::TickRow| row.q[r] - row.q[l];
+    let start = vergence(&log.ticks[0]);
+    let apart: Vec<f64> = log
+        .ticks
+        .iter()
+        .map(|t| (vergence(t) - start).abs())
+        .collect();
+    let worst = apart.iter().cloned().fold(0.0, f64::max);
+    let right_limit = robot.model.q_limits(r).1;
+    let at_limit = log.ticks.iter().any(|t| t.q[r] >= right_limit - 1e-9);
+    // The run does take the right eye to its limit and the eyes apart meanwhile ...
+    assert!(
+        at_limit && worst > 0.05,
+        "worst {worst}, at limit {at_limit}"
+    );
+    // ... and they come back together whenever the leader is back within the follower's
+    // reach (0.1 rad inside both eyes' ranges, for 0.5 s): apart by less than 1 mrad then.
+    let (lo_r, hi_r) = robot.model.q_limits(r);
+    let (lo_l, hi_l) = robot.model.q_limits(l);
+    let (lo, hi) = (lo_r.max(lo_l), hi_r.min(hi_l));
+    let mut within_since = None;
+    let mut checked = 0;
+    for (t, a) in log.ticks.iter().zip(&apart) {
+        let inside = t.q[l] > lo + 0.1 && t.q[l] < hi - 0.1 && t.q[l] + start > lo + 0.1;
+        within_since = if inside {
+            within_since.or(Some(t.t))
+        } else {
+            None
+        };
+        if within_since.is_some_and(|t0| t.t - t0 >= 0.5) {
+            assert!(
+                *a < 1e-3,
+                "t = {} s: eyes apart by {a} rad (worst {worst})",
+                t.t
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 500, "only {checked} ticks checked");
+}

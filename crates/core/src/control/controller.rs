@@ -38,6 +38,7 @@ use super::pathway::{EncoderPathway, GyroPathway, SlipPathway};
 use super::rates::{EyeRates, ImageRate};
 use super::reflexes::Reflexes;
 use super::samples::{EncoderSample, GyroSample, SlipSample};
+use super::version::Version;
 use super::vor::Vor;
 use super::ControllerConfig;
 use crate::robot::Robot;
@@ -133,6 +134,8 @@ pub struct Controller {
     gaze: GazeIkOutput,
     /// The IK stage's output buffer (model order); swapped into the diagnostics after a step.
     ik_rates: Vec<f64>,
+    /// The follower eyes' vergence offsets (they track the leader's angle).
+    version: Version,
     command: Vec<f64>,
     diag: Diagnostics,
 }
@@ -165,6 +168,7 @@ impl Controller {
             target: None,
             gaze: GazeIkOutput::default(),
             ik_rates: vec![0.0; nq],
+            version: Version::new(robot),
             command: vec![0.0; nq],
             diag: Diagnostics {
                 t: 0.0,
@@ -356,7 +360,8 @@ impl Controller {
         );
 
         // 8. Limits.
-        let limited = limits::apply(robot, enc.q, config.dt, &mut self.command);
+        let version = (self.method != Method::None).then_some(&mut self.version);
+        let limited = limits::apply(robot, enc.q, config.dt, version, &mut self.command);
         faults.insert(limited.faults);
 
         let d = &mut self.diag;

@@ -3,6 +3,7 @@
 //! its position limit within one control period.
 
 use super::faults::Faults;
+use super::version::Version;
 use crate::robot::Robot;
 
 /// What the limits did to a command.
@@ -16,7 +17,16 @@ pub struct Limited {
 
 /// Limits `command` (model order, rad/s) in place for encoder positions `q`, with control
 /// period `dt` (s). `command` and `q` have one entry per joint (`robot.nq()`).
-pub fn apply(robot: &Robot, q: &[f64], dt: f64, command: &mut [f64]) -> Limited {
+///
+/// Between the velocity and the position limits, the follower eyes' commands get the angle
+/// tracking of `version` ([`Version::apply`]) unless the command was zeroed.
+pub fn apply(
+    robot: &Robot,
+    q: &[f64],
+    dt: f64,
+    version: Option<&mut Version>,
+    command: &mut [f64],
+) -> Limited {
     let mut out = Limited {
         saturation_scale: 1.0,
         faults: Faults::NONE,
@@ -37,6 +47,9 @@ pub fn apply(robot: &Robot, q: &[f64], dt: f64, command: &mut [f64]) -> Limited 
         command.iter_mut().for_each(|v| *v *= s);
         out.saturation_scale = s;
         out.faults.insert(Faults::SATURATED);
+    }
+    if let Some(v) = version.filter(|_| !out.faults.contains(Faults::IK_FAILED)) {
+        v.apply(robot, q, command);
     }
     for (qi, v) in command.iter_mut().enumerate() {
         let (lo, hi) = robot.model.q_limits(qi);
@@ -71,7 +84,7 @@ mod tests {
             .collect();
         let mut cmd = vec![0.0; n];
         cmd[0] = f64::NAN;
-        let l = apply(&robot, &mid, 0.01, &mut cmd);
+        let l = apply(&robot, &mid, 0.01, None, &mut cmd);
         assert!(cmd.iter().all(|&v| v == 0.0) && l.faults == Faults::IK_FAILED);
 
         // Twice the eye pan's velocity limit: everything halves.
@@ -80,7 +93,7 @@ mod tests {
         let mut cmd = vec![0.0; n];
         cmd[pan] = 2.0 * lim;
         cmd[robot.eye_tilt] = 0.1 * lim;
-        let l = apply(&robot, &mid, 0.01, &mut cmd);
+        let l = apply(&robot, &mid, 0.01, None, &mut cmd);
         assert_eq!(l.saturation_scale, 0.5);
         assert_eq!(l.faults, Faults::SATURATED);
         assert_eq!(cmd[pan], lim);
@@ -90,7 +103,7 @@ mod tests {
         q[pan] = robot.model.q_limits(pan).1;
         let mut cmd = vec![0.0; n];
         cmd[pan] = 0.5 * lim;
-        let l = apply(&robot, &q, 0.01, &mut cmd);
+        let l = apply(&robot, &q, 0.01, None, &mut cmd);
         assert_eq!(cmd[pan], 0.0);
         assert_eq!(
             (l.saturation_scale, l.faults),

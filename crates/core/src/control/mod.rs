@@ -23,6 +23,7 @@ pub mod pathway;
 pub mod rates;
 pub mod reflexes;
 pub mod samples;
+pub mod version;
 pub mod vor;
 
 pub use combination::{Combination, Method, ReflexInput};
