@@ -147,7 +147,7 @@ impl NodeConfigArgs {
     /// Loads the configuration and applies `--domain-id`.
     pub fn load(&self) -> Result<NodeConfig, String> {
         let mut config = match &self.config {
-            Some(p) => NodeConfig::load(p)?,
+            Some(p) => NodeConfig::load(p).map_err(|e| e.to_string())?,
             None => NodeConfig::default(),
         };
         if let Some(d) = self.domain_id {

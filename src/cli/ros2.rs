@@ -67,7 +67,7 @@ pub fn run(args: Ros2Args) -> Result<(), String> {
     if let Err(e) = ctrlc::set_handler(handler) {
         eprintln!("gazestab ros2: no Ctrl-C handler ({e}): stop it with --duration");
     }
-    let stats = node::run(&robot, method, &config, &options, stop)?;
+    let stats = node::run(&robot, method, &config, &options, stop).map_err(|e| e.to_string())?;
     if signalled.load(Ordering::Relaxed) {
         eprintln!("gazestab ros2: stopped by signal");
     }

@@ -32,6 +32,7 @@
 //! downscale = 2                 # Farnebäck working resolution: full / downscale
 //! ```
 
+use crate::error::ConfigError;
 use gazestab_core::control::ControllerConfig;
 use serde::Deserialize;
 use std::path::Path;
@@ -198,15 +199,20 @@ impl Default for NodeConfig {
 
 impl NodeConfig {
     /// Reads and checks `path`. Errors start with the path and name the key.
-    pub fn load(path: &Path) -> Result<NodeConfig, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-        NodeConfig::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
+    pub fn load(path: &Path) -> Result<NodeConfig, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        NodeConfig::parse(&text).map_err(|e| e.in_file(path.to_path_buf()))
     }
 
     /// Parses and checks a `node.toml` text; the error names the key.
-    pub fn parse(text: &str) -> Result<NodeConfig, String> {
-        let c: NodeConfig = toml::from_str(text).map_err(|e| e.to_string())?;
+    pub fn parse(text: &str) -> Result<NodeConfig, ConfigError> {
+        let c: NodeConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            path: None,
+            message: e.to_string(),
+        })?;
         c.check()?;
         Ok(c)
     }
@@ -228,17 +234,21 @@ impl NodeConfig {
     }
 
     /// Checks every value; the message names the key.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), ConfigError> {
         if self.domain_id > 232 {
-            return Err(format!(
-                "domain_id = {}: must be 0 to 232 (the RTPS port mapping)",
-                self.domain_id
+            return Err(ConfigError::invalid(
+                "domain_id",
+                format!(
+                    "= {}: must be 0 to 232 (the RTPS port mapping)",
+                    self.domain_id
+                ),
             ));
         }
         let r = self.control_rate_hz;
         if !(r.is_finite() && (1.0..=10_000.0).contains(&r)) {
-            return Err(format!(
-                "control_rate_hz = {r}: must be a number of Hz from 1 to 10000"
+            return Err(ConfigError::invalid(
+                "control_rate_hz",
+                format!("= {r}: must be a number of Hz from 1 to 10000"),
             ));
         }
         for (k, v) in [
@@ -248,24 +258,33 @@ impl NodeConfig {
         ] {
             if let Some(v) = v {
                 if !(v.is_finite() && v > 0.0) {
-                    return Err(format!("{k} = {v}: must be a finite number of seconds > 0"));
+                    return Err(ConfigError::invalid(
+                        k,
+                        format!("= {v}: must be a finite number of seconds > 0"),
+                    ));
                 }
             }
         }
         let o = self.timing.phase_offset_s;
         if !(o.is_finite() && o >= 0.0 && o < 1.0 / r) {
-            return Err(format!(
-                "timing.phase_offset_s = {o}: must be ≥ 0 and shorter than the control period {} s",
-                1.0 / r
+            return Err(ConfigError::invalid(
+                "timing.phase_offset_s",
+                format!(
+                    "= {o}: must be ≥ 0 and shorter than the control period {} s",
+                    1.0 / r
+                ),
             ));
         }
         if self.qos.depth == 0 || self.qos.depth > 1000 {
-            return Err(format!("qos.depth = {}: must be 1 to 1000", self.qos.depth));
+            return Err(ConfigError::invalid(
+                "qos.depth",
+                format!("= {}: must be 1 to 1000", self.qos.depth),
+            ));
         }
         if ![1, 2, 4].contains(&self.slip.downscale) {
-            return Err(format!(
-                "slip.downscale = {}: must be 1, 2 or 4",
-                self.slip.downscale
+            return Err(ConfigError::invalid(
+                "slip.downscale",
+                format!("= {}: must be 1, 2 or 4", self.slip.downscale),
             ));
         }
         let t = &self.topics;
@@ -279,16 +298,19 @@ impl NodeConfig {
             ("topics.diagnostics", &t.diagnostics),
             ("topics.faults", &t.faults),
         ] {
-            split_topic(v).map_err(|e| format!("{k} = {v:?}: {e}"))?;
+            split_topic(v).map_err(|e| ConfigError::invalid(k, format!("= {v:?}: {e}")))?;
         }
         if let Some(j) = &self.command_joints {
             if j.is_empty() {
-                return Err("command_joints = []: must name at least one joint".into());
+                return Err(ConfigError::invalid(
+                    "command_joints",
+                    "= []: must name at least one joint",
+                ));
             }
         }
         self.controller_config()
             .validate()
-            .map_err(|e| format!("{e} (or the [timeouts] table)"))
+            .map_err(|error| ConfigError::Controller { path: None, error })
     }
 }
 
@@ -329,15 +351,25 @@ mod tests {
 
     #[test]
     fn errors_name_the_key() {
-        let e = NodeConfig::parse("[timeouts]\nimu = 0.08").unwrap_err();
+        let e = NodeConfig::parse("[timeouts]\nimu = 0.08")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("imu"), "{e}");
-        let e = NodeConfig::parse("[timeouts]\nimu_s = -1.0").unwrap_err();
+        let e = NodeConfig::parse("[timeouts]\nimu_s = -1.0")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("timeouts.imu_s"), "{e}");
-        let e = NodeConfig::parse("[topics]\nimu = \"imu\"").unwrap_err();
+        let e = NodeConfig::parse("[topics]\nimu = \"imu\"")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("topics.imu"), "{e}");
-        let e = NodeConfig::parse("[qos]\nsensors = \"sometimes\"").unwrap_err();
+        let e = NodeConfig::parse("[qos]\nsensors = \"sometimes\"")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("sometimes"), "{e}");
-        let e = NodeConfig::parse("[controller]\nk_vor = -2.0").unwrap_err();
+        let e = NodeConfig::parse("[controller]\nk_vor = -2.0")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("controller.k_vor"), "{e}");
     }
 

@@ -8,6 +8,7 @@
 //! (late, duplicated, out of order) are dropped.
 
 use super::config::NodeConfig;
+use super::error::NodeError;
 use super::msg::{Float64MultiArray, Image, Imu, JointState, Point, Time};
 use gazestab_core::control::{Controller, EncoderSample, GyroSample, Method, SlipSample};
 use gazestab_core::robot::Robot;
@@ -199,9 +200,8 @@ impl NodeCore {
         method: Method,
         config: &NodeConfig,
         origin_sec: i64,
-    ) -> Result<NodeCore, String> {
-        let ctl = Controller::new(robot, config.controller_config(), method)
-            .map_err(|e| e.to_string())?;
+    ) -> Result<NodeCore, NodeError> {
+        let ctl = Controller::new(robot, config.controller_config(), method)?;
         let nq = robot.nq();
         let joint_index: HashMap<String, usize> = (0..nq)
             .map(|i| (robot.joint_name(i).to_string(), i))
@@ -211,9 +211,14 @@ impl NodeCore {
             Some(names) => names
                 .iter()
                 .map(|n| {
-                    joint_index.get(n).copied().ok_or_else(|| {
-                        format!("command_joints: no joint '{n}' in robot '{}'", robot.name)
-                    })
+                    joint_index
+                        .get(n)
+                        .copied()
+                        .ok_or_else(|| NodeError::CommandJoint {
+                            name: n.clone(),
+                            robot: robot.name.clone(),
+                            joints: (0..nq).map(|i| robot.joint_name(i).to_string()).collect(),
+                        })
                 })
                 .collect::<Result<Vec<_>, _>>()?,
         };
@@ -533,12 +538,12 @@ pub struct SlipTracker {
 impl SlipTracker {
     /// A tracker for the robot's camera (focal length scaled if frames are not of the
     /// intrinsics' width), downscale 1, 2 or 4.
-    pub fn new(robot: &Robot, downscale: usize) -> Result<SlipTracker, String> {
+    pub fn new(robot: &Robot, downscale: usize) -> Result<SlipTracker, NodeError> {
         let estimator = SlipEstimator::new(SlipConfig {
             downscale,
             ..SlipConfig::default()
         })
-        .map_err(|e| format!("slip: {e}"))?;
+        .map_err(NodeError::Slip)?;
         Ok(SlipTracker {
             estimator,
             prev: None,

@@ -1,9 +1,12 @@
-//! The errors of the DDS helpers ([`super::dds`]) and of the simulator as a ROS 2 robot
-//! ([`super::sim`]).
+//! The errors of the DDS helpers ([`super::dds`]), of the node's configuration and start-up
+//! ([`super::config`], [`super::node`]) and of the simulator as a ROS 2 robot ([`super::sim`]).
 
+use gazestab_core::control::ControlError;
+use gazestab_flow::FlowError;
 use gazestab_sim::experiment::CameraError;
 use gazestab_sim::{BackendError, ScenarioError};
 use std::fmt;
+use std::path::PathBuf;
 
 /// A DDS entity that could not be created.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -31,13 +34,6 @@ impl fmt::Display for DdsError {
 }
 
 impl std::error::Error for DdsError {}
-
-/// For callers that report errors as text (the node's run loop).
-impl From<DdsError> for String {
-    fn from(e: DdsError) -> String {
-        e.to_string()
-    }
-}
 
 /// Why the simulated ROS 2 robot could not run to its end.
 #[derive(Debug)]
@@ -127,5 +123,171 @@ impl From<CameraError> for SimError {
 impl From<DdsError> for SimError {
     fn from(e: DdsError) -> Self {
         SimError::Dds(e)
+    }
+}
+
+/// A `node.toml` that cannot be used; every variant names the file (when there is one) and
+/// the key.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ConfigError {
+    /// The file could not be read.
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the OS said.
+        message: String,
+    },
+    /// The text is not valid TOML for the schema (unknown key, wrong type).
+    Parse {
+        /// The file, if the text came from one.
+        path: Option<PathBuf>,
+        /// What the parser said (with the line).
+        message: String,
+    },
+    /// The `[controller]` table (with the `[timeouts]` applied) is refused by the controller.
+    Controller {
+        /// The file, if the text came from one.
+        path: Option<PathBuf>,
+        /// The controller's error (it names the key).
+        error: ControlError,
+    },
+    /// A value is out of its range.
+    Invalid {
+        /// The file, if the text came from one.
+        path: Option<PathBuf>,
+        /// The key, e.g. `qos.depth`.
+        key: String,
+        /// The value and what is required, e.g. `= 0: must be 1 to 1000`.
+        problem: String,
+    },
+}
+
+impl ConfigError {
+    /// An out-of-range value of `key` (no file yet: [`ConfigError::in_file`] adds it).
+    pub fn invalid(key: impl Into<String>, problem: impl Into<String>) -> ConfigError {
+        ConfigError::Invalid {
+            path: None,
+            key: key.into(),
+            problem: problem.into(),
+        }
+    }
+
+    /// The same error, naming the file it came from.
+    pub fn in_file(self, file: PathBuf) -> ConfigError {
+        match self {
+            ConfigError::Parse { message, .. } => ConfigError::Parse {
+                path: Some(file),
+                message,
+            },
+            ConfigError::Invalid { key, problem, .. } => ConfigError::Invalid {
+                path: Some(file),
+                key,
+                problem,
+            },
+            ConfigError::Controller { error, .. } => ConfigError::Controller {
+                path: Some(file),
+                error,
+            },
+            io => io,
+        }
+    }
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let file = |p: &Option<PathBuf>| p.as_ref().map(|p| format!("{}: ", p.display()));
+        match self {
+            ConfigError::Io { path, message } => {
+                write!(f, "{}: cannot read: {message}", path.display())
+            }
+            ConfigError::Parse { path, message } => {
+                write!(f, "{}{message}", file(path).unwrap_or_default())
+            }
+            ConfigError::Invalid { path, key, problem } => {
+                write!(f, "{}{key} {problem}", file(path).unwrap_or_default())
+            }
+            ConfigError::Controller { path, error } => write!(
+                f,
+                "{}{error} (or the [timeouts] table)",
+                file(path).unwrap_or_default()
+            ),
+        }
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+/// Why the node could not start, or stopped.
+#[derive(Debug)]
+pub enum NodeError {
+    /// The node configuration.
+    Config(ConfigError),
+    /// The controller refused its parameters or the robot.
+    Controller(ControlError),
+    /// `command_joints` names a joint the robot does not have.
+    CommandJoint {
+        /// The name given.
+        name: String,
+        /// The robot's name.
+        robot: String,
+        /// The robot's joints.
+        joints: Vec<String>,
+    },
+    /// The slip estimator refused its settings.
+    Slip(FlowError),
+    /// A DDS participant, topic, reader or writer could not be made.
+    Dds(DdsError),
+    /// The receive thread's socket polling failed, or the thread panicked.
+    Receive(String),
+}
+
+impl fmt::Display for NodeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            NodeError::Config(e) => e.fmt(f),
+            NodeError::Controller(e) => write!(f, "controller: {e}"),
+            NodeError::CommandJoint {
+                name,
+                robot,
+                joints,
+            } => write!(
+                f,
+                "command_joints: no joint '{name}' in robot '{robot}' (its joints: {})",
+                joints.join(", ")
+            ),
+            NodeError::Slip(e) => write!(f, "slip: {e}"),
+            NodeError::Dds(e) => e.fmt(f),
+            NodeError::Receive(m) => write!(f, "receive thread: {m}"),
+        }
+    }
+}
+
+impl std::error::Error for NodeError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            NodeError::Config(e) => Some(e),
+            NodeError::Controller(e) => Some(e),
+            NodeError::Slip(e) => Some(e),
+            NodeError::Dds(e) => Some(e),
+            NodeError::CommandJoint { .. } | NodeError::Receive(_) => None,
+        }
+    }
+}
+
+impl From<ConfigError> for NodeError {
+    fn from(e: ConfigError) -> Self {
+        NodeError::Config(e)
+    }
+}
+
+impl From<ControlError> for NodeError {
+    fn from(e: ControlError) -> Self {
+        NodeError::Controller(e)
+    }
+}
+
+impl From<DdsError> for NodeError {
+    fn from(e: DdsError) -> Self {
+        NodeError::Dds(e)
     }
 }

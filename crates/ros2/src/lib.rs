@@ -17,5 +17,5 @@ pub mod texture;
 
 pub use self::config::NodeConfig;
 pub use self::core::{NodeCore, NodeFaults, SlipTracker, TickOutput, DIAGNOSTICS_LAYOUT};
-pub use self::error::{DdsError, SimError};
+pub use self::error::{ConfigError, DdsError, NodeError, SimError};
 pub use self::texture::TextureCamera;

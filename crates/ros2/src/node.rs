@@ -16,6 +16,7 @@ use super::core::{GrayFrame, NodeCore, SlipTracker, DIAGNOSTICS_LAYOUT};
 use super::dds;
 use super::msg::{Float64MultiArray, Image, Imu, JointState, Point, StringMsg};
 use super::stats::{LatencyStats, Sensor};
+use crate::error::NodeError;
 use gazestab_core::control::Method;
 use gazestab_core::robot::Robot;
 use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
@@ -81,7 +82,7 @@ pub fn run(
     config: &NodeConfig,
     options: &RunOptions,
     stop: Arc<AtomicBool>,
-) -> Result<LatencyStats, String> {
+) -> Result<LatencyStats, NodeError> {
     let origin_sec = unix_now().floor() as i64;
     let core = NodeCore::new(robot, method, config, origin_sec)?;
     let mut tracker = SlipTracker::new(robot, config.slip.downscale)?;
@@ -126,7 +127,7 @@ pub fn run(
         .duration_s
         .map(|d| start + Duration::from_secs_f64(d.max(0.0)));
 
-    std::thread::scope(|s| -> Result<(), String> {
+    std::thread::scope(|s| -> Result<(), NodeError> {
         // Receive thread.
         let recv = s.spawn({
             let shared = shared.clone();
@@ -352,7 +353,7 @@ pub fn run(
         if slip.join().is_err() {
             failure = Some("slip thread panicked".into());
         }
-        failure.map_or(Ok(()), Err)
+        failure.map_or(Ok(()), |m| Err(NodeError::Receive(m)))
     })?;
     drop(node);
     let g = lock(&shared);
