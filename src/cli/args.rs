@@ -60,6 +60,15 @@ impl RobotArg {
     }
 }
 
+/// Prints, once, what placing the scene for `scenario` on `robot` found suspicious (a
+/// fixation point off the TV); an unusable layout is reported by the run itself.
+pub fn warn_about_layout(robot: &Robot, scenario: &Scenario) {
+    let layout = gazestab::sim::layout::Layout::of(robot, scenario);
+    for w in layout.map(|l| l.warnings).unwrap_or_default() {
+        eprintln!("warning: {w}");
+    }
+}
+
 /// Loads a robot and prints what loading found suspicious ([`Robot::warnings`]).
 fn load_warning_once(name_or_path: &str) -> Result<Robot, String> {
     let robot = Robot::load(name_or_path).map_err(|e| e.to_string())?;

@@ -31,12 +31,7 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     let MethodArg(method) = args.method;
     let scenario = args.scenario.load()?;
     let robot = args.robot.load_for(&[&scenario])?;
-    for w in gazestab::sim::layout::Layout::of(&robot, &scenario)
-        .map(|l| l.warnings)
-        .unwrap_or_default()
-    {
-        eprintln!("warning: {w}");
-    }
+    super::args::warn_about_layout(&robot, &scenario);
     let bar = indicatif::ProgressBar::new(1000);
     bar.set_style(
         indicatif::ProgressStyle::with_template(

@@ -42,12 +42,7 @@ pub fn run(args: SimArgs) -> Result<(), String> {
     }
     let scenario = args.scenario.load()?;
     let robot = args.robot.load_for(&[&scenario])?;
-    for w in gazestab::sim::layout::Layout::of(&robot, &scenario)
-        .map(|l| l.warnings)
-        .unwrap_or_default()
-    {
-        eprintln!("warning: {w}");
-    }
+    super::args::warn_about_layout(&robot, &scenario);
     if !(args.wait.is_finite() && (0.0..=MAX_WAIT_S).contains(&args.wait)) {
         return Err(format!(
             "--wait {}: must be a number of seconds from 0 to {MAX_WAIT_S}",
