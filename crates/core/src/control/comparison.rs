@@ -3,7 +3,7 @@
 //! cause itself (exafference).
 
 use super::forward_model::Reafference;
-use super::history::PredictionHistory;
+use super::history::{GyroExafferenceHistory, PredictionHistory};
 use super::rates::ImageRate;
 use super::samples::{GyroSample, SlipSample};
 use nalgebra::{UnitQuaternion, Vector3};
@@ -19,6 +19,17 @@ pub struct Afferences<T> {
     pub exafference: T,
 }
 
+/// The fuller forward model's inputs (see [`super::Method::ReafferenceFull`]): the rotation
+/// from the IMU's frame into the camera's and the history of the gyro's exafference, which
+/// [`Comparison::new`] extends with this step's gyro sample.
+#[derive(Debug)]
+pub struct BodyRotation<'a> {
+    /// Rotates IMU-frame vectors into the camera frame.
+    pub camera_from_imu: &'a UnitQuaternion<f64>,
+    /// The gyro's exafference by sample time.
+    pub gyro_exafference: &'a mut GyroExafferenceHistory,
+}
+
 /// Both modalities' signals at one step; `None` for a modality without a usable sample.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Comparison {
@@ -31,16 +42,19 @@ pub struct Comparison {
 impl Comparison {
     /// Compares the gyro with the prediction at its sample time (eq. 5) and the slip with the
     /// prediction averaged over its two frames' capture times (eq. 7), from `history`;
-    /// `now` stands in while the history is empty. With `camera_from_imu` given, the slip's
-    /// prediction also holds the image motion the gyro's exafference explains (a rotation of
-    /// the body the kinematics cannot see: `u̇ = −ω_y`, `v̇ = +ω_x` in the camera frame).
+    /// `now` stands in while the history is empty. With `body` given, the slip's prediction
+    /// also holds the image motion the gyro's exafference explains (a rotation of the body
+    /// the kinematics cannot see: `u̇ = −ω_y`, `v̇ = +ω_x` in the camera frame), that
+    /// exafference averaged over the slip's two capture times like the prediction itself;
+    /// without a gyro sample this step nothing is explained and the history is emptied.
     pub fn new(
         history: &PredictionHistory,
         now: &Reafference,
         gyro: Option<GyroSample>,
         slip: Option<SlipSample>,
-        camera_from_imu: Option<&UnitQuaternion<f64>>,
+        body: Option<BodyRotation<'_>>,
     ) -> Comparison {
+        let gyro_sample_time = gyro.map(|g| g.t);
         let gyro = gyro.map(|g| {
             let predicted = history.gyro_at(g.t).unwrap_or(now.gyro);
             Afferences {
@@ -49,10 +63,22 @@ impl Comparison {
                 exafference: g.omega - predicted,
             }
         });
+        let body = body.map(|b| {
+            match (gyro_sample_time, &gyro) {
+                (Some(t), Some(a)) => b.gyro_exafference.push(t, a.exafference),
+                _ => b.gyro_exafference.clear(),
+            }
+            (b.camera_from_imu, &*b.gyro_exafference)
+        });
         let slip = slip.map(|s| {
             let mut predicted = history.slip_mean(s.t_prev, s.t_next).unwrap_or(now.slip);
-            if let Some(r) = camera_from_imu {
-                let w = r * gyro.map_or(Vector3::zeros(), |a| a.exafference);
+            if let Some((r, exafference)) = body {
+                let w_imu = gyro.map_or(Vector3::zeros(), |a| {
+                    exafference
+                        .mean(s.t_prev, s.t_next)
+                        .unwrap_or(a.exafference)
+                });
+                let w = r * w_imu;
                 predicted.u -= w.y;
                 predicted.v += w.x;
             }
@@ -100,13 +126,35 @@ mod tests {
         // The fuller model: a yaw exafference about the camera's y axis explains u̇ = −ω_y.
         let yaw_to_y =
             UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -std::f64::consts::FRAC_PI_2);
-        let full = Comparison::new(&h, &now, Some(gyro), Some(slip), Some(&yaw_to_y));
+        let mut gx = GyroExafferenceHistory::default();
+        fn body<'a>(
+            r: &'a UnitQuaternion<f64>,
+            gx: &'a mut GyroExafferenceHistory,
+        ) -> Option<BodyRotation<'a>> {
+            Some(BodyRotation {
+                camera_from_imu: r,
+                gyro_exafference: gx,
+            })
+        }
+        let full = Comparison::new(&h, &now, Some(gyro), Some(slip), body(&yaw_to_y, &mut gx));
         let w = yaw_to_y * g.exafference;
         assert!((w.y - 0.4).abs() < 1e-12);
         assert_eq!(full.slip.unwrap().reafference.u, s.reafference.u - w.y);
         // Without a gyro sample nothing is explained; without samples nothing is compared.
-        let no_gyro = Comparison::new(&h, &now, None, Some(slip), Some(&yaw_to_y));
-        assert!(no_gyro.gyro.is_none());
+        // The exafference is averaged over the slip's frames: a later gyro sample (0.18 s,
+        // exafference 0.5 − 0.18 = 0.32, so 0.35 at 0.15 s) changes the mean over
+        // [0.05, 0.15] only from 0.1 s (the first sample's time, before which it is held).
+        let later = GyroSample {
+            t: 0.18,
+            omega: Vector3::new(0.0, 0.0, 0.5),
+        };
+        let full = Comparison::new(&h, &now, Some(later), Some(slip), body(&yaw_to_y, &mut gx));
+        let mean_z = (0.4 * 0.05 + 0.5 * (0.4 + 0.35) * 0.05) / 0.1;
+        let w = yaw_to_y * Vector3::new(0.0, 0.0, mean_z);
+        let u = full.slip.unwrap().reafference.u;
+        assert!((u - (s.reafference.u - w.y)).abs() < 1e-12, "{u}");
+        let no_gyro = Comparison::new(&h, &now, None, Some(slip), body(&yaw_to_y, &mut gx));
+        assert!(no_gyro.gyro.is_none() && gx.is_empty());
         assert_eq!(no_gyro.slip.unwrap().reafference.u, s.reafference.u - 0.0);
         assert_eq!(
             Comparison::new(&h, &now, None, None, None),

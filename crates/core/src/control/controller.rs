@@ -24,14 +24,14 @@
 //! disables only the pathway it feeds and is reported in [`Diagnostics::faults`].
 
 use super::combination::{Combination, Method};
-use super::comparison::{Afferences, Comparison};
+use super::comparison::{Afferences, BodyRotation, Comparison};
 use super::error::ControlError;
 use super::eyes::EyeMap;
 use super::faults::Faults;
 use super::forward_model::{ForwardModel, Reafference};
 use super::gaze_ik::{GazeIk, GazeIkOutput};
 use super::health::FaultLog;
-use super::history::PredictionHistory;
+use super::history::{GyroExafferenceHistory, PredictionHistory};
 use super::limits;
 use super::okr::Okr;
 use super::pathway::{EncoderPathway, GyroPathway, SlipPathway};
@@ -124,6 +124,8 @@ pub struct Controller {
     okr: Okr,
     ik: GazeIk,
     history: PredictionHistory,
+    /// The gyro's exafference by sample time, for the fuller slip prediction.
+    gyro_exafference: GyroExafferenceHistory,
     encoders: EncoderPathway,
     gyro: GyroPathway,
     slip: SlipPathway,
@@ -158,6 +160,7 @@ impl Controller {
             okr: Okr { gain: config.k_okr },
             ik,
             history: PredictionHistory::default(),
+            gyro_exafference: GyroExafferenceHistory::default(),
             encoders: EncoderPathway::new(nq),
             gyro: GyroPathway::default(),
             slip: SlipPathway::default(),
@@ -301,7 +304,10 @@ impl Controller {
             &now,
             gyro.sample,
             slip.sample,
-            c.slip_prediction_uses_gyro.then_some(&camera_from_imu),
+            c.slip_prediction_uses_gyro.then_some(BodyRotation {
+                camera_from_imu: &camera_from_imu,
+                gyro_exafference: &mut self.gyro_exafference,
+            }),
         );
 
         // 5. IK (eqs. 3–4); without it, λ and the fixation point still follow the target.

@@ -139,6 +139,102 @@ impl PredictionHistory {
     }
 }
 
+/// The gyro's exafference (rad/s, IMU frame) indexed by gyro sample time; fixed capacity,
+/// no allocation. The fuller forward model of [`super::Method::ReafferenceFull`] averages it
+/// over a slip's two frames, so that the body rotation it subtracts from the slip is the one
+/// that happened while the slip was measured, not the one at the (≈ 35 ms later) gyro sample.
+#[derive(Debug, Clone)]
+pub struct GyroExafferenceHistory {
+    entries: [(f64, Vector3<f64>); HISTORY_LEN],
+    head: usize,
+    len: usize,
+}
+
+impl Default for GyroExafferenceHistory {
+    fn default() -> Self {
+        GyroExafferenceHistory {
+            entries: [(0.0, Vector3::zeros()); HISTORY_LEN],
+            head: 0,
+            len: 0,
+        }
+    }
+}
+
+impl GyroExafferenceHistory {
+    /// Empties the buffer.
+    pub fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// Number of stored samples.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// True when nothing is stored.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Appends the exafference `w` of the gyro sample taken at `t`. A time not after the
+    /// newest (the same sample seen again at a later step) is ignored.
+    pub fn push(&mut self, t: f64, w: Vector3<f64>) {
+        if !t.is_finite() || (self.len > 0 && t <= self.at(self.len - 1).0) {
+            return;
+        }
+        self.entries[self.head] = (t, w);
+        self.head = (self.head + 1) % HISTORY_LEN;
+        self.len = (self.len + 1).min(HISTORY_LEN);
+    }
+
+    fn at(&self, i: usize) -> (f64, Vector3<f64>) {
+        // i = 0 is the oldest.
+        let start = (self.head + HISTORY_LEN - self.len) % HISTORY_LEN;
+        self.entries[(start + i) % HISTORY_LEN]
+    }
+
+    fn value(&self, t: f64) -> Vector3<f64> {
+        let first = self.at(0);
+        if t <= first.0 {
+            return first.1;
+        }
+        for i in 1..self.len {
+            let (a, b) = (self.at(i - 1), self.at(i));
+            if t <= b.0 {
+                let s = (t - a.0) / (b.0 - a.0);
+                return a.1 * (1.0 - s) + b.1 * s;
+            }
+        }
+        self.at(self.len - 1).1
+    }
+
+    /// The exafference averaged over `[t0, t1]`: the exact integral of the piecewise-linear
+    /// history divided by the interval; outside the stored span the end values are held.
+    /// `None` when empty or for an empty (or NaN) interval.
+    pub fn mean(&self, t0: f64, t1: f64) -> Option<Vector3<f64>> {
+        if self.len == 0 || t1.is_nan() || t0.is_nan() || t1 <= t0 {
+            return None;
+        }
+        let mut acc = Vector3::zeros();
+        let (mut prev_t, mut prev_v) = (t0, self.value(t0));
+        for i in 0..=self.len {
+            let (t, v) = if i < self.len {
+                let e = self.at(i);
+                if e.0 <= t0 || e.0 >= t1 {
+                    continue;
+                }
+                e
+            } else {
+                (t1, self.value(t1))
+            };
+            acc += (prev_v + v) * (0.5 * (t - prev_t));
+            prev_t = t;
+            prev_v = v;
+        }
+        Some(acc / (t1 - t0))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -165,5 +261,27 @@ mod tests {
         assert!(h.slip_mean(2.6, 2.5).is_none());
         // Older than the buffer: held at the oldest.
         assert!((h.gyro_at(0.0).unwrap().x - (300 - HISTORY_LEN) as f64 * 0.01).abs() < 1e-12);
+    }
+
+    #[test]
+    fn gyro_exafference_is_averaged_over_the_interval() {
+        let mut h = GyroExafferenceHistory::default();
+        assert!(h.is_empty() && h.mean(0.0, 1.0).is_none());
+        for k in 0..300 {
+            let t = k as f64 * 0.01;
+            h.push(t, Vector3::new(0.0, 0.0, 3.0 * t));
+            h.push(t, Vector3::new(9.0, 9.0, 9.0)); // the same sample again: ignored
+        }
+        assert_eq!(h.len(), HISTORY_LEN);
+        let m = h.mean(2.5, 2.6).unwrap();
+        assert!((m.z - 3.0 * 2.55).abs() < 1e-12 && m.x == 0.0, "{m:?}");
+        let m = h.mean(2.503, 2.507).unwrap();
+        assert!((m.z - 3.0 * 2.505).abs() < 1e-12);
+        // Beyond the newest sample the newest value is held.
+        let m = h.mean(2.99, 3.09).unwrap();
+        assert!((m.z - 3.0 * 2.99).abs() < 1e-12);
+        assert!(h.mean(2.6, 2.5).is_none() && h.mean(f64::NAN, 2.5).is_none());
+        h.clear();
+        assert!(h.mean(2.5, 2.6).is_none());
     }
 }
