@@ -44,6 +44,10 @@ pub struct Combination {
     /// Also subtract from the slip the image motion that the gyro's exafference explains
     /// (a fuller forward model, ours; see [`Method::ReafferenceFull`]).
     pub slip_prediction_uses_gyro: bool,
+    /// Weigh each reflex's input by its estimated signal share, a Wiener-like gain in
+    /// [0, 1] per component (ours, see [`super::reliability`] and
+    /// [`Method::ReafferenceFull`]).
+    pub weigh_reflex_inputs: bool,
 }
 
 impl Combination {
@@ -95,8 +99,9 @@ pub enum Method {
     /// `q̇_IK + VOR(exafference) + OKR(exafference)`: the paper's method (Fig. 4).
     Reafference,
     /// Ours: as `Reafference`, but the slip's prediction also includes the image motion
-    /// implied by the gyro's exafference, so that VOR and OKR do not both answer an
-    /// external rotation of the body.
+    /// implied by the gyro's exafference (averaged over the slip's two frames), so that VOR
+    /// and OKR do not both answer an external rotation of the body; and each reflex's input
+    /// is weighed by its estimated share of signal over noise ([`super::reliability`]).
     ReafferenceFull,
 }
 
@@ -147,6 +152,7 @@ impl Method {
             okr,
             scale,
             slip_prediction_uses_gyro: false,
+            weigh_reflex_inputs: false,
         };
         match self {
             Method::None => c(false, Off, Off, 1.0),
@@ -158,6 +164,7 @@ impl Method {
             Method::Reafference => c(true, E, E, 1.0),
             Method::ReafferenceFull => Combination {
                 slip_prediction_uses_gyro: true,
+                weigh_reflex_inputs: true,
                 ..c(true, E, E, 1.0)
             },
         }

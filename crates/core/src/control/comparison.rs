@@ -5,6 +5,7 @@
 use super::forward_model::Reafference;
 use super::history::{GyroExafferenceHistory, PredictionHistory};
 use super::rates::ImageRate;
+use super::reliability::Reliability;
 use super::samples::{GyroSample, SlipSample};
 use nalgebra::{UnitQuaternion, Vector3};
 
@@ -20,14 +21,19 @@ pub struct Afferences<T> {
 }
 
 /// The fuller forward model's inputs (see [`super::Method::ReafferenceFull`]): the rotation
-/// from the IMU's frame into the camera's and the history of the gyro's exafference, which
-/// [`Comparison::new`] extends with this step's gyro sample.
+/// from the IMU's frame into the camera's, the history of the body rotation the gyro's
+/// exafference implies, which [`Comparison::new`] extends with this step's gyro sample, and
+/// optionally the estimator of that exafference's signal share.
 #[derive(Debug)]
 pub struct BodyRotation<'a> {
     /// Rotates IMU-frame vectors into the camera frame.
     pub camera_from_imu: &'a UnitQuaternion<f64>,
-    /// The gyro's exafference by sample time.
+    /// The (weighed) gyro exafference by sample time.
     pub gyro_exafference: &'a mut GyroExafferenceHistory,
+    /// With `Some((estimator, τ))`, the body rotation is the exafference weighed per axis by
+    /// its Wiener-like gain (averaging time τ, s): the VOR is fed it, and the slip's
+    /// prediction holds it, so that the OKR still sees what the VOR leaves.
+    pub weight: Option<(&'a mut Reliability<3>, f64)>,
 }
 
 /// Both modalities' signals at one step; `None` for a modality without a usable sample.
@@ -37,6 +43,9 @@ pub struct Comparison {
     pub gyro: Option<Afferences<Vector3<f64>>>,
     /// Retinal slip (rad/s).
     pub slip: Option<Afferences<ImageRate>>,
+    /// The per-axis weights in [0, 1] on the gyro's exafference, when it is weighed (see
+    /// [`BodyRotation::weight`]).
+    pub gyro_weight: Option<Vector3<f64>>,
 }
 
 impl Comparison {
@@ -63,10 +72,24 @@ impl Comparison {
                 exafference: g.omega - predicted,
             }
         });
+        let mut gyro_weight = None;
         let body = body.map(|b| {
             match (gyro_sample_time, &gyro) {
-                (Some(t), Some(a)) => b.gyro_exafference.push(t, a.exafference),
-                _ => b.gyro_exafference.clear(),
+                (Some(t), Some(a)) => {
+                    let mut rotation = a.exafference;
+                    if let Some((r, tau)) = b.weight {
+                        let k = Vector3::from(r.update(t, a.exafference.into(), tau));
+                        rotation.component_mul_assign(&k);
+                        gyro_weight = Some(k);
+                    }
+                    b.gyro_exafference.push(t, rotation);
+                }
+                _ => {
+                    b.gyro_exafference.clear();
+                    if let Some((r, _)) = b.weight {
+                        r.gap();
+                    }
+                }
             }
             (b.camera_from_imu, &*b.gyro_exafference)
         });
@@ -74,9 +97,10 @@ impl Comparison {
             let mut predicted = history.slip_mean(s.t_prev, s.t_next).unwrap_or(now.slip);
             if let Some((r, exafference)) = body {
                 let w_imu = gyro.map_or(Vector3::zeros(), |a| {
-                    exafference
-                        .mean(s.t_prev, s.t_next)
-                        .unwrap_or(a.exafference)
+                    exafference.mean(s.t_prev, s.t_next).unwrap_or(
+                        a.exafference
+                            .component_mul(&gyro_weight.unwrap_or(Vector3::repeat(1.0))),
+                    )
                 });
                 let w = r * w_imu;
                 predicted.u -= w.y;
@@ -89,7 +113,11 @@ impl Comparison {
                 exafference: measured - predicted,
             }
         });
-        Comparison { gyro, slip }
+        Comparison {
+            gyro,
+            slip,
+            gyro_weight,
+        }
     }
 }
 
@@ -134,6 +162,7 @@ mod tests {
             Some(BodyRotation {
                 camera_from_imu: r,
                 gyro_exafference: gx,
+                weight: None,
             })
         }
         let full = Comparison::new(&h, &now, Some(gyro), Some(slip), body(&yaw_to_y, &mut gx));

@@ -52,6 +52,12 @@ pub struct ControllerConfig {
     /// Initial distance to the fixation point along the line of sight (m), until a target
     /// is set.
     pub fixation_distance: f64,
+    /// `reafference-full` only (ours): averaging time (s) of the online estimates of each
+    /// reflex input's noise variance and mean square, from which its Wiener-like weight is
+    /// computed ([`super::reliability`]). It must span many samples (30 slips, 100 gyro
+    /// readings at 1 s) and stay short against the motions to follow (periods of 8–15 s in
+    /// the paper's scenarios). Default 1 s, for every robot and scenario.
+    pub reliability_time: f64,
 }
 
 impl Default for ControllerConfig {
@@ -74,6 +80,7 @@ impl Default for ControllerConfig {
             vor_enabled: true,
             okr_enabled: true,
             fixation_distance: 2.0,
+            reliability_time: 1.0,
         }
     }
 }
@@ -109,6 +116,7 @@ impl ControllerConfig {
             ("gyro_timeout", self.gyro_timeout),
             ("slip_timeout", self.slip_timeout),
             ("fixation_distance", self.fixation_distance),
+            ("reliability_time", self.reliability_time),
             ("slip_max_latency", self.slip_max_latency),
             ("gyro_frozen_time", self.gyro_frozen_time),
             ("gyro_max_rate", self.gyro_max_rate),
@@ -141,7 +149,8 @@ mod tests {
                     slip_timeout = 0.3\nmin_slip_confidence = 0.4\nslip_max_latency = 0.2\n\
                     gyro_frozen_time = 0.2\ngyro_max_rate = 11.0\ngyro_max_jump = 4.0\n\
                     encoder_jump_factor = 5.0\nrecovery_time = 0.3\nvor_enabled = false\n\
-                    okr_enabled = false\nfixation_distance = 3.0\n";
+                    okr_enabled = false\nfixation_distance = 3.0\n\
+                    reliability_time = 2.0\n";
         let c: ControllerConfig = toml::from_str(text).unwrap();
         let want = ControllerConfig {
             k_vor: 1.5,
@@ -169,6 +178,7 @@ mod tests {
             vor_enabled: false,
             okr_enabled: false,
             fixation_distance: 3.0,
+            reliability_time: 2.0,
         };
         assert_eq!(c, want);
         // Missing keys keep the paper's values, inside the IK's parameters too.

@@ -37,6 +37,7 @@ use super::okr::Okr;
 use super::pathway::{EncoderPathway, GyroPathway, SlipPathway};
 use super::rates::{EyeRates, ImageRate};
 use super::reflexes::Reflexes;
+use super::reliability::Reliability;
 use super::samples::{EncoderSample, GyroSample, SlipSample};
 use super::vor::Vor;
 use super::ControllerConfig;
@@ -126,6 +127,9 @@ pub struct Controller {
     history: PredictionHistory,
     /// The gyro's exafference by sample time, for the fuller slip prediction.
     gyro_exafference: GyroExafferenceHistory,
+    /// The VOR's and the OKR's input weights (`reafference-full`).
+    vor_reliability: Reliability<3>,
+    okr_reliability: Reliability<2>,
     encoders: EncoderPathway,
     gyro: GyroPathway,
     slip: SlipPathway,
@@ -161,6 +165,8 @@ impl Controller {
             ik,
             history: PredictionHistory::default(),
             gyro_exafference: GyroExafferenceHistory::default(),
+            vor_reliability: Reliability::default(),
+            okr_reliability: Reliability::default(),
             encoders: EncoderPathway::new(nq),
             gyro: GyroPathway::default(),
             slip: SlipPathway::default(),
@@ -307,6 +313,9 @@ impl Controller {
             c.slip_prediction_uses_gyro.then_some(BodyRotation {
                 camera_from_imu: &camera_from_imu,
                 gyro_exafference: &mut self.gyro_exafference,
+                weight: c
+                    .weigh_reflex_inputs
+                    .then_some((&mut self.vor_reliability, config.reliability_time)),
             }),
         );
 
@@ -338,6 +347,28 @@ impl Controller {
             .filter(|_| slip.healthy)
             .and_then(|a| c.okr.select(&a))
             .filter(|_| config.okr_enabled);
+        // Each input weighed by its share of signal over noise (reafference-full only).
+        let (vor_input, okr_input) = if c.weigh_reflex_inputs {
+            let tau = config.reliability_time;
+            // The gyro's weights come from the comparison, whose slip prediction used them.
+            let vor_input =
+                vor_input.map(|w| compared.gyro_weight.map_or(w, |k| w.component_mul(&k)));
+            let okr_input = match (okr_input, slip.sample) {
+                (Some(s), Some(sample)) => {
+                    let [ku, kv] = self
+                        .okr_reliability
+                        .update(sample.t_next, s.to_array(), tau);
+                    Some(ImageRate::new(ku * s.u, kv * s.v))
+                }
+                _ => {
+                    self.okr_reliability.gap();
+                    None
+                }
+            };
+            (vor_input, okr_input)
+        } else {
+            (vor_input, okr_input)
+        };
         let reflexes = if vor_input.is_some() || okr_input.is_some() {
             Reflexes::new(
                 &EyeMap::new(robot, data),

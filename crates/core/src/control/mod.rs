@@ -22,6 +22,7 @@ pub mod okr;
 pub mod pathway;
 pub mod rates;
 pub mod reflexes;
+pub mod reliability;
 pub mod samples;
 pub mod vor;
 
@@ -37,6 +38,7 @@ pub use health::{FaultEvent, FaultLog, Pathway};
 pub use pathway::{EncoderPathway, GyroPathway, Reading, SlipPathway};
 pub use rates::{CameraRate, EyeRates, ImageRate};
 pub use reflexes::Reflexes;
+pub use reliability::Reliability;
 pub use samples::{EncoderSample, GyroSample, SlipSample};
 
 #[cfg(test)]
