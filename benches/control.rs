@@ -10,7 +10,12 @@ use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
     let robot = Robot::load("armar3").unwrap();
-    for method in [Method::Reafference, Method::Ik, Method::Vor] {
+    for method in [
+        Method::Reafference,
+        Method::ReafferenceFull,
+        Method::Ik,
+        Method::Vor,
+    ] {
         let mut ctl = Controller::new(&robot, ControllerConfig::default(), method).unwrap();
         let q: Vec<f64> = (0..robot.nq()).map(|i| 0.02 * i as f64).collect();
         let qd: Vec<f64> = (0..robot.nq()).map(|i| 0.1 - 0.01 * i as f64).collect();
