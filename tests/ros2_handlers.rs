@@ -318,7 +318,9 @@ fn method_and_target_change_at_run_time() {
 fn bad_configurations_are_clear_errors() {
     let robot = Robot::load("armar3").unwrap();
     let c = NodeConfig::parse("command_joints = [\"Eye_Left\", \"Nope\"]").unwrap();
-    let e = NodeCore::new(&robot, "ik".parse().unwrap(), &c, 0).unwrap_err().to_string();
+    let e = NodeCore::new(&robot, "ik".parse().unwrap(), &c, 0)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("command_joints") && e.contains("Nope"), "{e}");
     let c = NodeConfig::parse("command_joints = [\"Eye_Right\", \"Eye_Left\"]").unwrap();
     let core = NodeCore::new(&robot, "ik".parse().unwrap(), &c, 0).unwrap();
@@ -335,7 +337,9 @@ fn bad_configurations_are_clear_errors() {
     std::fs::write(&p, "[topics]\nimu_data = \"/imu\"\n").unwrap();
     let e = NodeConfig::load(&p).unwrap_err().to_string();
     assert!(e.contains("node.toml") && e.contains("imu_data"), "{e}");
-    let e = NodeConfig::load(&dir.join("missing.toml")).unwrap_err().to_string();
+    let e = NodeConfig::load(&dir.join("missing.toml"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("missing.toml"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
