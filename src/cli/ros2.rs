@@ -12,9 +12,10 @@ use std::sync::Arc;
 pub struct Ros2Args {
     #[command(flatten)]
     pub robot: RobotArg,
-    /// The stabilization method (reafference-full is ours); can be changed at run time on the
-    /// method topic.
-    #[arg(long, value_enum, default_value_t = MethodArg(Method::Reafference))]
+    /// The stabilization method; can be changed at run time on the method topic. Default
+    /// reafference-full (ours): the paper's reafference also answers a body motion the robot
+    /// cannot measure twice, with the VOR and again with the OKR (docs/ros2.md).
+    #[arg(long, value_enum, default_value_t = MethodArg(Method::ReafferenceFull))]
     pub method: MethodArg,
     #[command(flatten)]
     pub node: NodeConfigArgs,
