@@ -7,7 +7,8 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use gazestab_core::{
-    Controller, ControllerConfig, EncoderSample, Faults, GyroSample, Method, Robot, SlipSample,
+    Controller, ControllerConfig, EncoderSample, Faults, GyroSample, ImageRate, Method, Robot,
+    SlipSample,
 };
 use nalgebra::Vector3;
 use std::hint::black_box;
@@ -52,7 +53,7 @@ fn bench(c: &mut Criterion) {
                 ctl.push_slip(SlipSample {
                     t_prev: t - 0.093,
                     t_next: t - 0.06,
-                    rate: [0.01, 0.02],
+                    rate: ImageRate::new(0.01, 0.02),
                     confidence: 0.9,
                 });
                 black_box(ctl.step(t));

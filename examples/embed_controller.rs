@@ -6,7 +6,7 @@
 //! The paper's method (Fig. 4) answers with the eyes.
 
 use gazestab_core::{
-    Controller, ControllerConfig, EncoderSample, GyroSample, Method, Robot, SlipSample,
+    Controller, ControllerConfig, EncoderSample, GyroSample, ImageRate, Method, Robot, SlipSample,
 };
 use nalgebra::Vector3;
 
@@ -27,7 +27,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ctl.push_slip(SlipSample {
             t_prev: t - 0.093,
             t_next: t - 0.06,
-            rate: [0.2, 0.0],
+            rate: ImageRate::new(0.2, 0.0),
             confidence: 0.9,
         });
         command.copy_from_slice(ctl.step(t)); // to the joints' velocity controllers

@@ -5,7 +5,7 @@ mod counting_alloc;
 
 use counting_alloc::{allocations_in, CountingAlloc};
 use gazestab::control::{
-    Controller, ControllerConfig, EncoderSample, GyroSample, Method, SlipSample,
+    Controller, ControllerConfig, EncoderSample, GyroSample, ImageRate, Method, SlipSample,
 };
 use gazestab::robot::Robot;
 use nalgebra::Vector3;
@@ -39,7 +39,7 @@ fn control_step_does_not_allocate() {
                     ctl.push_slip(SlipSample {
                         t_prev: t - 0.09,
                         t_next: t - 0.06,
-                        rate: [0.01, 0.02],
+                        rate: ImageRate::new(0.01, 0.02),
                         confidence: 0.9,
                     });
                 }

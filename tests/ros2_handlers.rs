@@ -284,7 +284,7 @@ fn images_bad_encodings_and_sizes_are_faults_and_good_ones_give_slip() {
     let s = samples[0];
     assert!((s.t_next - s.t_prev - 1.0 / 30.0).abs() < 1e-9);
     assert!(
-        (s.rate[0] - 5f64.to_radians()).abs() < 0.05 * 5f64.to_radians(),
+        (s.rate.u - 5f64.to_radians()).abs() < 0.05 * 5f64.to_radians(),
         "{:?}",
         s.rate
     );

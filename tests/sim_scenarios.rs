@@ -75,7 +75,7 @@ fn every_builtin_runs_headless_to_the_end() {
         let w = sim.world();
         assert!(w.q().iter().chain(w.qd()).all(|v| v.is_finite()), "{name}");
         assert!(gyro.iter().all(|g| g.omega.iter().all(|v| v.is_finite())));
-        assert!(slip.iter().all(|x| x.rate.iter().all(|v| v.is_finite())));
+        assert!(slip.iter().all(|x| x.rate.is_finite()));
         assert!(
             gyro.len() as u64 >= ticks - 1,
             "{name}: {} gyro",

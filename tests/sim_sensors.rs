@@ -2,7 +2,7 @@
 //! velocity of a hip sinusoid, its noise and bias walk against their parameters, determinism
 //! from the seed, and the camera's slip timing and sign.
 
-use gazestab::control::{GyroSample, SlipSample};
+use gazestab::control::{GyroSample, ImageRate, SlipSample};
 use gazestab::robot::Robot;
 use gazestab::sim::sensors::{GeometricSlip, Gyro, GyroParams, NoSlip};
 use gazestab::sim::{Backend, Scenario, SimBackend};
@@ -207,10 +207,10 @@ fn slip_arrives_late_with_the_sign_of_the_target_motion() {
             let w = TAU * 0.066;
             let target_rate = 0.1 * w * (w * t_mid).cos();
             assert!(
-                (x.rate[0] - target_rate).abs() < 0.03 * 0.1 * w + 1e-4,
+                (x.rate.u - target_rate).abs() < 0.03 * 0.1 * w + 1e-4,
                 "{x:?} vs {target_rate}"
             );
-            assert!(x.rate[1].abs() < 1e-3, "{x:?}");
+            assert!(x.rate.v.abs() < 1e-3, "{x:?}");
             checked += 1;
         }
         sim.command(&zeros).unwrap();
@@ -240,7 +240,7 @@ impl gazestab::sim::sensors::SlipSource for Recorder {
     ) -> Option<gazestab::sim::sensors::SlipEstimate> {
         self.frames.push(frame.frame);
         Some(gazestab::sim::sensors::SlipEstimate {
-            rate: [frame.frame as f64, 0.0],
+            rate: ImageRate::new(frame.frame as f64, 0.0),
             confidence: 0.5,
         })
     }
@@ -268,7 +268,7 @@ fn capture_requests_cover_the_exposure_and_slip_follows_its_frames() {
     // Slip k pairs frames k−1 and k and is the source's estimate for frame k.
     assert!(slip.len() >= 117);
     for x in &slip {
-        let k = x.rate[0];
+        let k = x.rate.u;
         assert!((x.t_next - (k / 30.0 + 0.004)).abs() < 1e-12);
         assert!((x.t_prev - ((k - 1.0) / 30.0 + 0.004)).abs() < 1e-12);
         assert_eq!(x.confidence, 0.5);

@@ -13,8 +13,8 @@
 //!
 //! ```
 //! use gazestab_core::{
-//!     Controller, ControllerConfig, EncoderSample, Faults, GyroSample, Method, Robot,
-//!     SlipSample,
+//!     Controller, ControllerConfig, EncoderSample, Faults, GyroSample, ImageRate, Method,
+//!     Robot, SlipSample,
 //! };
 //! use nalgebra::Vector3;
 //!
@@ -33,7 +33,7 @@
 //!     ctl.push_slip(SlipSample {
 //!         t_prev: t - 0.093,
 //!         t_next: t - 0.06,
-//!         rate: [0.2, 0.0],
+//!         rate: ImageRate::new(0.2, 0.0),
 //!         confidence: 0.9,
 //!     });
 //!     let command = ctl.step(t);

@@ -568,7 +568,7 @@ impl SlipTracker {
                 Some(e.map(|e| SlipSample {
                     t_prev: p.t,
                     t_next: frame.t,
-                    rate: e.rate_rad_s,
+                    rate: e.rate_rad_s.into(),
                     confidence: e.confidence,
                 }))
             }

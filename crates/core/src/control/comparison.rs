@@ -106,7 +106,7 @@ impl Comparison {
                 predicted.u -= w.y;
                 predicted.v += w.x;
             }
-            let measured = ImageRate::from(s.rate);
+            let measured = s.rate;
             Afferences {
                 afference: measured,
                 reafference: predicted,
@@ -140,7 +140,7 @@ mod tests {
         let slip = SlipSample {
             t_prev: 0.05,
             t_next: 0.15,
-            rate: [0.3, 0.2],
+            rate: ImageRate::new(0.3, 0.2),
             confidence: 1.0,
         };
         let c = Comparison::new(&h, &now, Some(gyro), Some(slip), None);

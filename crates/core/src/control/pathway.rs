@@ -229,7 +229,7 @@ impl SlipPathway {
         let ok = s.t_prev.is_finite()
             && s.t_next.is_finite()
             && s.t_next > s.t_prev
-            && s.rate.iter().all(|x| x.is_finite())
+            && s.rate.is_finite()
             && s.confidence.is_finite();
         if !ok {
             self.detected.insert(Faults::SLIP_INVALID);
@@ -288,6 +288,7 @@ impl SlipPathway {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::ImageRate;
     use nalgebra::Vector3;
 
     fn gyro(t: f64, w: f64) -> GyroSample {
@@ -370,7 +371,7 @@ mod tests {
         let s = SlipSample {
             t_prev: 0.0,
             t_next: 0.033,
-            rate: [0.1, 0.0],
+            rate: ImageRate::new(0.1, 0.0),
             confidence: 0.1,
         };
         p.receive(s);

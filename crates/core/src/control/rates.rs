@@ -20,6 +20,11 @@ impl ImageRate {
         ImageRate { u, v }
     }
 
+    /// True if both components are finite.
+    pub fn is_finite(self) -> bool {
+        self.u.is_finite() && self.v.is_finite()
+    }
+
     /// `[u̇, v̇]`, the order of logs and messages.
     pub fn to_array(self) -> [f64; 2] {
         [self.u, self.v]

@@ -1,6 +1,7 @@
 //! Timestamped sensor samples: what every backend (our simulator, ROS 2, a real robot) feeds
 //! the controller. Times are seconds on the robot's clock; all angular rates are rad/s.
 
+use super::rates::ImageRate;
 use nalgebra::Vector3;
 
 /// Joint encoders at the control rate: positions (rad or m) and velocities of every joint, in
@@ -33,8 +34,8 @@ pub struct SlipSample {
     pub t_prev: f64,
     /// Capture time of the second frame (s).
     pub t_next: f64,
-    /// Scene velocity at the image centre (rad/s), `[u̇, v̇]`.
-    pub rate: [f64; 2],
+    /// Scene velocity at the image centre (rad/s).
+    pub rate: ImageRate,
     /// Trust in the estimate, 0 (none) to 1.
     pub confidence: f64,
 }

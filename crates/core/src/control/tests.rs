@@ -179,7 +179,7 @@ impl Harness {
                 SlipSample {
                     t_prev: t0,
                     t_next: t,
-                    rate,
+                    rate: rate.into(),
                     confidence: 1.0,
                 },
             ));
@@ -359,7 +359,7 @@ fn okr_turns_the_eye_towards_a_scene_moving_right() {
     ctl.push_slip(SlipSample {
         t_prev: 0.033,
         t_next: 0.066,
-        rate: [0.2, 0.0],
+        rate: ImageRate::new(0.2, 0.0),
         confidence: 1.0,
     });
     let cmd = ctl.step(0.1).to_vec();
@@ -376,7 +376,7 @@ fn okr_turns_the_eye_towards_a_scene_moving_right() {
     ctl.push_slip(SlipSample {
         t_prev: 0.066,
         t_next: 0.099,
-        rate: [0.0, 0.2],
+        rate: ImageRate::new(0.0, 0.2),
         confidence: 1.0,
     });
     ctl.set_encoders(EncoderSample {
@@ -433,7 +433,7 @@ fn bad_input_disables_only_its_pathway_and_never_panics() {
     ctl.push_slip(SlipSample {
         t_prev: 0.9,
         t_next: 0.95,
-        rate: [0.1, 0.0],
+        rate: ImageRate::new(0.1, 0.0),
         confidence: 1.0,
     });
     let cmd = ctl.step(1.0).to_vec();
@@ -474,7 +474,7 @@ fn bad_input_disables_only_its_pathway_and_never_panics() {
         ctl.push_slip(SlipSample {
             t_prev: x,
             t_next: 2.0,
-            rate: [x, x],
+            rate: ImageRate::new(x, x),
             confidence: x,
         });
         ctl.set_target(Vector3::new(x, x, x));
@@ -624,7 +624,7 @@ fn late_slip_encoder_jumps_and_backwards_time_are_reported() {
     ctl.push_slip(SlipSample {
         t_prev: 0.7,
         t_next: 0.733,
-        rate: [0.1, 0.0],
+        rate: ImageRate::new(0.1, 0.0),
         confidence: 1.0,
     });
     ctl.step(1.0);
@@ -640,7 +640,7 @@ fn late_slip_encoder_jumps_and_backwards_time_are_reported() {
     ctl.push_slip(SlipSample {
         t_prev: 0.87,
         t_next: 0.97,
-        rate: [0.1, 0.0],
+        rate: ImageRate::new(0.1, 0.0),
         confidence: 1.0,
     });
     ctl.step(1.0);

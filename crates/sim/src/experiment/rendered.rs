@@ -206,7 +206,7 @@ impl SlipSource for RenderedCamera {
                         match self.slip.estimate_from(&self.flow, self.camera.fx, dt) {
                             Ok(s) => {
                                 out = Some(SlipEstimate {
-                                    rate: s.rate_rad_s,
+                                    rate: s.rate_rad_s.into(),
                                     confidence: s.confidence,
                                 })
                             }

@@ -18,7 +18,7 @@
 
 use super::{non_negative, positive};
 use crate::world::CameraView;
-use gazestab_core::control::SlipSample;
+use gazestab_core::control::{ImageRate, SlipSample};
 use nalgebra::Vector3;
 use serde::Deserialize;
 use std::collections::VecDeque;
@@ -200,8 +200,8 @@ impl CameraClock {
 /// A slip estimate for two consecutive frames, as a [`SlipSource`] returns it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SlipEstimate {
-    /// Scene velocity at the image centre (rad/s), `[u̇, v̇]`, as in [`SlipSample::rate`].
-    pub rate: [f64; 2],
+    /// Scene velocity at the image centre (rad/s), as in [`SlipSample::rate`].
+    pub rate: ImageRate,
     /// Trust, 0 to 1.
     pub confidence: f64,
 }
@@ -339,7 +339,7 @@ impl SlipSource for GeometricSlip {
             .as_ref()
             .and_then(|prev| GeometricSlip::centre_slip(prev, &next))
             .map(|rate| SlipEstimate {
-                rate,
+                rate: rate.into(),
                 confidence: 1.0,
             });
         self.previous = Some(next);
@@ -382,7 +382,7 @@ impl SlipPipeline {
         let (Some(t_prev), Some(est)) = (previous, estimate) else {
             return;
         };
-        if !est.rate.iter().all(|r| r.is_finite()) {
+        if !est.rate.is_finite() {
             self.dropped += 1;
             return;
         }
@@ -457,7 +457,7 @@ mod tests {
         let mut p = SlipPipeline::new(0.025, 0.008, 1.0 / 30.0);
         let clock = CameraClock::new(30.0, &CameraParams::default()).unwrap();
         let est = Some(SlipEstimate {
-            rate: [0.1, -0.2],
+            rate: ImageRate::new(0.1, -0.2),
             confidence: 2.0,
         });
         p.frame_done(&clock.frame_info(0), est);
@@ -477,7 +477,7 @@ mod tests {
         p.frame_done(
             &clock.frame_info(2),
             Some(SlipEstimate {
-                rate: [f64::NAN, 0.0],
+                rate: ImageRate::new(f64::NAN, 0.0),
                 confidence: 1.0,
             }),
         );
