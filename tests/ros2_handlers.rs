@@ -1,9 +1,10 @@
 //! The node's message handlers fed directly (no DDS): late, duplicated, out-of-order and
 //! malformed messages, missing joints, unsupported encodings, stale sensors stopping only
-//! their pathway, run-time method and target changes, and configuration errors.
+//! their pathway, run-time method and target changes, configuration errors, and camera infos
+//! replacing the configured intrinsics (or rejected as faults).
 
 use gazestab::robot::Robot;
-use gazestab::ros2::msg::{Header, Image, Imu, JointState, Point, Time, Vector3};
+use gazestab::ros2::msg::{CameraInfo, Header, Image, Imu, JointState, Point, Time, Vector3};
 use gazestab::ros2::{NodeConfig, NodeCore, NodeFaults, SlipTracker, TextureCamera};
 
 fn h(t: f64) -> Header {
@@ -364,4 +365,227 @@ fn a_clock_jumping_back_restarts_the_controller_but_isolated_old_samples_are_dro
     assert!(core.on_joint_state(&joints(&robot, 10.21, 0.0)));
     let out = core.tick(10.215);
     assert!(!out.faults.contains("clock_reset"), "{}", out.faults);
+}
+
+/// A smooth texture shifted right by `shift_px` pixels (mono8, `w × h`).
+fn shifted(t: f64, w: usize, rows: usize, shift_px: f64) -> Image {
+    let mut data = Vec::with_capacity(w * rows);
+    for y in 0..rows {
+        for x in 0..w {
+            let (u, v) = (x as f64 - shift_px, y as f64);
+            let g = 128.0
+                + 45.0 * (0.21 * u + 0.3 * (0.05 * v).sin()).sin() * (0.17 * v).cos()
+                + 35.0 * (0.13 * u - 0.11 * v).cos()
+                + 20.0 * (0.07 * u + 0.19 * v).sin();
+            data.push(g.round().clamp(0.0, 255.0) as u8);
+        }
+    }
+    Image {
+        header: h(t),
+        height: rows as u32,
+        width: w as u32,
+        encoding: "mono8".into(),
+        is_bigendian: 0,
+        step: w as u32,
+        data,
+    }
+}
+
+fn camera_info(w: u32, hgt: u32, fx: f64, fy: f64, cx: f64, cy: f64) -> CameraInfo {
+    CameraInfo {
+        header: h(0.5),
+        height: hgt,
+        width: w,
+        distortion_model: "plumb_bob".into(),
+        d: vec![0.0; 5],
+        k: [fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0],
+        r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        p: [fx, 0.0, cx, 0.0, 0.0, fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0],
+        ..CameraInfo::default()
+    }
+}
+
+/// The slip of two frames `SHIFT_PX` apart, 1/30 s apart, of size `w × h`, through `core`.
+const SHIFT_PX: f64 = 2.0;
+const DT: f64 = 1.0 / 30.0;
+fn slip_of_shift(robot: &Robot, core: &mut NodeCore, w: usize, h: usize) -> [f64; 2] {
+    let mut tracker = SlipTracker::new(robot, 2).unwrap();
+    let t0 = 1.0 + core.counters().images as f64;
+    let a = core.on_image(&shifted(t0, w, h, 0.0)).unwrap();
+    assert!(tracker.process(a).unwrap().is_none());
+    let b = core.on_image(&shifted(t0 + DT, w, h, SHIFT_PX)).unwrap();
+    tracker.process(b).unwrap().unwrap().rate
+}
+
+#[test]
+fn a_camera_info_replaces_the_focal_length_of_the_slip() {
+    let (robot, mut plain) = setup();
+    let k = robot.intrinsics;
+    let (w, h) = (k.width, k.height);
+    let rate0 = slip_of_shift(&robot, &mut plain, w, h);
+    // The known shift at the configured focal length (small angle).
+    let expected = SHIFT_PX / (k.fx * DT);
+    assert!(
+        (rate0[0].abs() - expected).abs() < 0.1 * expected,
+        "{rate0:?} against {expected}"
+    );
+
+    let (_, mut core) = setup();
+    let fx = 1.6 * k.fx;
+    let info = camera_info(w as u32, h as u32, fx, fx, k.cx + 3.0, k.cy - 2.0);
+    assert_eq!(core.on_camera_info(&info), Ok(true), "first: said");
+    assert_eq!(
+        core.on_camera_info(&info),
+        Ok(false),
+        "same: not said again"
+    );
+    let c = core.camera_info().unwrap();
+    assert_eq!((c.fx, c.fy, c.cx, c.cy), (fx, fx, k.cx + 3.0, k.cy - 2.0));
+    assert_eq!((c.width, c.height), (w, h));
+    let rate1 = slip_of_shift(&robot, &mut core, w, h);
+    for i in 0..2 {
+        assert!(
+            (rate1[i] - rate0[i] * k.fx / fx).abs() <= 1e-9 * rate0[i].abs().max(1e-9),
+            "{rate1:?} against {rate0:?} · {}",
+            k.fx / fx
+        );
+    }
+    assert!((rate1[0].abs() - SHIFT_PX / (fx * DT)).abs() < 0.1 * SHIFT_PX / (fx * DT));
+    assert!(!core.tick(2.0).faults.contains("camera_info"));
+    // Another K: said again.
+    let info2 = camera_info(w as u32, h as u32, 2.0 * k.fx, 2.0 * k.fx, k.cx, k.cy);
+    assert_eq!(core.on_camera_info(&info2), Ok(true));
+    assert_eq!(core.camera_info().unwrap().fx, 2.0 * k.fx);
+}
+
+#[test]
+fn a_camera_info_of_another_size_is_a_fault_and_keeps_the_intrinsics_in_force() {
+    let (robot, mut core) = setup();
+    let k = robot.intrinsics;
+    let (w, h) = (k.width as u32, k.height as u32);
+    core.on_image(&shifted(1.0, k.width, k.height, 0.0))
+        .unwrap();
+    // Unlike the images: the configured intrinsics stay.
+    let small = camera_info(w / 2, h / 2, k.fx / 2.0, k.fx / 2.0, k.cx / 2.0, k.cy / 2.0);
+    let e = core.on_camera_info(&small).unwrap_err();
+    assert!(e.contains("the images are"), "{e}");
+    assert!(core.faults().contains(NodeFaults::CAMERA_INFO_MISMATCH));
+    assert_eq!(core.camera_info(), None);
+    let f = core
+        .on_image(&shifted(1.1, k.width, k.height, 0.0))
+        .unwrap();
+    assert_eq!(f.camera, None);
+    let out = core.tick(1.1);
+    assert!(
+        out.faults.contains("camera_info_mismatch"),
+        "{}",
+        out.faults
+    );
+    assert!(
+        core.tick(1.2).faults.contains("camera_info_mismatch"),
+        "held"
+    );
+    // A usable one clears it and is used; a later mismatched one keeps it.
+    let good = camera_info(w, h, 1.2 * k.fx, 1.2 * k.fx, k.cx, k.cy);
+    assert_eq!(core.on_camera_info(&good), Ok(true));
+    assert!(!core.tick(1.3).faults.contains("camera_info_mismatch"));
+    assert!(core.on_camera_info(&small).is_err());
+    assert_eq!(core.camera_info().unwrap().fx, 1.2 * k.fx);
+    assert!(core.tick(1.4).faults.contains("camera_info_mismatch"));
+    let f = core
+        .on_image(&shifted(1.5, k.width, k.height, 0.0))
+        .unwrap();
+    assert_eq!(f.camera.unwrap().fx, 1.2 * k.fx);
+    // Images changing size under a camera info: back to the configured intrinsics (scaled
+    // to the images' width, as without a camera info).
+    assert_eq!(core.on_camera_info(&good), Ok(false));
+    let f = core
+        .on_image(&shifted(1.6, k.width / 2, k.height / 2, 0.0))
+        .unwrap();
+    assert_eq!(f.camera, None);
+    assert_eq!(core.camera_info(), None);
+    assert!(core.tick(1.6).faults.contains("camera_info_mismatch"));
+    // A camera info before any image is used until the images disagree.
+    let (_, mut fresh) = setup();
+    assert_eq!(fresh.on_camera_info(&small), Ok(true));
+    fresh
+        .on_image(&shifted(1.0, k.width, k.height, 0.0))
+        .unwrap();
+    assert_eq!(fresh.camera_info(), None);
+    assert!(fresh.faults().contains(NodeFaults::CAMERA_INFO_MISMATCH));
+}
+
+#[test]
+fn non_finite_or_non_positive_k_and_outside_principal_points_are_faults() {
+    let (robot, mut core) = setup();
+    let k = robot.intrinsics;
+    let (w, h) = (k.width as u32, k.height as u32);
+    let (fx, cx, cy) = (k.fx, k.cx, k.cy);
+    let bad = [
+        camera_info(w, h, f64::NAN, fx, cx, cy),
+        camera_info(w, h, fx, f64::NAN, cx, cy),
+        camera_info(w, h, 0.0, fx, cx, cy),
+        camera_info(w, h, fx, 0.0, cx, cy),
+        camera_info(w, h, -fx, fx, cx, cy),
+        camera_info(w, h, f64::INFINITY, fx, cx, cy),
+        camera_info(w, h, fx, fx, f64::NAN, cy),
+        camera_info(w, h, fx, fx, cx, f64::NEG_INFINITY),
+        camera_info(w, h, fx, fx, -1.0, cy),
+        camera_info(w, h, fx, fx, w as f64, cy),
+        camera_info(w, h, fx, fx, cx, h as f64 + 10.0),
+        camera_info(0, h, fx, fx, cx, cy),
+        camera_info(w, 0, fx, fx, cx, cy),
+        CameraInfo::default(),
+    ];
+    for (i, m) in bad.iter().enumerate() {
+        assert!(core.on_camera_info(m).is_err(), "{i}");
+        assert_eq!(core.camera_info(), None, "{i}");
+        let out = core.tick(1.0 + i as f64);
+        assert!(
+            out.faults.contains("camera_info_mismatch"),
+            "{i}: {}",
+            out.faults
+        );
+        assert_eq!(
+            out.diagnostics[17] as u64 & NodeFaults::CAMERA_INFO_MISMATCH.0 as u64,
+            NodeFaults::CAMERA_INFO_MISMATCH.0 as u64
+        );
+    }
+    // The edges of the image are inside.
+    let edge = camera_info(w, h, fx, fx, -0.5, h as f64 - 0.5);
+    assert_eq!(core.on_camera_info(&edge), Ok(true));
+    assert!(!core.tick(100.0).faults.contains("camera_info"));
+}
+
+#[test]
+fn without_a_camera_info_the_configured_intrinsics_are_used_as_before() {
+    let (robot, mut core) = setup();
+    let k = robot.intrinsics;
+    let rate = slip_of_shift(&robot, &mut core, k.width, k.height);
+    assert_eq!(core.camera_info(), None);
+    let out = core.tick(2.0);
+    assert_eq!(out.diagnostics[17], 0.0, "no node fault: {}", out.faults);
+    // The same frames straight through the estimator at the configured focal length.
+    let est = |w: usize, h: usize, focal: f64| {
+        let (a, b) = (shifted(0.0, w, h, 0.0), shifted(0.0, w, h, SHIFT_PX));
+        let mut e = gazestab::flow::SlipEstimator::new(gazestab::flow::SlipConfig {
+            downscale: 2,
+            ..Default::default()
+        })
+        .unwrap();
+        let a = gazestab::flow::GrayView::new(w, h, &a.data).unwrap();
+        let b = gazestab::flow::GrayView::new(w, h, &b.data).unwrap();
+        e.estimate(a, b, focal, DT).unwrap().rate_rad_s
+    };
+    let close = |a: [f64; 2], b: [f64; 2]| {
+        (0..2).all(|i| (a[i] - b[i]).abs() <= 1e-6 * b[i].abs().max(1e-6))
+    };
+    let direct = est(k.width, k.height, k.fx);
+    assert!(close(rate, direct), "{rate:?} against {direct:?}");
+    // Images of another width: the focal length scaled as before.
+    let (w2, h2) = (k.width / 2, k.height / 2);
+    let rate2 = slip_of_shift(&robot, &mut core, w2, h2);
+    let direct2 = est(w2, h2, k.fx * w2 as f64 / k.width as f64);
+    assert!(close(rate2, direct2), "{rate2:?} against {direct2:?}");
+    assert_eq!(core.tick(3.0).diagnostics[17], 0.0);
 }

@@ -10,13 +10,14 @@
 //! joint_states = "/joint_states"
 //! imu = "/imu/data"
 //! image = "/camera/image_raw"
+//! camera_info = "/camera/camera_info"  # replaces the robot's intrinsics when published
 //! command = "/head_velocity_controller/commands"
 //! method = "/gazestab/method"
 //! target = "/gazestab/target"
 //! diagnostics = "/gazestab/diagnostics"
 //! faults = "/gazestab/faults"
 //! [qos]
-//! sensors = "best_effort"       # joint_states, imu, image
+//! sensors = "best_effort"       # joint_states, imu, image, camera_info
 //! commands = "reliable"         # command, method, target, diagnostics, faults
 //! depth = 10
 //! [timeouts]
@@ -57,6 +58,9 @@ pub struct Topics {
     pub imu: String,
     /// sensor_msgs/Image in.
     pub image: String,
+    /// sensor_msgs/CameraInfo in: when published, its K and size replace the robot's
+    /// intrinsics for the slip.
+    pub camera_info: String,
     /// std_msgs/Float64MultiArray out: joint velocities (rad/s), `command_joints` order.
     pub command: String,
     /// std_msgs/String in: the method (`none`, `ik`, `vor`, `okr`, `sum`, `mean`,
@@ -76,6 +80,7 @@ impl Default for Topics {
             joint_states: "/joint_states".into(),
             imu: "/imu/data".into(),
             image: "/camera/image_raw".into(),
+            camera_info: "/camera/camera_info".into(),
             command: "/head_velocity_controller/commands".into(),
             method: "/gazestab/method".into(),
             target: "/gazestab/target".into(),
@@ -89,7 +94,7 @@ impl Default for Topics {
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Qos {
-    /// Sensor topics (joint states, IMU, image). Default best effort.
+    /// Sensor topics (joint states, IMU, image, camera info). Default best effort.
     pub sensors: Reliability,
     /// Command, method, target, diagnostics, faults. Default reliable.
     pub commands: Reliability,
@@ -292,6 +297,7 @@ impl NodeConfig {
             ("topics.joint_states", &t.joint_states),
             ("topics.imu", &t.imu),
             ("topics.image", &t.image),
+            ("topics.camera_info", &t.camera_info),
             ("topics.command", &t.command),
             ("topics.method", &t.method),
             ("topics.target", &t.target),
@@ -343,6 +349,7 @@ mod tests {
         let c = NodeConfig::parse("").unwrap();
         assert_eq!(c, NodeConfig::default());
         assert_eq!(c.controller_config().gyro_timeout, 0.04);
+        assert_eq!(c.topics.camera_info, "/camera/camera_info");
         let c =
             NodeConfig::parse("[timeouts]\nimu_s = 0.08\n[qos]\nsensors = \"reliable\"").unwrap();
         assert_eq!(c.controller_config().gyro_timeout, 0.08);
@@ -363,6 +370,10 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("topics.imu"), "{e}");
+        let e = NodeConfig::parse("[topics]\ncamera_info = \"camera_info\"")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("topics.camera_info"), "{e}");
         let e = NodeConfig::parse("[qos]\nsensors = \"sometimes\"")
             .unwrap_err()
             .to_string();

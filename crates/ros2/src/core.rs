@@ -9,9 +9,9 @@
 
 use super::config::NodeConfig;
 use super::error::NodeError;
-use super::msg::{Float64MultiArray, Image, Imu, JointState, Point, Time};
+use super::msg::{CameraInfo, Float64MultiArray, Image, Imu, JointState, Point, Time};
 use gazestab_core::control::{Controller, EncoderSample, GyroSample, Method, SlipSample};
-use gazestab_core::robot::Robot;
+use gazestab_core::robot::{Intrinsics, Robot};
 use gazestab_flow::{rgb_to_gray, GrayView, SlipConfig, SlipEstimator};
 use nalgebra::Vector3;
 use std::collections::HashMap;
@@ -45,12 +45,21 @@ gazestab_core::flag_set! {
         /// A publisher's clock jumped back: the controller was restarted (since the last
         /// tick).
         const CLOCK_RESET = 1 << 10, "clock_reset";
+        /// The last camera info was unusable (size unlike the images', non-finite or
+        /// non-positive focal lengths, principal point outside the image), or the images
+        /// changed size under it: the intrinsics in use were kept, or the configured ones
+        /// restored (held until a usable camera info).
+        const CAMERA_INFO_MISMATCH = 1 << 11, "camera_info_mismatch";
     }
 }
 
 impl NodeFaults {
     /// Flags that describe a condition, held until a good message clears them.
-    const HELD: NodeFaults = NodeFaults(NodeFaults::JOINT_MISSING.0 | NodeFaults::IMAGE_ENCODING.0);
+    const HELD: NodeFaults = NodeFaults(
+        NodeFaults::JOINT_MISSING.0
+            | NodeFaults::IMAGE_ENCODING.0
+            | NodeFaults::CAMERA_INFO_MISMATCH.0,
+    );
 }
 
 /// Counters of what the handlers received and dropped.
@@ -155,6 +164,9 @@ pub struct GrayFrame {
     pub height: usize,
     /// Pixels, row-major, `width × height`.
     pub pixels: Vec<u8>,
+    /// The camera info's intrinsics in force for this frame (of its size), or `None`: the
+    /// robot's configured intrinsics.
+    pub camera: Option<Intrinsics>,
 }
 
 /// What one control tick produced.
@@ -183,6 +195,8 @@ pub struct NodeCore {
     enc_order: Order,
     gyro_order: Order,
     image_order: Order,
+    camera: Option<Intrinsics>,
+    image_size: Option<(usize, usize)>,
     faults: NodeFaults,
     counters: NodeCounters,
 }
@@ -238,6 +252,8 @@ impl NodeCore {
             enc_order: Order::NEW,
             gyro_order: Order::NEW,
             image_order: Order::NEW,
+            camera: None,
+            image_size: None,
             faults: NodeFaults::default(),
             counters: NodeCounters::default(),
         })
@@ -274,6 +290,12 @@ impl NodeCore {
     /// The node faults pending for the next tick's report.
     pub fn faults(&self) -> NodeFaults {
         self.faults
+    }
+
+    /// The intrinsics of the last usable camera info, in force for the slip; `None`: the
+    /// robot's configured intrinsics.
+    pub fn camera_info(&self) -> Option<Intrinsics> {
+        self.camera
     }
 
     /// Notes a message that could not be decoded.
@@ -404,6 +426,11 @@ impl NodeCore {
             }
         }
         self.faults.remove(NodeFaults::IMAGE_ENCODING);
+        self.image_size = Some((w, h));
+        if self.camera.is_some_and(|c| (c.width, c.height) != (w, h)) {
+            self.camera = None;
+            self.faults.insert(NodeFaults::CAMERA_INFO_MISMATCH);
+        }
         let mut pixels = Vec::with_capacity(w * h);
         for y in 0..h {
             let row = &m.data[y * step..y * step + w * channels];
@@ -419,6 +446,58 @@ impl NodeCore {
             width: w,
             height: h,
             pixels,
+            camera: self.camera,
+        })
+    }
+
+    /// A `sensor_msgs/CameraInfo`: its K (`fx = k[0]`, `cx = k[2]`, `fy = k[4]`,
+    /// `cy = k[5]`) and size replace the configured intrinsics for the slip. Returns
+    /// `Ok(true)` if the intrinsics in force changed, `Ok(false)` if they were already these;
+    /// `Err` (the reason) for an unusable one (size unlike the last image's, non-finite or
+    /// non-positive focal lengths, principal point outside the image): a fault, and the
+    /// intrinsics in force are kept.
+    pub fn on_camera_info(&mut self, m: &CameraInfo) -> Result<bool, String> {
+        match self.check_camera_info(m) {
+            Ok(c) => {
+                self.faults.remove(NodeFaults::CAMERA_INFO_MISMATCH);
+                let changed = self.camera != Some(c);
+                self.camera = Some(c);
+                Ok(changed)
+            }
+            Err(e) => {
+                self.counters.malformed += 1;
+                self.faults.insert(NodeFaults::CAMERA_INFO_MISMATCH);
+                Err(e)
+            }
+        }
+    }
+
+    fn check_camera_info(&self, m: &CameraInfo) -> Result<Intrinsics, String> {
+        let (w, h) = (m.width as usize, m.height as usize);
+        if w == 0 || h == 0 {
+            return Err(format!("size {w}x{h}"));
+        }
+        if let Some((iw, ih)) = self.image_size.filter(|&s| s != (w, h)) {
+            return Err(format!("size {w}x{h}, the images are {iw}x{ih}"));
+        }
+        let (fx, cx, fy, cy) = (m.k[0], m.k[2], m.k[4], m.k[5]);
+        if !(fx.is_finite() && fx > 0.0 && fy.is_finite() && fy > 0.0) {
+            return Err(format!("focal lengths fx = {fx}, fy = {fy}"));
+        }
+        // The image spans −0.5 … size − 0.5 (OpenCV: integer coordinates at pixel centres).
+        let inside = |c: f64, n: usize| c.is_finite() && c >= -0.5 && c <= n as f64 - 0.5;
+        if !(inside(cx, w) && inside(cy, h)) {
+            return Err(format!(
+                "principal point ({cx}, {cy}) outside the {w}x{h} image"
+            ));
+        }
+        Ok(Intrinsics {
+            width: w,
+            height: h,
+            fx,
+            fy,
+            cx,
+            cy,
         })
     }
 
@@ -537,7 +616,8 @@ pub struct SlipTracker {
 
 impl SlipTracker {
     /// A tracker for the robot's camera (focal length scaled if frames are not of the
-    /// intrinsics' width), downscale 1, 2 or 4.
+    /// intrinsics' width), downscale 1, 2 or 4. A frame carrying a camera info's intrinsics
+    /// ([`GrayFrame::camera`]) uses those instead.
     pub fn new(robot: &Robot, downscale: usize) -> Result<SlipTracker, NodeError> {
         let estimator = SlipEstimator::new(SlipConfig {
             downscale,
@@ -557,7 +637,10 @@ impl SlipTracker {
     pub fn process(&mut self, frame: GrayFrame) -> Result<Option<SlipSample>, String> {
         let result = match &self.prev {
             Some(p) if p.width == frame.width && p.height == frame.height && frame.t > p.t => {
-                let focal = self.focal_px * frame.width as f64 / self.width as f64;
+                let (focal_px, width) = frame
+                    .camera
+                    .map_or((self.focal_px, self.width), |c| (c.fx, c.width));
+                let focal = focal_px * frame.width as f64 / width as f64;
                 let a = GrayView::new(p.width, p.height, &p.pixels).map_err(|e| e.to_string())?;
                 let b = GrayView::new(frame.width, frame.height, &frame.pixels)
                     .map_err(|e| e.to_string())?;

@@ -174,6 +174,55 @@ impl Image {
     pub const TYPE: TypeName = ("sensor_msgs", "Image");
 }
 
+/// `sensor_msgs/RegionOfInterest`: a window of the full image (all zero: the full image).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct RegionOfInterest {
+    /// Leftmost pixel of the window.
+    pub x_offset: u32,
+    /// Topmost pixel of the window.
+    pub y_offset: u32,
+    /// Rows of the window.
+    pub height: u32,
+    /// Columns of the window.
+    pub width: u32,
+    /// True if the window is to be rectified.
+    pub do_rectify: bool,
+}
+
+/// `sensor_msgs/CameraInfo`: the calibration of the camera that publishes the images. `k`,
+/// `r` and `p` are row-major; `k = [fx, 0, cx, 0, fy, cy, 0, 0, 1]` (pixels, OpenCV
+/// convention). The node reads `k`, `width` and `height`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct CameraInfo {
+    /// Capture time of the matching image and the camera's optical frame.
+    pub header: Header,
+    /// Rows of the calibrated images.
+    pub height: u32,
+    /// Columns of the calibrated images.
+    pub width: u32,
+    /// Distortion model of `d` (`plumb_bob`, `rational_polynomial`, …).
+    pub distortion_model: String,
+    /// Distortion coefficients, as many as the model needs.
+    pub d: Vec<f64>,
+    /// Intrinsic matrix of the raw images, 3×3 row-major.
+    pub k: [f64; 9],
+    /// Rectification rotation, 3×3 row-major.
+    pub r: [f64; 9],
+    /// Projection matrix of the rectified images, 3×4 row-major.
+    pub p: [f64; 12],
+    /// Horizontal binning (0 or 1: none).
+    pub binning_x: u32,
+    /// Vertical binning (0 or 1: none).
+    pub binning_y: u32,
+    /// Region of interest (all zero: the full image).
+    pub roi: RegionOfInterest,
+}
+
+impl CameraInfo {
+    /// Type name.
+    pub const TYPE: TypeName = ("sensor_msgs", "CameraInfo");
+}
+
 /// `std_msgs/MultiArrayDimension`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct MultiArrayDimension {
@@ -239,7 +288,15 @@ impl StringMsg {
 macro_rules! impl_message {
     ($($t:ty),*) => { $(impl ros2_client::Message for $t {})* };
 }
-impl_message!(JointState, Imu, Image, Float64MultiArray, StringMsg, Point);
+impl_message!(
+    JointState,
+    Imu,
+    Image,
+    CameraInfo,
+    Float64MultiArray,
+    StringMsg,
+    Point
+);
 
 #[cfg(test)]
 mod tests {
@@ -276,6 +333,66 @@ mod tests {
         assert_eq!(
             type_name(Float64MultiArray::TYPE),
             "std_msgs::msg::dds_::Float64MultiArray_"
+        );
+    }
+
+    #[test]
+    fn camera_info_has_the_ros2_field_order_on_the_wire() {
+        use byteorder::LittleEndian;
+        use ros2_client::dds::rustdds::cdr_encoding::{from_bytes, to_vec};
+        let m = CameraInfo {
+            header: Header {
+                stamp: Time { sec: 7, nanosec: 9 },
+                frame_id: "cam".into(),
+            },
+            height: 480,
+            width: 640,
+            distortion_model: "plumb_bob".into(),
+            d: vec![0.1, 0.2, 0.3, 0.4, 0.5],
+            k: [500.0, 0.0, 319.5, 0.0, 501.0, 239.5, 0.0, 0.0, 1.0],
+            r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+            p: [
+                500.0, 0.0, 319.5, 0.0, 0.0, 501.0, 239.5, 0.0, 0.0, 0.0, 1.0, 0.0,
+            ],
+            binning_x: 2,
+            binning_y: 3,
+            roi: RegionOfInterest {
+                x_offset: 11,
+                y_offset: 12,
+                height: 13,
+                width: 14,
+                do_rectify: true,
+            },
+        };
+        let b = to_vec::<_, LittleEndian>(&m).unwrap();
+        let u32_at = |i: usize| u32::from_le_bytes(b[i..i + 4].try_into().unwrap());
+        let f64_at = |i: usize| f64::from_le_bytes(b[i..i + 8].try_into().unwrap());
+        // header: sec, nanosec, frame_id (length 4 with the NUL, "cam\0").
+        assert_eq!((u32_at(0), u32_at(4), u32_at(8)), (7, 9, 4));
+        assert_eq!(&b[12..16], b"cam\0");
+        assert_eq!((u32_at(16), u32_at(20)), (480, 640));
+        assert_eq!(u32_at(24), 10);
+        assert_eq!(&b[28..38], b"plumb_bob\0");
+        // d: length at 40, the doubles aligned to 8 from 48.
+        assert_eq!(u32_at(40), 5);
+        assert_eq!(f64_at(48), 0.1);
+        assert_eq!(
+            (f64_at(88), f64_at(88 + 16), f64_at(88 + 32)),
+            (500.0, 319.5, 501.0)
+        );
+        assert_eq!(f64_at(160), 1.0);
+        assert_eq!(f64_at(232 + 8 * 6), 239.5);
+        assert_eq!((u32_at(328), u32_at(332)), (2, 3));
+        assert_eq!(
+            (u32_at(336), u32_at(340), u32_at(344), u32_at(348)),
+            (11, 12, 13, 14)
+        );
+        assert_eq!((b[352], b.len()), (1, 353));
+        let (back, n) = from_bytes::<CameraInfo, LittleEndian>(&b).unwrap();
+        assert_eq!((back, n), (m, 353));
+        assert_eq!(
+            type_name(CameraInfo::TYPE),
+            "sensor_msgs::msg::dds_::CameraInfo_"
         );
     }
 }

@@ -14,11 +14,11 @@
 use super::config::NodeConfig;
 use super::core::{GrayFrame, NodeCore, SlipTracker, DIAGNOSTICS_LAYOUT};
 use super::dds;
-use super::msg::{Float64MultiArray, Image, Imu, JointState, Point, StringMsg};
+use super::msg::{CameraInfo, Float64MultiArray, Image, Imu, JointState, Point, StringMsg};
 use super::stats::{LatencyStats, Sensor};
 use crate::error::NodeError;
 use gazestab_core::control::Method;
-use gazestab_core::robot::Robot;
+use gazestab_core::robot::{Intrinsics, Robot};
 use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
@@ -90,6 +90,7 @@ pub fn run(
     let (command_labels, n_command) = (command_names.join(","), command_names.len());
     let mut node = dds::node(config.domain_id, "gazestab")?;
     let t = &config.topics;
+    let topic_camera_info = t.camera_info.clone();
     let q = &config.qos;
     let sensor_qos = dds::qos(q.sensors, q.depth, false);
     let image_qos = dds::qos(q.sensors, 2, false);
@@ -99,6 +100,8 @@ pub fn run(
         dds::subscription::<JointState>(&mut node, &t.joint_states, JointState::TYPE, &sensor_qos)?;
     let sub_imu = dds::subscription::<Imu>(&mut node, &t.imu, Imu::TYPE, &sensor_qos)?;
     let sub_img = dds::subscription::<Image>(&mut node, &t.image, Image::TYPE, &image_qos)?;
+    let sub_info =
+        dds::subscription::<CameraInfo>(&mut node, &t.camera_info, CameraInfo::TYPE, &image_qos)?;
     let sub_method =
         dds::subscription::<StringMsg>(&mut node, &t.method, StringMsg::TYPE, &latched)?;
     let sub_target = dds::subscription::<Point>(&mut node, &t.target, Point::TYPE, &latched)?;
@@ -136,6 +139,12 @@ pub fn run(
             move || -> Result<(), String> {
                 let (mut sub_js, mut sub_imu, mut sub_img) = (sub_js, sub_imu, sub_img);
                 let (mut sub_method, mut sub_target) = (sub_method, sub_target);
+                let mut sub_info = sub_info;
+                let info_topic = topic_camera_info.as_str();
+                // What the log last said about the camera info: the intrinsics in force, and
+                // the last rejection (each said again only when it changes).
+                let mut said: Option<Intrinsics> = None;
+                let mut said_err = String::new();
                 let poll = Poll::new().map_err(|e| format!("poll: {e}"))?;
                 let reg = poll.registry();
                 let err = |e: std::io::Error| format!("poll register: {e}");
@@ -148,6 +157,8 @@ pub fn run(
                 reg.register(&mut sub_method, Token(3), Interest::READABLE)
                     .map_err(err)?;
                 reg.register(&mut sub_target, Token(4), Interest::READABLE)
+                    .map_err(err)?;
+                reg.register(&mut sub_info, Token(5), Interest::READABLE)
                     .map_err(err)?;
                 let mut poll = poll;
                 let mut events = Events::with_capacity(16);
@@ -180,10 +191,34 @@ pub fn run(
                                 None => g.core.on_undecodable(),
                             }
                         }
+                        while let Some(r) = take(&sub_info, &mut any) {
+                            let mut g = lock(&shared);
+                            match r {
+                                Some(m) => {
+                                    match g.core.on_camera_info(&m) {
+                                        Ok(_) => said_err.clear(),
+                                        Err(e) if e != said_err => {
+                                            eprintln!(
+                                                "gazestab ros2: camera_info: ignored ({e}) from {info_topic}"
+                                            );
+                                            said_err = e;
+                                        }
+                                        Err(_) => {}
+                                    }
+                                }
+                                None => g.core.on_undecodable(),
+                            }
+                            say_camera(g.core.camera_info(), &mut said, info_topic);
+                        }
                         while let Some(r) = take(&sub_img, &mut any) {
                             let rx = Instant::now();
                             let frame = match r {
-                                Some(m) => lock(&shared).core.on_image(&m),
+                                Some(m) => {
+                                    let mut g = lock(&shared);
+                                    let f = g.core.on_image(&m);
+                                    say_camera(g.core.camera_info(), &mut said, info_topic);
+                                    f
+                                }
                                 None => {
                                     lock(&shared).core.on_undecodable();
                                     None
@@ -360,6 +395,25 @@ pub fn run(
     let mut stats = g.stats.clone();
     stats.counters = g.core.counters();
     Ok(stats)
+}
+
+/// Logs the intrinsics in force for the slip when they differ from what was last said.
+fn say_camera(now: Option<Intrinsics>, said: &mut Option<Intrinsics>, topic: &str) {
+    if now == *said {
+        return;
+    }
+    match now {
+        Some(c) => eprintln!(
+            "gazestab ros2: camera_info: using K fx {} fy {} cx {} cy {} ({}x{}) from {topic}",
+            c.fx, c.fy, c.cx, c.cy, c.width, c.height
+        ),
+        None => eprintln!(
+            "gazestab ros2: camera_info: images no longer {}x{}, back to the configured intrinsics",
+            said.map_or(0, |c| c.width),
+            said.map_or(0, |c| c.height)
+        ),
+    }
+    *said = now;
 }
 
 /// Takes one message: `None` when there is none, `Some(None)` for an undecodable one.
