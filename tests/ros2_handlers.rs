@@ -414,7 +414,7 @@ fn slip_of_shift(robot: &Robot, core: &mut NodeCore, w: usize, h: usize) -> [f64
     let a = core.on_image(&shifted(t0, w, h, 0.0)).unwrap();
     assert!(tracker.process(a).unwrap().is_none());
     let b = core.on_image(&shifted(t0 + DT, w, h, SHIFT_PX)).unwrap();
-    tracker.process(b).unwrap().unwrap().rate
+    tracker.process(b).unwrap().unwrap().rate.to_array()
 }
 
 #[test]
