@@ -1,14 +1,19 @@
 //! The DDS node keeps running when its sensor publishers stop and restart, when a sensor
 //! goes stale (only its pathway stops), and when undecodable or out-of-order messages
-//! arrive, and its last command when stopped is zero. The node runs in a thread of this test,
+//! arrive, and its last command when stopped is zero (and `/diagnostics` reports the stale
+//! encoders and the recovery). The node runs in a thread of this test,
 //! the sensors are published from it; the test re-runs itself in a fresh network namespace
 //! when permitted (hard timeout).
 
 mod ros2_util;
 
 use gazestab::robot::Robot;
+use gazestab::ros2::config::Reliability;
 use gazestab::ros2::dds;
-use gazestab::ros2::msg::{Float64MultiArray, Header, Imu, JointState, StringMsg, Time, Vector3};
+use gazestab::ros2::msg::{
+    DiagnosticArray, DiagnosticStatus, Float64MultiArray, Header, Imu, JointState, StringMsg, Time,
+    Vector3,
+};
 use gazestab::ros2::node::{self, unix_now, RunOptions};
 use gazestab::ros2::NodeConfig;
 use ros2_client::dds::{Node, Publisher};
@@ -85,6 +90,26 @@ fn node_survives_stopping_restarting_stale_and_garbage_publishers() {
         &rel,
     )
     .unwrap();
+    let diag_sub = dds::subscription::<DiagnosticArray>(
+        &mut me,
+        &config.topics.ros_diagnostics,
+        DiagnosticArray::TYPE,
+        &dds::qos(Reliability::Reliable, 10, false),
+    )
+    .unwrap();
+    // The encoders' status (level, message) of the `/diagnostics` arrays received so far
+    // (1 Hz: the reliable queue of 10 holds them between phases).
+    let diag = || {
+        let mut v = Vec::new();
+        while let Ok(Some((a, _))) = diag_sub.take() {
+            let a: DiagnosticArray = a;
+            assert_eq!(a.status.len(), 4, "{a:?}");
+            if let Some(s) = a.status.iter().find(|s| s.name == "gazestab: encoders") {
+                v.push((s.level, s.message.clone()));
+            }
+        }
+        v
+    };
     // One joint state at rest, and an IMU sample (a slow yaw rate) if `imu`, stamped now.
     let publish = |s: &Sensors, imu: bool| {
         let t = unix_now();
@@ -139,6 +164,11 @@ fn node_survives_stopping_restarting_stale_and_garbage_publishers() {
     let (f, c) = phase(Some(&s), true, 3.0);
     assert!(c > 20, "commands arrive: {c}");
     assert!(!has(&f, "encoder_stale") && !has(&f, "gyro_stale"), "{f:?}");
+    let d = diag();
+    assert!(
+        d.last().is_some_and(|(l, _)| *l == DiagnosticStatus::OK),
+        "/diagnostics: encoders ok {d:?}"
+    );
     // B: the IMU stops: only the VOR's pathway is stale, commands go on.
     let (f, c) = phase(Some(&s), false, 1.0);
     assert!(c > 20, "{c}");
@@ -167,10 +197,22 @@ fn node_survives_stopping_restarting_stale_and_garbage_publishers() {
         }
     }
     // E: publishers restart: the node recovers.
+    let mut d = diag();
     let s = sensors(&mut me, &config);
     let (f, c) = phase(Some(&s), true, 3.0);
     assert!(c > 20, "{c}");
     assert!(!has(&f, "encoder_stale") && !has(&f, "gyro_stale"), "{f:?}");
+    d.extend(diag());
+    println!("/diagnostics, encoders, phases B–E: {d:?}");
+    assert!(
+        d.iter()
+            .any(|(l, m)| *l == DiagnosticStatus::ERROR && m.contains("encoder_stale")),
+        "/diagnostics: stale encoders {d:?}"
+    );
+    assert!(
+        d.last().is_some_and(|(l, _)| *l == DiagnosticStatus::OK),
+        "/diagnostics: encoders ok again {d:?}"
+    );
     // Stopping: the node's last command leaves the joints at rest (a velocity controller
     // keeps executing its last command).
     let mut last = None;

@@ -1,9 +1,13 @@
 //! The node's message handlers fed directly (no DDS): late, duplicated, out-of-order and
 //! malformed messages, missing joints, unsupported encodings, stale sensors stopping only
-//! their pathway, run-time method and target changes, and configuration errors.
+//! their pathway, run-time method and target changes, configuration errors, and the
+//! `/diagnostics` statuses.
 
+use gazestab::control::SlipSample;
 use gazestab::robot::Robot;
-use gazestab::ros2::msg::{Header, Image, Imu, JointState, Point, Time, Vector3};
+use gazestab::ros2::msg::{
+    DiagnosticArray, DiagnosticStatus, Header, Image, Imu, JointState, Point, Time, Vector3,
+};
 use gazestab::ros2::{NodeConfig, NodeCore, NodeFaults, SlipTracker, TextureCamera};
 
 fn h(t: f64) -> Header {
@@ -364,4 +368,175 @@ fn a_clock_jumping_back_restarts_the_controller_but_isolated_old_samples_are_dro
     assert!(core.on_joint_state(&joints(&robot, 10.21, 0.0)));
     let out = core.tick(10.215);
     assert!(!out.faults.contains("clock_reset"), "{}", out.faults);
+}
+
+/// Feeds `core` from `t0` for `seconds`: joint states and IMU at 100 Hz (the gyro constant
+/// when `frozen`), slip at the camera rate, the joint states stopping after `encoders_until`;
+/// a control tick 2 ms after each joint state's instant. Returns the `/diagnostics` arrays
+/// with their tick times.
+fn run_diag(
+    robot: &Robot,
+    core: &mut NodeCore,
+    t0: f64,
+    seconds: f64,
+    frozen: bool,
+    encoders_until: f64,
+) -> Vec<(f64, DiagnosticArray)> {
+    let frame = 1.0 / robot.camera_rate_hz;
+    let mut next_frame = t0;
+    let mut out = Vec::new();
+    let n = (seconds * 100.0).round() as usize;
+    for k in 0..n {
+        let t = t0 + 0.01 * k as f64;
+        if t < encoders_until {
+            core.on_joint_state(&joints(robot, t, 0.2));
+        }
+        let z = if frozen {
+            0.25
+        } else {
+            0.25 + 0.01 * (7.0 * t).sin()
+        };
+        core.on_imu(&imu(t, z));
+        while next_frame <= t + 1e-9 {
+            core.push_slip(SlipSample {
+                t_prev: next_frame - frame,
+                t_next: next_frame,
+                rate: [0.01 * (3.0 * next_frame).sin(), 0.0],
+                confidence: 1.0,
+            });
+            next_frame += frame;
+        }
+        let tt = t + 0.002;
+        core.tick(tt);
+        if let Some(a) = core.ros_diagnostics(tt) {
+            out.push((tt, a));
+        }
+    }
+    out
+}
+
+fn status<'a>(a: &'a DiagnosticArray, name: &str) -> &'a DiagnosticStatus {
+    a.status
+        .iter()
+        .find(|s| s.name == name)
+        .unwrap_or_else(|| panic!("no status {name:?} in {a:#?}"))
+}
+
+fn print_statuses(a: &DiagnosticArray) {
+    for s in &a.status {
+        let values: Vec<String> = s
+            .values
+            .iter()
+            .map(|kv| format!("{}={}", kv.key, kv.value))
+            .collect();
+        eprintln!(
+            "[{}] {} ({}): {} | {}",
+            ["OK", "WARN", "ERROR", "STALE"][s.level.min(3) as usize],
+            s.name,
+            s.hardware_id,
+            s.message,
+            values.join(" ")
+        );
+    }
+}
+
+fn rate(s: &DiagnosticStatus, key: &str) -> f64 {
+    s.value(key)
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("{key} in {s:?}"))
+}
+
+#[test]
+fn ros_diagnostics_healthy_inputs_are_ok_with_the_fed_rates() {
+    let (robot, mut core) = setup();
+    let arrays = run_diag(&robot, &mut core, 20.0, 3.0, false, f64::INFINITY);
+    assert_eq!(arrays.len(), 2, "1 Hz over 3 s of ticks");
+    let (_, a) = arrays.last().unwrap();
+    print_statuses(a);
+    assert_eq!(a.status.len(), 4);
+    assert_eq!(a.header.stamp.sec, 22);
+    for s in &a.status {
+        assert_eq!(s.level, DiagnosticStatus::OK, "{s:?}");
+        assert_eq!(s.message, "ok");
+        assert_eq!(s.hardware_id, robot.name);
+        assert_eq!(s.value("faults"), Some("none"), "{s:?}");
+    }
+    let enc = status(a, "gazestab: encoders");
+    assert!((rate(enc, "rate_hz") - 100.0).abs() < 2.0, "{enc:?}");
+    assert!((rate(enc, "age_mean_ms") - 2.0).abs() < 0.1, "{enc:?}");
+    let gyro = status(a, "gazestab: gyro / VOR");
+    assert!((rate(gyro, "rate_hz") - 100.0).abs() < 2.0, "{gyro:?}");
+    assert!(rate(gyro, "exafference_rms_rad_s").is_finite());
+    let slip = status(a, "gazestab: slip / OKR");
+    let cam = robot.camera_rate_hz;
+    assert!(
+        (rate(slip, "rate_hz") - cam).abs() < 0.05 * cam + 1.0,
+        "{slip:?}"
+    );
+    let gaze = status(a, "gazestab: gaze / IK");
+    assert!(
+        (rate(gaze, "control_rate_hz") - 100.0).abs() < 2.0,
+        "{gaze:?}"
+    );
+}
+
+#[test]
+fn ros_diagnostics_frozen_gyro_turns_the_vor_status_to_error() {
+    let (robot, mut core) = setup();
+    let arrays = run_diag(&robot, &mut core, 20.0, 2.5, true, f64::INFINITY);
+    let (_, a) = arrays.last().unwrap();
+    print_statuses(a);
+    let gyro = status(a, "gazestab: gyro / VOR");
+    assert_eq!(gyro.level, DiagnosticStatus::ERROR, "{gyro:?}");
+    assert!(gyro.message.contains("gyro_frozen"), "{gyro:?}");
+    assert!(gyro.value("faults").unwrap().contains("gyro_frozen"));
+    assert_eq!(status(a, "gazestab: encoders").level, DiagnosticStatus::OK);
+}
+
+#[test]
+fn ros_diagnostics_stale_encoders_are_an_error_everywhere() {
+    let (robot, mut core) = setup();
+    let arrays = run_diag(&robot, &mut core, 20.0, 3.5, false, 21.5);
+    let (_, a) = arrays.last().unwrap();
+    print_statuses(a);
+    for s in &a.status {
+        assert_eq!(s.level, DiagnosticStatus::ERROR, "{s:?}");
+        assert!(s.message.starts_with("encoder_stale"), "{s:?}");
+    }
+    let enc = status(a, "gazestab: encoders");
+    assert!(enc.value("faults").unwrap().contains("encoder_stale"));
+    assert_eq!(rate(enc, "rate_hz"), 0.0);
+    // The period in which they stopped: the first half healthy, then off.
+    let (_, b) = &arrays[0];
+    assert_eq!(status(b, "gazestab: encoders").level, DiagnosticStatus::OK);
+}
+
+#[test]
+fn ros_diagnostics_come_at_the_configured_rate_not_every_tick() {
+    let robot = Robot::load("armar3").unwrap();
+    let config = NodeConfig::parse("diagnostics_rate_hz = 5.0").unwrap();
+    let mut core = NodeCore::new(&robot, "reafference".parse().unwrap(), &config, 0).unwrap();
+    let arrays = run_diag(&robot, &mut core, 20.0, 2.0, false, f64::INFINITY);
+    assert_eq!(arrays.len(), 9, "200 ticks, the first at 20.002: 5 Hz");
+    for w in arrays.windows(2) {
+        assert!(
+            ((w[1].0 - w[0].0) - 0.2).abs() < 1e-6,
+            "{} {}",
+            w[0].0,
+            w[1].0
+        );
+    }
+    // Default 1 Hz; outside 1–10 Hz an error naming the key.
+    assert_eq!(NodeConfig::default().diagnostics_rate_hz, 1.0);
+    assert_eq!(NodeConfig::default().topics.ros_diagnostics, "/diagnostics");
+    for bad in ["0.5", "20.0", "nan"] {
+        let e = NodeConfig::parse(&format!("diagnostics_rate_hz = {bad}"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("diagnostics_rate_hz"), "{e}");
+    }
+    let e = NodeConfig::parse("[topics]\nros_diagnostics = \"diagnostics\"")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("topics.ros_diagnostics"), "{e}");
 }

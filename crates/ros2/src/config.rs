@@ -5,6 +5,7 @@
 //! ```toml
 //! domain_id = 0                 # ROS_DOMAIN_ID
 //! control_rate_hz = 100.0
+//! diagnostics_rate_hz = 1.0     # /diagnostics, 1 to 10 Hz
 //! # command_joints = ["Neck_1_Pitch", "Neck_2_Roll", "Neck_3_Yaw", "Cameras", "Eye_Left", "Eye_Right"]
 //! [topics]
 //! joint_states = "/joint_states"
@@ -15,6 +16,7 @@
 //! target = "/gazestab/target"
 //! diagnostics = "/gazestab/diagnostics"
 //! faults = "/gazestab/faults"
+//! ros_diagnostics = "/diagnostics"  # diagnostic_msgs/DiagnosticArray, diagnostics_rate_hz
 //! [qos]
 //! sensors = "best_effort"       # joint_states, imu, image
 //! commands = "reliable"         # command, method, target, diagnostics, faults
@@ -68,6 +70,9 @@ pub struct Topics {
     pub diagnostics: String,
     /// std_msgs/String out: `|`-separated fault names, `none` when there are none.
     pub faults: String,
+    /// diagnostic_msgs/DiagnosticArray out: one status per pathway at
+    /// `diagnostics_rate_hz` (see [`crate::ros_diagnostics`]).
+    pub ros_diagnostics: String,
 }
 
 impl Default for Topics {
@@ -81,6 +86,7 @@ impl Default for Topics {
             target: "/gazestab/target".into(),
             diagnostics: "/gazestab/diagnostics".into(),
             faults: "/gazestab/faults".into(),
+            ros_diagnostics: "/diagnostics".into(),
         }
     }
 }
@@ -165,6 +171,8 @@ pub struct NodeConfig {
     pub domain_id: u16,
     /// Rate of the control loop (Hz). Default 100.
     pub control_rate_hz: f64,
+    /// Rate of `/diagnostics` (Hz), 1 to 10. Default 1.
+    pub diagnostics_rate_hz: f64,
     /// Joint order of the command array; default the robot's controlled joints.
     pub command_joints: Option<Vec<String>>,
     /// Topic names.
@@ -186,6 +194,7 @@ impl Default for NodeConfig {
         NodeConfig {
             domain_id: 0,
             control_rate_hz: 100.0,
+            diagnostics_rate_hz: 1.0,
             command_joints: None,
             topics: Topics::default(),
             qos: Qos::default(),
@@ -251,6 +260,13 @@ impl NodeConfig {
                 format!("= {r}: must be a number of Hz from 1 to 10000"),
             ));
         }
+        let d = self.diagnostics_rate_hz;
+        if !(d.is_finite() && (1.0..=10.0).contains(&d)) {
+            return Err(ConfigError::invalid(
+                "diagnostics_rate_hz",
+                format!("= {d}: must be a number of Hz from 1 to 10"),
+            ));
+        }
         for (k, v) in [
             ("timeouts.encoder_s", self.timeouts.encoder_s),
             ("timeouts.imu_s", self.timeouts.imu_s),
@@ -297,6 +313,7 @@ impl NodeConfig {
             ("topics.target", &t.target),
             ("topics.diagnostics", &t.diagnostics),
             ("topics.faults", &t.faults),
+            ("topics.ros_diagnostics", &t.ros_diagnostics),
         ] {
             split_topic(v).map_err(|e| ConfigError::invalid(k, format!("= {v:?}: {e}")))?;
         }

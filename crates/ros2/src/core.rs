@@ -9,7 +9,8 @@
 
 use super::config::NodeConfig;
 use super::error::NodeError;
-use super::msg::{Float64MultiArray, Image, Imu, JointState, Point, Time};
+use super::msg::{DiagnosticArray, Float64MultiArray, Image, Imu, JointState, Point, Time};
+use super::ros_diagnostics::{DiagnosticsAggregator, SensorStamps};
 use gazestab_core::control::{Controller, EncoderSample, GyroSample, Method, SlipSample};
 use gazestab_core::robot::Robot;
 use gazestab_flow::{rgb_to_gray, GrayView, SlipConfig, SlipEstimator};
@@ -185,6 +186,7 @@ pub struct NodeCore {
     image_order: Order,
     faults: NodeFaults,
     counters: NodeCounters,
+    ros_diag: DiagnosticsAggregator,
 }
 
 fn stamp(t: Time, origin_sec: i64) -> Option<f64> {
@@ -240,6 +242,7 @@ impl NodeCore {
             image_order: Order::NEW,
             faults: NodeFaults::default(),
             counters: NodeCounters::default(),
+            ros_diag: DiagnosticsAggregator::new(config.diagnostics_rate_hz, &robot.name),
         })
     }
 
@@ -480,13 +483,28 @@ impl NodeCore {
         } else {
             names.join("|")
         };
-        self.faults = NodeFaults(self.faults.0 & NodeFaults::HELD.0);
         self.counters.ticks += 1;
+        let stamps = SensorStamps {
+            joint_state: self.enc_order.last,
+            imu: self.gyro_order.last,
+            image: self.image_order.last,
+        };
+        self.ros_diag
+            .on_tick(t, d, self.faults, self.counters, stamps);
+        self.faults = NodeFaults(self.faults.0 & NodeFaults::HELD.0);
         TickOutput {
             command,
             diagnostics,
             faults,
         }
+    }
+
+    /// The `/diagnostics` array (one status per pathway, see [`crate::ros_diagnostics`])
+    /// when its period has passed at node time `now` (call after [`NodeCore::tick`]);
+    /// `None` otherwise. Allocates only when it returns an array.
+    pub fn ros_diagnostics(&mut self, now: f64) -> Option<DiagnosticArray> {
+        self.ros_diag
+            .build(now, self.ctl.method(), self.ctl.config(), self.origin_sec)
     }
 
     /// The command as the ros2_control message.

@@ -236,6 +236,66 @@ impl StringMsg {
     pub const TYPE: TypeName = ("std_msgs", "String");
 }
 
+/// `diagnostic_msgs/KeyValue`.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct KeyValue {
+    /// What the value is, e.g. `rate_hz`.
+    pub key: String,
+    /// The value, as text.
+    pub value: String,
+}
+
+/// `diagnostic_msgs/DiagnosticStatus`: the state of one part of the system.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct DiagnosticStatus {
+    /// [`DiagnosticStatus::OK`], [`DiagnosticStatus::WARN`], [`DiagnosticStatus::ERROR`] or
+    /// [`DiagnosticStatus::STALE`] (a `byte` on the wire).
+    pub level: u8,
+    /// The part's name, e.g. `gazestab: gyro / VOR`.
+    pub name: String,
+    /// A short human-readable summary, e.g. `ok`.
+    pub message: String,
+    /// The hardware the part belongs to (the node gives the robot's name).
+    pub hardware_id: String,
+    /// Details, as key–value pairs.
+    pub values: Vec<KeyValue>,
+}
+
+impl DiagnosticStatus {
+    /// Level: working as intended.
+    pub const OK: u8 = 0;
+    /// Level: working, but degraded, limited or recovering.
+    pub const WARN: u8 = 1;
+    /// Level: not working (the pathway is off).
+    pub const ERROR: u8 = 2;
+    /// Level: no information.
+    pub const STALE: u8 = 3;
+
+    /// The value of `key`, if present.
+    pub fn value(&self, key: &str) -> Option<&str> {
+        self.values
+            .iter()
+            .find(|kv| kv.key == key)
+            .map(|kv| kv.value.as_str())
+    }
+}
+
+/// `diagnostic_msgs/DiagnosticArray`: what `/diagnostics` carries.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct DiagnosticArray {
+    /// When the statuses were made.
+    pub header: Header,
+    /// One status per part.
+    pub status: Vec<DiagnosticStatus>,
+}
+
+impl DiagnosticArray {
+    /// Type name.
+    pub const TYPE: TypeName = ("diagnostic_msgs", "DiagnosticArray");
+}
+
+impl ros2_client::Message for DiagnosticArray {}
+
 macro_rules! impl_message {
     ($($t:ty),*) => { $(impl ros2_client::Message for $t {})* };
 }

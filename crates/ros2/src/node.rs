@@ -11,10 +11,10 @@
 //! The node clock is the system clock (stamps must be too), counted from a whole second
 //! `origin_sec` at start so that f64 times keep nanosecond precision.
 
-use super::config::NodeConfig;
+use super::config::{NodeConfig, Reliability};
 use super::core::{GrayFrame, NodeCore, SlipTracker, DIAGNOSTICS_LAYOUT};
 use super::dds;
-use super::msg::{Float64MultiArray, Image, Imu, JointState, Point, StringMsg};
+use super::msg::{DiagnosticArray, Float64MultiArray, Image, Imu, JointState, Point, StringMsg};
 use super::stats::{LatencyStats, Sensor};
 use crate::error::NodeError;
 use gazestab_core::control::Method;
@@ -115,6 +115,15 @@ pub fn run(
         &cmd_qos,
     )?;
     let pub_faults = dds::publisher::<StringMsg>(&mut node, &t.faults, StringMsg::TYPE, &cmd_qos)?;
+    // `/diagnostics` at its own low rate, always reliable (a lost status is not resent for a
+    // second).
+    let ros_diag_qos = dds::qos(Reliability::Reliable, q.depth, false);
+    let pub_ros_diag = dds::publisher::<DiagnosticArray>(
+        &mut node,
+        &t.ros_diagnostics,
+        DiagnosticArray::TYPE,
+        &ros_diag_qos,
+    )?;
 
     let shared = Arc::new(Mutex::new(Shared {
         core,
@@ -301,14 +310,15 @@ pub fn run(
                 }
             }
             let t = unix_now() - origin_sec as f64;
-            let (out, cmd) = {
+            let (out, cmd, ros_diag) = {
                 let mut g = lock(&shared);
                 let out = g.core.tick(t);
+                let ros_diag = g.core.ros_diagnostics(t);
                 if let Some(te) = g.core.last_joint_state_t().filter(|te| t - te < 1.0) {
                     g.stats.encoder_age(t - te);
                 }
                 let cmd = Float64MultiArray::vector(&command_labels, out.command.clone());
-                (out, cmd)
+                (out, cmd, ros_diag)
             };
             if pub_cmd.publish(cmd).is_err() {
                 lock(&shared).stats.publish_failed += 1;
@@ -316,6 +326,9 @@ pub fn run(
             lock(&shared).stats.command_sent(Instant::now(), unix_now());
             let _ = pub_diag.publish(Float64MultiArray::vector(&labels_diag, out.diagnostics));
             let _ = pub_faults.publish(StringMsg { data: out.faults });
+            if let Some(a) = ros_diag {
+                let _ = pub_ros_diag.publish(a);
+            }
             if let Some(ns) = next_stats {
                 if Instant::now() >= ns {
                     let mut g = lock(&shared);
