@@ -540,3 +540,31 @@ fn ros_diagnostics_come_at_the_configured_rate_not_every_tick() {
         .to_string();
     assert!(e.contains("topics.ros_diagnostics"), "{e}");
 }
+
+#[test]
+fn ros_diagnostics_survive_bad_and_backward_times() {
+    let (robot, mut core) = setup();
+    assert!(
+        core.ros_diagnostics(10.0).is_none(),
+        "nothing before a tick"
+    );
+    for t in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -5.0] {
+        core.tick(t);
+        assert!(core.ros_diagnostics(t).is_none());
+    }
+    // The tick at −5 s began a period: at 30 s it has long passed (one array at once, over
+    // the 35 s since), then one a second later.
+    let arrays = run_diag(&robot, &mut core, 30.0, 1.5, false, f64::INFINITY);
+    assert_eq!(arrays.len(), 2);
+    let enc = |a: &DiagnosticArray| {
+        status(a, "gazestab: encoders")
+            .value("period_s")
+            .map(str::to_string)
+    };
+    assert_eq!(enc(&arrays[0].1).as_deref(), Some("35.002"));
+    assert_eq!(enc(&arrays[1].1).as_deref(), Some("1.000"));
+    // The clock jumps back: a new period starts there, no array until it has passed.
+    let arrays = run_diag(&robot, &mut core, 5.0, 0.5, false, f64::INFINITY);
+    assert!(arrays.is_empty(), "{arrays:?}");
+    assert!(core.ros_diagnostics(f64::NAN).is_none());
+}
