@@ -55,19 +55,6 @@ pub enum Images {
     Texture,
 }
 
-impl std::str::FromStr for Images {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Images, String> {
-        match s {
-            "rendered" => Ok(Images::Rendered),
-            "texture" => Ok(Images::Texture),
-            _ => Err(format!(
-                "unknown image source '{s}'; valid: rendered, texture"
-            )),
-        }
-    }
-}
-
 /// Options of [`run`].
 #[derive(Debug, Clone)]
 pub struct SimOptions {
