@@ -48,6 +48,9 @@ pub struct Combination {
     /// [0, 1] per component (ours, see [`super::reliability`] and
     /// [`Method::ReafferenceFull`]).
     pub weigh_reflex_inputs: bool,
+    /// Run the online calibration ([`super::online_calibration`]) unless the configuration's
+    /// `[calibration] online` says otherwise (ours: `reafference-full` only).
+    pub calibrates_online: bool,
 }
 
 impl Combination {
@@ -101,7 +104,9 @@ pub enum Method {
     /// Ours: as `Reafference`, but the slip's prediction also includes the image motion
     /// implied by the gyro's exafference (averaged over the slip's two frames), so that VOR
     /// and OKR do not both answer an external rotation of the body; and each reflex's input
-    /// is weighed by its estimated share of signal over noise ([`super::reliability`]).
+    /// is weighed by its estimated share of signal over noise ([`super::reliability`]); and
+    /// the gyro's bias and the sensors' time offsets are tracked online
+    /// ([`super::online_calibration`]) unless `[calibration] online = false`.
     ReafferenceFull,
 }
 
@@ -153,6 +158,7 @@ impl Method {
             scale,
             slip_prediction_uses_gyro: false,
             weigh_reflex_inputs: false,
+            calibrates_online: false,
         };
         match self {
             Method::None => c(false, Off, Off, 1.0),
@@ -165,6 +171,7 @@ impl Method {
             Method::ReafferenceFull => Combination {
                 slip_prediction_uses_gyro: true,
                 weigh_reflex_inputs: true,
+                calibrates_online: true,
                 ..c(true, E, E, 1.0)
             },
         }

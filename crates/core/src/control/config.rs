@@ -2,6 +2,7 @@
 
 use super::error::ControlError;
 use super::gaze_ik::GazeIkParams;
+use super::online_calibration::CalibrationConfig;
 use serde::Deserialize;
 
 /// Every tunable of the controller, with the paper's values as defaults.
@@ -58,6 +59,10 @@ pub struct ControllerConfig {
     /// readings at 1 s) and stay short against the motions to follow (periods of 8–15 s in
     /// the paper's scenarios). Default 1 s, for every robot and scenario.
     pub reliability_time: f64,
+    /// Online calibration of the gyro's bias and the sensors' time offsets (ours; the
+    /// `[calibration]` table, in a scenario's or `node.toml`'s `[controller]` table
+    /// `[controller.calibration]`; see [`super::online_calibration`]).
+    pub calibration: CalibrationConfig,
 }
 
 impl Default for ControllerConfig {
@@ -81,6 +86,7 @@ impl Default for ControllerConfig {
             okr_enabled: true,
             fixation_distance: 2.0,
             reliability_time: 1.0,
+            calibration: CalibrationConfig::default(),
         }
     }
 }
@@ -132,7 +138,7 @@ impl ControllerConfig {
                 });
             }
         }
-        Ok(())
+        self.calibration.validate()
     }
 }
 
@@ -150,7 +156,10 @@ mod tests {
                     gyro_frozen_time = 0.2\ngyro_max_rate = 11.0\ngyro_max_jump = 4.0\n\
                     encoder_jump_factor = 5.0\nrecovery_time = 0.3\nvor_enabled = false\n\
                     okr_enabled = false\nfixation_distance = 3.0\n\
-                    reliability_time = 2.0\n";
+                    reliability_time = 2.0\n\
+                    [calibration]\nonline = true\naveraging_time = 5.0\nmax_gyro_bias = 0.01\n\
+                    gyro_bias_rate = 2e-3\nmax_time_offset = 0.05\ntime_offset_rate = 0.02\n\
+                    quiet_threshold = 2.0\n";
         let c: ControllerConfig = toml::from_str(text).unwrap();
         let want = ControllerConfig {
             k_vor: 1.5,
@@ -179,6 +188,15 @@ mod tests {
             okr_enabled: false,
             fixation_distance: 3.0,
             reliability_time: 2.0,
+            calibration: CalibrationConfig {
+                online: Some(true),
+                averaging_time: 5.0,
+                max_gyro_bias: 0.01,
+                gyro_bias_rate: 2e-3,
+                max_time_offset: 0.05,
+                time_offset_rate: 0.02,
+                quiet_threshold: 2.0,
+            },
         };
         assert_eq!(c, want);
         // Missing keys keep the paper's values, inside the IK's parameters too.
@@ -195,6 +213,10 @@ mod tests {
         );
         let e = toml::from_str::<ControllerConfig>("kpp = 4.0").unwrap_err();
         assert!(e.to_string().contains("unknown field") && e.to_string().contains("kpp"));
+        let e = toml::from_str::<ControllerConfig>("[calibration]\nonlne = true").unwrap_err();
+        assert!(e.to_string().contains("unknown field") && e.to_string().contains("onlne"));
+        let e = toml::from_str::<ControllerConfig>("kpp = 4.0").unwrap_err();
+        assert!(e.to_string().contains("unknown field") && e.to_string().contains("kpp"));
         // Serialized flat, in the same key order as before.
         let t = toml::to_string(&ControllerConfig::default()).unwrap();
         let keys: Vec<&str> = t.lines().filter_map(|l| l.split(" = ").next()).collect();
@@ -203,6 +225,15 @@ mod tests {
             toml::from_str::<ControllerConfig>(&t).unwrap(),
             ControllerConfig::default()
         );
+        let on = ControllerConfig {
+            calibration: CalibrationConfig {
+                online: Some(false),
+                ..CalibrationConfig::default()
+            },
+            ..ControllerConfig::default()
+        };
+        let t = toml::to_string(&on).unwrap();
+        assert_eq!(toml::from_str::<ControllerConfig>(&t).unwrap(), on);
     }
 
     #[test]

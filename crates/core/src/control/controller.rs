@@ -34,6 +34,9 @@ use super::health::FaultLog;
 use super::history::{GyroExafferenceHistory, PredictionHistory};
 use super::limits;
 use super::okr::Okr;
+use super::online_calibration::{
+    CalibrationEstimate, CalibrationInput, CalibrationStatus, OnlineCalibration,
+};
 use super::pathway::{EncoderPathway, GyroPathway, SlipPathway};
 use super::rates::{EyeRates, ImageRate};
 use super::reflexes::Reflexes;
@@ -52,7 +55,8 @@ pub struct Diagnostics {
     pub t: f64,
     /// The method in force.
     pub method: Method,
-    /// Gyro signals (rad/s, IMU frame). Zero when the gyro is unavailable.
+    /// Gyro signals (rad/s, IMU frame). Zero when the gyro is unavailable. With the online
+    /// calibration running, the afference is the reading corrected by its estimates.
     pub gyro: Afferences<Vector3<f64>>,
     /// Slip signals `(u̇, v̇)` (rad/s). Zero when the slip is unavailable.
     pub slip: Afferences<ImageRate>,
@@ -72,12 +76,18 @@ pub struct Diagnostics {
     pub saturation_scale: f64,
     /// What went wrong or was limited.
     pub faults: Faults,
+    /// The online calibration's estimates and what it did this step
+    /// ([`super::online_calibration`]; status `off` when it does not run).
+    pub calibration: CalibrationEstimate,
 }
 
 impl Diagnostics {
     /// A step that commanded nothing (no usable encoders): the contributions zero; the
     /// prediction, gaze and target those of the last full step.
     fn record_idle(&mut self, t: f64, method: Method, faults: Faults) {
+        if self.calibration.status != CalibrationStatus::Off {
+            self.calibration.status = CalibrationStatus::Frozen;
+        }
         self.t = t;
         self.method = method;
         self.gyro = Afferences::default();
@@ -131,6 +141,8 @@ pub struct Controller {
     /// The VOR's and the OKR's input weights (`reafference-full`).
     vor_reliability: Reliability<3>,
     okr_reliability: Reliability<2>,
+    /// The gyro's bias and the time offsets, tracked online.
+    calibration: OnlineCalibration,
     encoders: EncoderPathway,
     gyro: GyroPathway,
     slip: SlipPathway,
@@ -170,6 +182,7 @@ impl Controller {
             gyro_exafference: GyroExafferenceHistory::default(),
             vor_reliability: Reliability::default(),
             okr_reliability: Reliability::default(),
+            calibration: OnlineCalibration::default(),
             encoders: EncoderPathway::new(nq),
             gyro: GyroPathway::default(),
             slip: SlipPathway::default(),
@@ -192,6 +205,7 @@ impl Controller {
                 target: Vector3::zeros(),
                 saturation_scale: 1.0,
                 faults: Faults::ENCODER_STALE,
+                calibration: CalibrationEstimate::default(),
             },
         })
     }
@@ -308,12 +322,23 @@ impl Controller {
             .check(t, config, robot.camera_rate_hz, &mut self.fault_log);
         faults.insert(slip.faults);
 
+        // The online calibration's estimates (from earlier steps) correct the samples.
+        let calibrating = config.calibration.enabled(c.calibrates_online);
+        let (gyro_sample, slip_sample) = if calibrating {
+            (
+                gyro.sample.map(|g| self.calibration.correct_gyro(g)),
+                slip.sample.map(|s| self.calibration.correct_slip(s)),
+            )
+        } else {
+            (gyro.sample, slip.sample)
+        };
+
         // 4. Afference − reafference = exafference, per modality.
         let compared = Comparison::new(
             &self.history,
             &now,
-            gyro.sample,
-            slip.sample,
+            gyro_sample,
+            slip_sample,
             c.slip_prediction_uses_gyro.then_some(BodyRotation {
                 camera_from_imu: &camera_from_imu,
                 gyro_exafference: &mut self.gyro_exafference,
@@ -322,6 +347,21 @@ impl Controller {
                     .then_some((&mut self.vor_reliability, config.reliability_time)),
             }),
         );
+
+        // The calibration learns from this step's raw samples (when quiet; module docs).
+        let calibration = if calibrating {
+            let input = CalibrationInput {
+                history: &self.history,
+                gyro: gyro.sample,
+                slip: slip.sample,
+                slip_healthy: slip.healthy,
+                faults,
+            };
+            self.calibration.update(t, input, &config.calibration)
+        } else {
+            self.calibration.set_off();
+            self.calibration.estimate()
+        };
 
         // 5. IK (eqs. 3–4); without it, λ and the fixation point still follow the target.
         self.ik_rates.fill(0.0);
@@ -357,7 +397,7 @@ impl Controller {
             // The gyro's weights come from the comparison, whose slip prediction used them.
             let vor_input =
                 vor_input.map(|w| compared.gyro_weight.map_or(w, |k| w.component_mul(&k)));
-            let okr_input = match (okr_input, slip.sample) {
+            let okr_input = match (okr_input, slip_sample) {
                 (Some(s), Some(sample)) => {
                     let [ku, kv] = self
                         .okr_reliability
@@ -416,6 +456,7 @@ impl Controller {
         d.target = target;
         d.saturation_scale = limited.saturation_scale;
         d.faults = faults;
+        d.calibration = calibration;
         &self.command
     }
 }

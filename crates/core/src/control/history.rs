@@ -66,6 +66,11 @@ impl PredictionHistory {
         self.len == 0
     }
 
+    /// The times of the oldest and the newest prediction; `None` when empty.
+    pub fn span(&self) -> Option<(f64, f64)> {
+        (self.len > 0).then(|| (self.at(0).t, self.at(self.len - 1).t))
+    }
+
     /// The gyro prediction at time `t`, linearly interpolated; clamped to the oldest or
     /// newest entry outside the stored span. `None` when empty.
     pub fn gyro_at(&self, t: f64) -> Option<Vector3<f64>> {

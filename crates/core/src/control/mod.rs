@@ -4,7 +4,8 @@
 //! [`Controller::step`] is Fig. 4 as a sequence of stages, each in its own module and
 //! testable alone: the sensors' [`pathway`]s, the [`forward_model`], the [`comparison`],
 //! the [`gaze_ik`], the [`reflexes`] ([`vor`], [`okr`] through the [`eyes`]), the
-//! [`combination`] and the [`limits`].
+//! [`combination`] and the [`limits`]; the [`online_calibration`] corrects the sensors'
+//! samples before the comparison.
 
 pub mod combination;
 pub mod comparison;
@@ -19,6 +20,7 @@ pub mod health;
 pub mod history;
 pub mod limits;
 pub mod okr;
+pub mod online_calibration;
 pub mod pathway;
 pub mod rates;
 pub mod reflexes;
@@ -36,6 +38,9 @@ pub use faults::Faults;
 pub use forward_model::{ForwardModel, Reafference};
 pub use gaze_ik::{GazeIk, GazeIkOutput, GazeIkParams};
 pub use health::{FaultEvent, FaultLog, Pathway};
+pub use online_calibration::{
+    CalibrationConfig, CalibrationEstimate, CalibrationStatus, OnlineCalibration,
+};
 pub use pathway::{EncoderPathway, GyroPathway, Reading, SlipPathway};
 pub use rates::{CameraRate, EyeRates, ImageRate};
 pub use reflexes::Reflexes;

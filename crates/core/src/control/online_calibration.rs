@@ -1,0 +1,882 @@
+//! Online calibration of the forward model's sensor errors (ours; issue #20 item 4): the
+//! gyro's bias (3 axes) and the gyro's and the camera's time offsets, tracked during
+//! operation from the afference − reafference residual.
+//!
+//! **Model.** Against the forward model's encoder-only prediction `ω̂(t)` (eq. 5), a gyro
+//! sample stamped `t` reads `ω(t) = ω̂(t + δ_g) + b + n` when the body has no exafference:
+//! its residual is `r = ω − ω̂(t) ≈ b + δ_g·dω̂/dt + n`, a linear regression per axis with a
+//! shared slope. Over the weighted moments of `r` and `a = dω̂/dt` (exponential averages over
+//! [`CalibrationConfig::averaging_time`], a running mean until that much data is in):
+//! `δ_g = Σᵢ cov(aᵢ, rᵢ) / Σᵢ var(aᵢ)` and `bᵢ = E[rᵢ] − δ_g·E[aᵢ]`. Likewise a slip over
+//! `[t₀, t₁]` reads the mean prediction over `[t₀ + δ_c, t₁ + δ_c]` (eq. 7, the prediction
+//! averaged over the two frames): its residual `≈ c + δ_c·ds̄/dt`, whose intercept `c` (a
+//! prediction error such as a depth error) is estimated and not applied. A time offset is
+//! *observable* only while the robot's own motion excites it: its standard error
+//! `√(σ² / (N·Σ var(a)))` (σ² the residual's measured noise variance, `N` the effective number
+//! of samples) must be below [`MAX_OFFSET_STD_ERROR_S`]; until then it is held (at 0 at the
+//! start) and the bias is estimated with it.
+//!
+//! **Use.** The estimates correct the samples before the comparison: the gyro reads
+//! `ω − b̂` at `t + δ̂_g`, the slip's frames are taken at `t + δ̂_c`. The regressions use the
+//! raw samples, so the corrections do not feed back into the estimates.
+//!
+//! **When it learns** (the *quiet* test: the robot moves only itself). External motion —
+//! the body turned by something the encoders do not measure, or a moving scene — would be
+//! learned as a bias, so each learning sample must pass, in order:
+//!
+//! 1. *no fault*: no failure flag (anything but [`Faults::INFORMATION`]) this step, the
+//!    encoders, the gyro and the slip all healthy; learning resumes [`QUIET_TIME_S`] after the
+//!    last fault (the short averages below start again);
+//! 2. *the slip sees no exafference*: the encoder-only slip residual averaged over
+//!    [`QUIET_TIME_S`] is, per component, within `quiet_threshold × σ_s` (its measured
+//!    per-sample noise from second differences, at least [`MIN_SLIP_NOISE`]) plus what a camera
+//!    offset within its bound explains (`max_time_offset × |ds̄/dt|`). An unmeasured body
+//!    rotation moves the image against the prediction, whatever the VOR does (the eyes'
+//!    motion is measured by the encoders and predicted);
+//! 3. *the gyro residual is small and slowly varying*: averaged over [`QUIET_TIME_S`], within
+//!    what the bounded parameters explain, `max_gyro_bias + max_time_offset × |dω̂/dt|`, plus
+//!    `quiet_threshold × σ_g` (σ_g its measured per-sample noise).
+//!
+//! A body rotation slower than the slip's noise threshold and than `max_gyro_bias` cannot be
+//! told from a bias: it is learned as one (the VOR then leaves it, the OKR still sees it in
+//! the slip). Each estimate moves by at most its rate limit per second
+//! ([`CalibrationConfig::gyro_bias_rate`], [`CalibrationConfig::time_offset_rate`]) and stays
+//! within its absolute bound ([`CalibrationConfig::max_gyro_bias`],
+//! [`CalibrationConfig::max_time_offset`]).
+//!
+//! Fixed size, no allocation, no panic: non-finite samples, predictions or intermediate
+//! values are never used, and every estimate stays finite and bounded.
+
+use super::error::ControlError;
+use super::faults::Faults;
+use super::history::PredictionHistory;
+use super::rates::ImageRate;
+use super::samples::{GyroSample, SlipSample};
+use nalgebra::Vector3;
+use serde::Deserialize;
+
+/// Averaging time (s) of the quiet test's short averages, and the wait after a fault.
+pub const QUIET_TIME_S: f64 = 0.5;
+
+/// Largest standard error (s) at which a time offset counts as observable (excited by the
+/// robot's own motion).
+pub const MAX_OFFSET_STD_ERROR_S: f64 = 0.002;
+
+/// Floor of the slip's per-sample noise (rad/s) in the quiet test: 0.06 °/s, below the
+/// resolution of any real optical flow (a simulated, exact slip would otherwise make the test
+/// impossible to pass).
+pub const MIN_SLIP_NOISE: f64 = 1e-3;
+
+/// Half-span (s) of the central difference of the prediction (its time derivative).
+const DERIVATIVE_SPAN_S: f64 = 0.02;
+
+/// The largest time step (s) one learning sample may advance the rate limits by (so that
+/// learning after a long pause does not jump).
+const MAX_LEARNING_STEP_S: f64 = 0.05;
+
+/// `[calibration]` of a controller configuration (in a scenario's or `node.toml`'s
+/// `[controller]` table: `[controller.calibration]`).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CalibrationConfig {
+    /// Online calibration: `true` for every method, `false` for none; absent, the method's
+    /// default ([`super::Combination::calibrates_online`]: on for `reafference-full`, off for
+    /// the paper's seven).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub online: Option<bool>,
+    /// Averaging time (s) of the regressions. Default 10 s: the bias's std from 100 Hz noise
+    /// of 1.7e-3 rad/s is then ≈ 5e-5 rad/s, and the bias random walk (≈ 2e-4 rad/s in 30 s)
+    /// is followed.
+    pub averaging_time: f64,
+    /// Absolute bound of each bias component (rad/s). Default 0.02 (1.15 °/s, beyond a raw
+    /// MEMS turn-on bias of 0.2–1 °/s).
+    pub max_gyro_bias: f64,
+    /// Rate limit of each bias component (rad/s per s). Default 1e-3: a typical residual bias
+    /// (0.05 °/s = 8.7e-4 rad/s) in about 1 s, the whole bound in 20 s.
+    pub gyro_bias_rate: f64,
+    /// Absolute bound of each time offset (s). Default 0.1: beyond it the comparison is
+    /// meaningless (the history holds 1.28 s).
+    pub max_time_offset: f64,
+    /// Rate limit of each time offset (s per s). Default 0.01: 40 ms in 4 s.
+    pub time_offset_rate: f64,
+    /// Multiple of each residual's measured noise allowed in the quiet test. Default 1 (the
+    /// 0.5 s averages of pure noise are 5–10 times smaller).
+    pub quiet_threshold: f64,
+}
+
+impl Default for CalibrationConfig {
+    fn default() -> Self {
+        CalibrationConfig {
+            online: None,
+            averaging_time: 10.0,
+            max_gyro_bias: 0.02,
+            gyro_bias_rate: 1e-3,
+            max_time_offset: 0.1,
+            time_offset_rate: 0.01,
+            quiet_threshold: 1.0,
+        }
+    }
+}
+
+impl CalibrationConfig {
+    /// Whether online calibration runs, given the method's default.
+    pub fn enabled(&self, method_default: bool) -> bool {
+        self.online.unwrap_or(method_default)
+    }
+
+    /// Checks every value; the error names the key (`calibration.…`).
+    pub fn validate(&self) -> Result<(), ControlError> {
+        let positive = [
+            ("calibration.averaging_time", self.averaging_time),
+            ("calibration.quiet_threshold", self.quiet_threshold),
+        ];
+        for (key, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(ControlError::InvalidParameter {
+                    key,
+                    value,
+                    requirement: "a finite number > 0",
+                });
+            }
+        }
+        let nonneg = [
+            ("calibration.max_gyro_bias", self.max_gyro_bias),
+            ("calibration.gyro_bias_rate", self.gyro_bias_rate),
+            ("calibration.time_offset_rate", self.time_offset_rate),
+        ];
+        for (key, value) in nonneg {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(ControlError::InvalidParameter {
+                    key,
+                    value,
+                    requirement: "a finite number ≥ 0",
+                });
+            }
+        }
+        let m = self.max_time_offset;
+        if !(m.is_finite() && (0.0..=0.5).contains(&m)) {
+            return Err(ControlError::InvalidParameter {
+                key: "calibration.max_time_offset",
+                value: m,
+                requirement: "a number from 0 to 0.5 s",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// What the online calibration did at a step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CalibrationStatus {
+    /// Not enabled for this method and configuration.
+    #[default]
+    Off,
+    /// A fault (or the wait after one): estimates held.
+    Frozen,
+    /// An exafference was detected (or no sample to learn from): estimates held.
+    Exafference,
+    /// A quiet sample updated the estimates.
+    Learning,
+}
+
+impl CalibrationStatus {
+    /// The name printed in logs and diagnostics.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            CalibrationStatus::Off => "off",
+            CalibrationStatus::Frozen => "frozen",
+            CalibrationStatus::Exafference => "exafference",
+            CalibrationStatus::Learning => "learning",
+        }
+    }
+}
+
+/// The online calibration's estimates, as the controller uses them (in the diagnostics).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CalibrationEstimate {
+    /// What the calibration did at this step.
+    pub status: CalibrationStatus,
+    /// Gyro bias (rad/s, IMU frame), subtracted from every reading.
+    pub gyro_bias: Vector3<f64>,
+    /// Gyro time offset (s): a reading stamped `t` was measured at `t + offset`.
+    pub gyro_time_offset: f64,
+    /// Camera time offset (s): a frame stamped `t` was captured at `t + offset`.
+    pub camera_time_offset: f64,
+    /// Whether the robot's motion has excited the gyro's time offset (its estimate moves).
+    pub gyro_offset_observable: bool,
+    /// Whether the robot's motion has excited the camera's time offset.
+    pub camera_offset_observable: bool,
+    /// Quiet gyro samples learned from so far.
+    pub gyro_samples: u64,
+    /// Quiet slip samples learned from so far.
+    pub slip_samples: u64,
+}
+
+/// Exponentially weighted moments of a regression `r = c + δ·a` with `N` components sharing
+/// the slope; a running mean until the averaging time is filled.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Regression<const N: usize> {
+    n: f64,
+    r: [f64; N],
+    a: [f64; N],
+    ar: [f64; N],
+    aa: [f64; N],
+}
+
+impl<const N: usize> Default for Regression<N> {
+    fn default() -> Self {
+        Regression {
+            n: 0.0,
+            r: [0.0; N],
+            a: [0.0; N],
+            ar: [0.0; N],
+            aa: [0.0; N],
+        }
+    }
+}
+
+impl<const N: usize> Regression<N> {
+    /// Adds a sample (finite, checked by the caller) taken `dt` s after the previous one.
+    fn add(&mut self, r: [f64; N], a: [f64; N], dt: f64, tau: f64) {
+        self.n += 1.0;
+        let w = (1.0 - (-dt / tau).exp()).max(1.0 / self.n).clamp(0.0, 1.0);
+        for i in 0..N {
+            self.r[i] += w * (r[i] - self.r[i]);
+            self.a[i] += w * (a[i] - self.a[i]);
+            self.ar[i] += w * (a[i] * r[i] - self.ar[i]);
+            self.aa[i] += w * (a[i] * a[i] - self.aa[i]);
+        }
+        let moments = self.r.iter().chain(&self.a).chain(&self.ar).chain(&self.aa);
+        if moments.copied().any(|m| !m.is_finite()) {
+            *self = Regression::default(); // overflowed on absurd input: start again
+        }
+    }
+
+    /// Effective number of samples: `n` while filling, then `(2 − w)/w` of the exponential
+    /// average.
+    fn effective(&self, dt: f64, tau: f64) -> f64 {
+        let w = 1.0 - (-dt / tau).exp();
+        if w > 0.0 {
+            self.n.min((2.0 - w) / w)
+        } else {
+            self.n
+        }
+    }
+
+    /// The slope if its standard error (noise variance `noise` per sample) is below
+    /// [`MAX_OFFSET_STD_ERROR_S`].
+    fn slope(&self, noise: f64, n_eff: f64) -> Option<f64> {
+        let mut cov = 0.0;
+        let mut var = 0.0;
+        for i in 0..N {
+            cov += self.ar[i] - self.a[i] * self.r[i];
+            var += self.aa[i] - self.a[i] * self.a[i];
+        }
+        if !(var > 0.0 && n_eff > 10.0) {
+            return None;
+        }
+        let se = (noise.max(0.0) / (n_eff * var)).sqrt();
+        let slope = cov / var;
+        (se.is_finite() && se <= MAX_OFFSET_STD_ERROR_S && slope.is_finite()).then_some(slope)
+    }
+
+    /// The intercepts for a given slope.
+    fn intercepts(&self, slope: f64) -> [f64; N] {
+        let mut c = [0.0; N];
+        for i in 0..N {
+            c[i] = self.r[i] - slope * self.a[i];
+        }
+        c
+    }
+}
+
+/// A short exponential average and a noise estimate from second differences, per component.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Quiet<const N: usize> {
+    mean: [f64; N],
+    derivative: [f64; N],
+    /// Samples in the current run of the mean (0 after a reset).
+    run: f64,
+    prev: [[f64; N]; 2],
+    chain: usize,
+    noise: [f64; N],
+    noise_n: f64,
+}
+
+impl<const N: usize> Default for Quiet<N> {
+    fn default() -> Self {
+        Quiet {
+            mean: [0.0; N],
+            derivative: [0.0; N],
+            run: 0.0,
+            prev: [[0.0; N]; 2],
+            chain: 0,
+            noise: [0.0; N],
+            noise_n: 0.0,
+        }
+    }
+}
+
+impl<const N: usize> Quiet<N> {
+    /// Restarts the averages (after a fault); the noise estimate is kept.
+    fn reset(&mut self) {
+        self.run = 0.0;
+        self.chain = 0;
+    }
+
+    /// Adds a residual `r` and the prediction's derivative `a`, `dt` s after the last.
+    fn add(&mut self, r: [f64; N], a: [f64; N], dt: f64, noise_tau: f64) {
+        self.run += 1.0;
+        let w = (1.0 - (-dt / QUIET_TIME_S).exp())
+            .max(1.0 / self.run)
+            .clamp(0.0, 1.0);
+        for i in 0..N {
+            self.mean[i] += w * (r[i] - self.mean[i]);
+            self.derivative[i] += w * (a[i] - self.derivative[i]);
+        }
+        if self.chain == 2 {
+            self.noise_n += 1.0;
+            let wn = (1.0 - (-dt / noise_tau).exp())
+                .max(1.0 / self.noise_n)
+                .clamp(0.0, 1.0);
+            for i in 0..N {
+                let d2 = r[i] - 2.0 * self.prev[0][i] + self.prev[1][i];
+                self.noise[i] += wn * (d2 * d2 / 6.0 - self.noise[i]);
+            }
+        }
+        self.prev[1] = self.prev[0];
+        self.prev[0] = r;
+        self.chain = (self.chain + 1).min(2);
+        let state = self.mean.iter().chain(&self.derivative).chain(&self.noise);
+        if state.copied().any(|m| !m.is_finite()) {
+            *self = Quiet::default(); // overflowed on absurd input: start again
+        }
+    }
+
+    /// Whether the short average has filled and every component is within
+    /// `k·max(σ, floor) + allowance(|derivative|)`, and the newest residual within three times
+    /// the noise term of that (a short average lags: it can cross zero while the signal does
+    /// not).
+    fn quiet(&self, k: f64, floor: f64, allowance: impl Fn(f64) -> f64) -> bool {
+        if self.run < 3.0 || self.noise_n < 1.0 {
+            return false;
+        }
+        (0..N).all(|i| {
+            let sigma = self.noise[i].max(0.0).sqrt().max(floor);
+            let allowed = allowance(self.derivative[i].abs());
+            self.mean[i].abs() <= k * sigma + allowed
+                && self.prev[0][i].abs() <= 3.0 * k * sigma + allowed
+        })
+    }
+
+    /// Mean noise variance over the components.
+    fn noise_variance(&self) -> f64 {
+        self.noise.iter().sum::<f64>() / N as f64
+    }
+}
+
+/// Moves `x` toward `target` by at most `step`, then bounds it to `±bound`.
+fn approach(x: f64, target: f64, step: f64, bound: f64) -> f64 {
+    let next = x + (target - x).clamp(-step, step);
+    if next.is_finite() {
+        next.clamp(-bound, bound)
+    } else {
+        x
+    }
+}
+
+/// The prediction's time derivative at `t` by a central difference over
+/// [`DERIVATIVE_SPAN_S`] each side, within the stored span.
+fn gyro_derivative(history: &PredictionHistory, t: f64) -> Option<Vector3<f64>> {
+    let (t0, t1) = history.span()?;
+    let lo = (t - DERIVATIVE_SPAN_S).max(t0);
+    let hi = (t + DERIVATIVE_SPAN_S).min(t1);
+    if !(hi - lo >= DERIVATIVE_SPAN_S) {
+        return None;
+    }
+    let d = (history.gyro_at(hi)? - history.gyro_at(lo)?) / (hi - lo);
+    d.iter().all(|x| x.is_finite()).then_some(d)
+}
+
+/// The derivative of the slip prediction's mean over `[t_prev + s, t_next + s]` at `s = 0`.
+fn slip_derivative(history: &PredictionHistory, s: &SlipSample) -> Option<ImageRate> {
+    let (t0, t1) = history.span()?;
+    let lo = (-DERIVATIVE_SPAN_S).max(t0 - s.t_prev);
+    let hi = DERIVATIVE_SPAN_S.min(t1 - s.t_next);
+    if !(hi - lo >= DERIVATIVE_SPAN_S) {
+        return None;
+    }
+    let a = history.slip_mean(s.t_prev + lo, s.t_next + lo)?;
+    let b = history.slip_mean(s.t_prev + hi, s.t_next + hi)?;
+    let d = ImageRate::new((b.u - a.u) / (hi - lo), (b.v - a.v) / (hi - lo));
+    d.is_finite().then_some(d)
+}
+
+/// What one control step offers the calibration.
+#[derive(Debug, Clone, Copy)]
+pub struct CalibrationInput<'a> {
+    /// The forward model's encoder-only predictions by time.
+    pub history: &'a PredictionHistory,
+    /// The gyro's raw sample, when the pathway is healthy.
+    pub gyro: Option<GyroSample>,
+    /// The slip's raw sample, when fresh.
+    pub slip: Option<SlipSample>,
+    /// Whether the slip pathway may drive the OKR.
+    pub slip_healthy: bool,
+    /// Every flag raised by the pathways this step.
+    pub faults: Faults,
+}
+
+/// The online estimator (see the module's documentation).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OnlineCalibration {
+    estimate: CalibrationEstimate,
+    gyro: Regression<3>,
+    slip: Regression<2>,
+    gyro_quiet: Quiet<3>,
+    slip_quiet: Quiet<2>,
+    /// Raw time of the last gyro / slip sample seen (`t`, `t_next`).
+    last_gyro_t: f64,
+    last_slip_t: f64,
+    /// Time of the last learning sample of each (for the rate limits).
+    learned_gyro_t: f64,
+    learned_slip_t: f64,
+    /// No learning before this time (a fault's wait).
+    frozen_until: f64,
+    /// The last corrected samples, keyed by their raw times, so that a sample seen at
+    /// several steps is corrected the same way each time.
+    corrected_gyro: Option<(GyroSample, GyroSample)>,
+    corrected_slip: Option<(SlipSample, SlipSample)>,
+}
+
+impl Default for OnlineCalibration {
+    fn default() -> Self {
+        OnlineCalibration {
+            estimate: CalibrationEstimate::default(),
+            gyro: Regression::default(),
+            slip: Regression::default(),
+            gyro_quiet: Quiet::default(),
+            slip_quiet: Quiet::default(),
+            last_gyro_t: f64::NEG_INFINITY,
+            last_slip_t: f64::NEG_INFINITY,
+            learned_gyro_t: f64::NEG_INFINITY,
+            learned_slip_t: f64::NEG_INFINITY,
+            frozen_until: f64::NEG_INFINITY,
+            corrected_gyro: None,
+            corrected_slip: None,
+        }
+    }
+}
+
+impl OnlineCalibration {
+    /// The estimates in force.
+    pub fn estimate(&self) -> CalibrationEstimate {
+        self.estimate
+    }
+
+    /// Marks the calibration as not running this step (the estimates are kept).
+    pub fn set_off(&mut self) {
+        self.estimate.status = CalibrationStatus::Off;
+    }
+
+    /// The gyro sample corrected by the estimates: `ω − b̂` at `t + δ̂_g`. A sample seen again
+    /// gets the same correction as the first time.
+    pub fn correct_gyro(&mut self, g: GyroSample) -> GyroSample {
+        if let Some((raw, corrected)) = self.corrected_gyro {
+            if raw == g {
+                return corrected;
+            }
+        }
+        let e = &self.estimate;
+        let c = GyroSample {
+            t: g.t + e.gyro_time_offset,
+            omega: g.omega - e.gyro_bias,
+        };
+        self.corrected_gyro = Some((g, c));
+        c
+    }
+
+    /// The slip sample with its frames' times corrected by `δ̂_c`; the same for a sample seen
+    /// again.
+    pub fn correct_slip(&mut self, s: SlipSample) -> SlipSample {
+        if let Some((raw, corrected)) = self.corrected_slip {
+            if raw == s {
+                return corrected;
+            }
+        }
+        let d = self.estimate.camera_time_offset;
+        let c = SlipSample {
+            t_prev: s.t_prev + d,
+            t_next: s.t_next + d,
+            ..s
+        };
+        self.corrected_slip = Some((s, c));
+        c
+    }
+
+    /// Learns from the step's raw samples when they pass the quiet test (module docs);
+    /// returns the estimates in force afterwards.
+    pub fn update(
+        &mut self,
+        t: f64,
+        input: CalibrationInput<'_>,
+        config: &CalibrationConfig,
+    ) -> CalibrationEstimate {
+        let faulty = !input.faults.without(Faults::INFORMATION).is_empty()
+            || input.gyro.is_none()
+            || !input.slip_healthy;
+        if faulty || !t.is_finite() {
+            if t.is_finite() {
+                self.frozen_until = t + QUIET_TIME_S;
+            }
+            self.gyro_quiet.reset();
+            self.slip_quiet.reset();
+            self.estimate.status = CalibrationStatus::Frozen;
+            return self.estimate;
+        }
+        let tau = config.averaging_time;
+        let k = config.quiet_threshold;
+        let max_dt = config.max_time_offset;
+        let mut status = if t < self.frozen_until {
+            CalibrationStatus::Frozen
+        } else {
+            CalibrationStatus::Exafference
+        };
+
+        // The slip first: the quiet test needs its newest average.
+        let mut slip_quiet = false;
+        if let Some(s) = input.slip.filter(|s| s.t_next > self.last_slip_t) {
+            let dt = (s.t_next - self.last_slip_t).min(MAX_LEARNING_STEP_S);
+            self.last_slip_t = s.t_next;
+            let predicted = input.history.slip_mean(s.t_prev, s.t_next);
+            let derivative = slip_derivative(input.history, &s);
+            if let (Some(p), Some(d)) = (predicted, derivative) {
+                let r = s.rate - p;
+                if r.is_finite() {
+                    let (r, a) = (r.to_array(), d.to_array());
+                    self.slip_quiet.add(r, a, dt, tau);
+                    slip_quiet = self
+                        .slip_quiet
+                        .quiet(k, MIN_SLIP_NOISE, |da| max_dt * da);
+                    if slip_quiet && status != CalibrationStatus::Frozen {
+                        let step = (s.t_next - self.learned_slip_t).min(MAX_LEARNING_STEP_S);
+                        self.learned_slip_t = s.t_next;
+                        self.slip.add(r, a, dt, tau);
+                        self.estimate.slip_samples += 1;
+                        let n = self.slip.effective(dt, tau);
+                        let noise = self.slip_quiet.noise_variance();
+                        if let Some(d) = self.slip.slope(noise, n) {
+                            self.estimate.camera_offset_observable = true;
+                            self.estimate.camera_time_offset = approach(
+                                self.estimate.camera_time_offset,
+                                d,
+                                config.time_offset_rate * step,
+                                max_dt,
+                            );
+                        }
+                    }
+                }
+            }
+        } else {
+            slip_quiet = self
+                .slip_quiet
+                .quiet(k, MIN_SLIP_NOISE, |da| max_dt * da);
+        }
+
+        if let Some(g) = input.gyro.filter(|g| g.t > self.last_gyro_t) {
+            let dt = (g.t - self.last_gyro_t).min(MAX_LEARNING_STEP_S);
+            self.last_gyro_t = g.t;
+            let predicted = input.history.gyro_at(g.t);
+            let derivative = gyro_derivative(input.history, g.t);
+            if let (Some(p), Some(a)) = (predicted, derivative) {
+                let r = g.omega - p;
+                if r.iter().all(|x| x.is_finite()) {
+                    let (r, a): ([f64; 3], [f64; 3]) = (r.into(), a.into());
+                    self.gyro_quiet.add(r, a, dt, tau);
+                    let bound = config.max_gyro_bias;
+                    let gyro_quiet = self.gyro_quiet.quiet(k, 0.0, |da| bound + max_dt * da);
+                    if gyro_quiet && slip_quiet && status != CalibrationStatus::Frozen {
+                        status = CalibrationStatus::Learning;
+                        let step = (g.t - self.learned_gyro_t).min(MAX_LEARNING_STEP_S);
+                        self.learned_gyro_t = g.t;
+                        self.gyro.add(r, a, dt, tau);
+                        self.estimate.gyro_samples += 1;
+                        let n = self.gyro.effective(dt, tau);
+                        let noise = self.gyro_quiet.noise_variance();
+                        let e = &mut self.estimate;
+                        let slope = self.gyro.slope(noise, n);
+                        if let Some(d) = slope {
+                            e.gyro_offset_observable = true;
+                            e.gyro_time_offset = approach(
+                                e.gyro_time_offset,
+                                d,
+                                config.time_offset_rate * step,
+                                max_dt,
+                            );
+                        }
+                        // The bias for the offset in force (the target's while it moves).
+                        let b = self.gyro.intercepts(slope.unwrap_or(e.gyro_time_offset));
+                        for (i, bi) in b.into_iter().enumerate() {
+                            e.gyro_bias[i] =
+                                approach(e.gyro_bias[i], bi, config.gyro_bias_rate * step, bound);
+                        }
+                    }
+                }
+            }
+        }
+        self.estimate.status = status;
+        self.estimate
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::TAU;
+
+    /// A deterministic white-ish sequence of unit variance (a 64-bit LCG, uniform × √3).
+    fn noise(k: &mut u64) -> f64 {
+        *k = k
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*k >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 12f64.sqrt()
+    }
+
+    /// A self-motion: the predicted gyro a 0.125 Hz yaw of 0.38 rad/s amplitude and a slower
+    /// pitch, the predicted slip of the same order (the image moves, as under the VOR alone
+    /// or during gaze shifts: a stabilized image would not excite the camera's offset).
+    fn predicted(t: f64) -> (Vector3<f64>, ImageRate) {
+        let w = TAU * 0.125;
+        (
+            Vector3::new(0.0, 0.1 * (0.7 * w * t).sin(), 0.38 * (w * t).cos()),
+            ImageRate::new(0.3 * (w * t).sin(), 0.1 * (w * t).cos()),
+        )
+    }
+
+    /// The scene of a test: a true bias and offsets, an external rotation (gyro and slip, from
+    /// `external(t)`), faults from `fault(t)`; 100 Hz gyro and control, 30 Hz slip.
+    struct Run {
+        bias: Vector3<f64>,
+        gyro_offset: f64,
+        camera_offset: f64,
+        gyro_noise: f64,
+        slip_noise: f64,
+    }
+
+    impl Run {
+        fn go(
+            &self,
+            seconds: f64,
+            config: &CalibrationConfig,
+            external: impl Fn(f64) -> f64,
+            fault: impl Fn(f64) -> bool,
+        ) -> (OnlineCalibration, Vec<CalibrationEstimate>) {
+            let mut cal = OnlineCalibration::default();
+            let mut history = PredictionHistory::default();
+            let mut seed = 11;
+            let mut out = Vec::new();
+            let mut slip = None;
+            let steps = (seconds * 100.0) as usize;
+            for k in 0..steps {
+                let t = k as f64 * 0.01;
+                let (g, s) = predicted(t);
+                history.push(t, g, s);
+                // The gyro sample of the previous step, measured at t − 0.01 + offset.
+                let tg = t - 0.01;
+                let ext = external(tg + self.gyro_offset);
+                let omega = predicted(tg + self.gyro_offset).0
+                    + self.bias
+                    + Vector3::new(0.0, 0.0, ext)
+                    + Vector3::from_fn(|_, _| self.gyro_noise * noise(&mut seed));
+                let gyro = GyroSample { t: tg, omega };
+                // A slip every third step over the frames 90 and 57 ms ago (mean over the
+                // frames approximated by the midpoint value).
+                if k % 3 == 0 && t > 0.1 {
+                    let (t0, t1) = (t - 0.09, t - 0.057);
+                    let mid = 0.5 * (t0 + t1) + self.camera_offset;
+                    let s = predicted(mid).1;
+                    let ext = external(mid);
+                    slip = Some(SlipSample {
+                        t_prev: t0,
+                        t_next: t1,
+                        rate: ImageRate::new(
+                            s.u - ext + self.slip_noise * noise(&mut seed),
+                            s.v + self.slip_noise * noise(&mut seed),
+                        ),
+                        confidence: 1.0,
+                    });
+                }
+                let faults = if fault(t) {
+                    Faults::GYRO_SPIKE
+                } else {
+                    Faults::NONE
+                };
+                let input = CalibrationInput {
+                    history: &history,
+                    gyro: Some(gyro),
+                    slip,
+                    slip_healthy: true,
+                    faults,
+                };
+                out.push(cal.update(t, input, config));
+            }
+            (cal, out)
+        }
+    }
+
+    const QUIET: fn(f64) -> f64 = |_| 0.0;
+    const NO_FAULT: fn(f64) -> bool = |_| false;
+
+    fn run(bias: Vector3<f64>, gyro_offset: f64, camera_offset: f64) -> Run {
+        Run {
+            bias,
+            gyro_offset,
+            camera_offset,
+            gyro_noise: 1.7e-3,
+            slip_noise: 3e-3,
+        }
+    }
+
+    #[test]
+    fn a_constant_bias_is_learned_within_5_percent_in_10_s() {
+        let b = Vector3::new(1e-3, -2e-3, 3e-3);
+        let (cal, _) = run(b, 0.0, 0.0).go(10.0, &CalibrationConfig::default(), QUIET, NO_FAULT);
+        let e = cal.estimate();
+        assert_eq!(e.status, CalibrationStatus::Learning);
+        let err = (e.gyro_bias - b).amax();
+        assert!(err < 0.05 * b.amax(), "{:?} vs {b:?}", e.gyro_bias);
+        assert!(e.gyro_offset_observable && e.gyro_time_offset.abs() < 1e-3, "{e:?}");
+    }
+
+    #[test]
+    fn time_offsets_are_learned_within_2_ms_in_10_s() {
+        let b = Vector3::new(0.0, 1e-3, 0.0);
+        let (cal, _) = run(b, 0.025, -0.04).go(10.0, &CalibrationConfig::default(), QUIET, NO_FAULT);
+        let e = cal.estimate();
+        assert!(
+            (e.gyro_time_offset - 0.025).abs() < 2e-3,
+            "gyro offset {}",
+            e.gyro_time_offset
+        );
+        assert!(
+            (e.camera_time_offset + 0.04).abs() < 2e-3,
+            "camera offset {}",
+            e.camera_time_offset
+        );
+        assert!((e.gyro_bias - b).amax() < 2e-4, "{:?}", e.gyro_bias);
+    }
+
+    #[test]
+    fn steps_are_rate_limited_and_bounded() {
+        let config = CalibrationConfig {
+            max_gyro_bias: 2e-3,
+            ..CalibrationConfig::default()
+        };
+        let b = Vector3::new(0.0, 0.0, 5e-3);
+        let (_, trace) = run(b, 0.0, 0.0).go(10.0, &config, QUIET, NO_FAULT);
+        for w in trace.windows(2) {
+            let d = (w[1].gyro_bias - w[0].gyro_bias).amax();
+            assert!(d <= config.gyro_bias_rate * MAX_LEARNING_STEP_S + 1e-15, "{d}");
+            let d = (w[1].gyro_time_offset - w[0].gyro_time_offset).abs();
+            assert!(d <= config.time_offset_rate * MAX_LEARNING_STEP_S + 1e-15, "{d}");
+        }
+        let last = trace.last().unwrap();
+        assert!((last.gyro_bias.z - 2e-3).abs() < 1e-12, "{last:?}");
+    }
+
+    #[test]
+    fn an_external_rotation_freezes_the_learning() {
+        let b = Vector3::new(0.0, 0.0, 1e-3);
+        // The platform turns the body about yaw at 0.125 Hz, 0.3 rad/s: seen by the gyro and
+        // (against the prediction) by the slip.
+        let ext = |t: f64| 0.3 * (TAU * 0.125 * t).sin();
+        let (cal, trace) = run(b, 0.0, 0.0).go(16.0, &CalibrationConfig::default(), ext, NO_FAULT);
+        let learning = trace
+            .iter()
+            .filter(|e| e.status == CalibrationStatus::Learning)
+            .count();
+        assert!(learning < trace.len() / 20, "{learning} of {}", trace.len());
+        let e = cal.estimate();
+        // Nothing of the rotation (0.3 rad/s) was learned as a bias.
+        assert!(e.gyro_bias.amax() <= b.amax(), "{:?}", e.gyro_bias);
+        // Without the rotation, the same run learns all the time.
+        let (_, quiet) = run(b, 0.0, 0.0).go(16.0, &CalibrationConfig::default(), QUIET, NO_FAULT);
+        let learning = quiet
+            .iter()
+            .filter(|e| e.status == CalibrationStatus::Learning)
+            .count();
+        assert!(learning > quiet.len() * 9 / 10, "{learning}");
+    }
+
+    #[test]
+    fn a_fault_freezes_the_learning() {
+        let b = Vector3::new(0.0, 0.0, 2e-3);
+        let fault = |t: f64| (2.0..6.0).contains(&t);
+        let (_, trace) = run(b, 0.0, 0.0).go(8.0, &CalibrationConfig::default(), QUIET, fault);
+        let at = |t: f64| trace[(t * 100.0) as usize];
+        let before = at(1.99);
+        for k in 200..(100.0 * (6.0 + QUIET_TIME_S)) as usize - 1 {
+            let e = trace[k];
+            assert_eq!(e.status, CalibrationStatus::Frozen, "at {} s", k as f64 * 0.01);
+            assert_eq!(e.gyro_bias, before.gyro_bias);
+        }
+        assert_eq!(at(7.5).status, CalibrationStatus::Learning);
+    }
+
+    #[test]
+    fn non_finite_input_leaves_the_estimates_finite() {
+        let mut cal = OnlineCalibration::default();
+        let mut history = PredictionHistory::default();
+        let config = CalibrationConfig {
+            online: Some(true),
+            ..CalibrationConfig::default()
+        };
+        let bad = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e308, -1e308, 0.0];
+        for k in 0..2000 {
+            let t = k as f64 * 0.01;
+            let x = bad[k % bad.len()];
+            let y = bad[(k / 7) % bad.len()];
+            history.push(t, Vector3::new(x, 0.1, y), ImageRate::new(y, x));
+            let input = CalibrationInput {
+                history: &history,
+                gyro: Some(GyroSample {
+                    t: if k % 13 == 0 { y } else { t },
+                    omega: Vector3::new(y, x, 0.01),
+                }),
+                slip: Some(SlipSample {
+                    t_prev: t - 0.05,
+                    t_next: if k % 11 == 0 { x } else { t - 0.02 },
+                    rate: ImageRate::new(x, 1e-3),
+                    confidence: 1.0,
+                }),
+                slip_healthy: true,
+                faults: Faults::NONE,
+            };
+            let e = cal.update(if k % 17 == 0 { x } else { t }, input, &config);
+            assert!(e.gyro_bias.iter().all(|b| b.is_finite() && b.abs() <= 0.02));
+            assert!(e.gyro_time_offset.is_finite() && e.gyro_time_offset.abs() <= 0.1);
+            assert!(e.camera_time_offset.is_finite() && e.camera_time_offset.abs() <= 0.1);
+            let g = cal.correct_gyro(GyroSample {
+                t,
+                omega: Vector3::new(0.1, 0.2, 0.3),
+            });
+            assert!(g.t.is_finite() && g.omega.iter().all(|x| x.is_finite()));
+        }
+    }
+
+    #[test]
+    fn validate_names_the_key() {
+        assert!(CalibrationConfig::default().validate().is_ok());
+        let c = CalibrationConfig {
+            gyro_bias_rate: -1.0,
+            ..CalibrationConfig::default()
+        };
+        let e = c.validate().unwrap_err().to_string();
+        assert!(e.contains("controller.calibration.gyro_bias_rate"), "{e}");
+        let c = CalibrationConfig {
+            max_time_offset: 2.0,
+            ..CalibrationConfig::default()
+        };
+        assert!(c.validate().is_err());
+    }
+}
