@@ -326,8 +326,10 @@ impl Controller {
         let calibrating = config.calibration.enabled(c.calibrates_online);
         let (gyro_sample, slip_sample) = if calibrating {
             (
-                gyro.sample.map(|g| self.calibration.correct_gyro(g)),
-                slip.sample.map(|s| self.calibration.correct_slip(s)),
+                gyro.sample
+                    .map(|g| self.calibration.correct_gyro(g, &config.calibration)),
+                slip.sample
+                    .map(|s| self.calibration.correct_slip(s, &config.calibration)),
             )
         } else {
             (gyro.sample, slip.sample)

@@ -17,8 +17,20 @@
 //! start) and the bias is estimated with it.
 //!
 //! **Use.** The estimates correct the samples before the comparison: the gyro reads
-//! `ω − b̂` at `t + δ̂_g`, the slip's frames are taken at `t + δ̂_c`. The regressions use the
-//! raw samples, so the corrections do not feed back into the estimates.
+//! `ω − b̂`; with [`CalibrationConfig::apply_time_offsets`] it is also taken at `t + δ̂_g` and
+//! the slip's frames at `t + δ̂_c`. The regressions use the raw samples, so the corrections
+//! do not feed back into the estimates.
+//!
+//! **Why the time offsets are estimated but not applied by default.** The offset the
+//! residual shows is the gyro's relative to the *encoders'*: it also holds the encoders' own
+//! lag (a velocity from position differences lags by half a sample, ≈ 5 ms at 100 Hz). That
+//! part is real: the IK, fed the same encoders, lags the body by as much, and the VOR fed the
+//! residual `δ·dω̂/dt` corrects exactly that lag. Shifting the comparison would take it from
+//! the VOR: on ARMAR-III's Self Robot (geometric camera, 30 s) the 2–4 ms offset measured
+//! there, applied, makes `reafference-full` 0.4941 deg/s against 0.4905 with the bias alone.
+//! A gyro (or camera) whose stamps are late by tens of milliseconds is another matter: set
+//! `apply_time_offsets = true` once the reported offset is clearly beyond the encoders'
+//! half sample.
 //!
 //! **When it learns** (the *quiet* test: the robot moves only itself). External motion —
 //! the body turned by something the encoders do not measure, or a moving scene — would be
@@ -102,6 +114,9 @@ pub struct CalibrationConfig {
     /// Multiple of each residual's measured noise allowed in the quiet test. Default 1 (the
     /// 0.5 s averages of pure noise are 5–10 times smaller).
     pub quiet_threshold: f64,
+    /// Also apply the estimated time offsets to the samples (they are always estimated and
+    /// reported). Default false: see the module's documentation.
+    pub apply_time_offsets: bool,
 }
 
 impl Default for CalibrationConfig {
@@ -114,6 +129,7 @@ impl Default for CalibrationConfig {
             max_time_offset: 0.1,
             time_offset_rate: 0.01,
             quiet_threshold: 1.0,
+            apply_time_offsets: false,
         }
     }
 }
@@ -479,26 +495,35 @@ impl OnlineCalibration {
         self.estimate.status = CalibrationStatus::Off;
     }
 
-    /// The gyro sample corrected by the estimates: `ω − b̂` at `t + δ̂_g`. A sample seen again
-    /// gets the same correction as the first time.
-    pub fn correct_gyro(&mut self, g: GyroSample) -> GyroSample {
+    /// The gyro sample corrected by the estimates: `ω − b̂`, at `t + δ̂_g` with
+    /// `config.apply_time_offsets`. A sample seen again gets the same correction as the
+    /// first time.
+    pub fn correct_gyro(&mut self, g: GyroSample, config: &CalibrationConfig) -> GyroSample {
         if let Some((raw, corrected)) = self.corrected_gyro {
             if raw == g {
                 return corrected;
             }
         }
         let e = &self.estimate;
+        let offset = if config.apply_time_offsets {
+            e.gyro_time_offset
+        } else {
+            0.0
+        };
         let c = GyroSample {
-            t: g.t + e.gyro_time_offset,
+            t: g.t + offset,
             omega: g.omega - e.gyro_bias,
         };
         self.corrected_gyro = Some((g, c));
         c
     }
 
-    /// The slip sample with its frames' times corrected by `δ̂_c`; the same for a sample seen
-    /// again.
-    pub fn correct_slip(&mut self, s: SlipSample) -> SlipSample {
+    /// The slip sample with its frames' times corrected by `δ̂_c` with
+    /// `config.apply_time_offsets` (else as it is); the same for a sample seen again.
+    pub fn correct_slip(&mut self, s: SlipSample, config: &CalibrationConfig) -> SlipSample {
+        if !config.apply_time_offsets {
+            return s;
+        }
         if let Some((raw, corrected)) = self.corrected_slip {
             if raw == s {
                 return corrected;
@@ -764,6 +789,30 @@ mod tests {
             e.camera_time_offset
         );
         assert!((e.gyro_bias - b).amax() < 2e-4, "{:?}", e.gyro_bias);
+        // The corrections: the bias always, the offsets when asked (the same each time a
+        // sample is seen again).
+        let mut cal = cal;
+        let g = GyroSample {
+            t: 10.0,
+            omega: Vector3::new(0.1, 0.2, 0.3),
+        };
+        let s = SlipSample {
+            t_prev: 9.9,
+            t_next: 9.95,
+            rate: ImageRate::new(0.1, 0.0),
+            confidence: 1.0,
+        };
+        let mut config = CalibrationConfig::default();
+        let c = cal.correct_gyro(g, &config);
+        assert_eq!((c.t, c.omega), (g.t, g.omega - e.gyro_bias));
+        assert_eq!(cal.correct_slip(s, &config), s);
+        config.apply_time_offsets = true;
+        let g = GyroSample { t: 10.01, ..g };
+        let c = cal.correct_gyro(g, &config);
+        assert_eq!(c.t, g.t + e.gyro_time_offset);
+        assert_eq!(cal.correct_gyro(g, &config), c);
+        let c = cal.correct_slip(s, &config);
+        assert!((c.t_next - s.t_next - e.camera_time_offset).abs() < 1e-12);
     }
 
     #[test]
@@ -829,6 +878,7 @@ mod tests {
         let mut history = PredictionHistory::default();
         let config = CalibrationConfig {
             online: Some(true),
+            apply_time_offsets: true,
             ..CalibrationConfig::default()
         };
         let bad = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e308, -1e308, 0.0];
@@ -856,10 +906,13 @@ mod tests {
             assert!(e.gyro_bias.iter().all(|b| b.is_finite() && b.abs() <= 0.02));
             assert!(e.gyro_time_offset.is_finite() && e.gyro_time_offset.abs() <= 0.1);
             assert!(e.camera_time_offset.is_finite() && e.camera_time_offset.abs() <= 0.1);
-            let g = cal.correct_gyro(GyroSample {
-                t,
-                omega: Vector3::new(0.1, 0.2, 0.3),
-            });
+            let g = cal.correct_gyro(
+                GyroSample {
+                    t,
+                    omega: Vector3::new(0.1, 0.2, 0.3),
+                },
+                &config,
+            );
             assert!(g.t.is_finite() && g.omega.iter().all(|x| x.is_finite()));
         }
     }

@@ -129,6 +129,8 @@ struct Harness {
     ctl: Controller,
     rng: Rng,
     gyro_sigma: f64,
+    /// A constant gyro bias (rad/s, IMU frame).
+    gyro_bias: Vector3<f64>,
     slip_sigma: f64,
     scene_depth: f64,
     /// Extra image motion of the scene (rad/s), e.g. a moving target.
@@ -151,6 +153,7 @@ impl Harness {
             ctl,
             rng: Rng::new(11),
             gyro_sigma: 0.0,
+            gyro_bias: Vector3::zeros(),
             slip_sigma: 0.0,
             scene_depth: 2.0,
             scene_rate: [0.0; 2],
@@ -203,7 +206,7 @@ impl Harness {
                 let n = Vector3::new(self.rng.normal(), self.rng.normal(), self.rng.normal());
                 self.gyro_delayed = Some(GyroSample {
                     t: self.plant.t,
-                    omega: self.plant.gyro() + n * self.gyro_sigma,
+                    omega: self.plant.gyro() + self.gyro_bias + n * self.gyro_sigma,
                 });
                 let now = self.plant.t;
                 let mut i = 0;
@@ -274,6 +277,45 @@ fn reafference_cancels_pure_self_motion_down_to_sensor_noise() {
         "slip exafference RMS {rms_s} vs noise {}",
         h.slip_sigma
     );
+}
+
+/// Online calibration in the closed loop (`reafference-full`, Self Robot's hip motion, noisy
+/// sensors): a gyro bias is learned within 2e-4 rad/s in 10 s and taken out of the VOR's
+/// input; with `online = false` it stays in.
+#[test]
+fn reafference_full_learns_the_gyro_bias_online() {
+    let bias = Vector3::new(1.5e-3, -1e-3, 5e-4);
+    let run = |online: Option<bool>| {
+        let config = ControllerConfig {
+            calibration: CalibrationConfig {
+                online,
+                ..CalibrationConfig::default()
+            },
+            ..ControllerConfig::default()
+        };
+        let mut h = Harness::new(Method::ReafferenceFull, config);
+        h.gyro_sigma = 0.002;
+        h.slip_sigma = 0.002;
+        h.gyro_bias = bias;
+        let hip = h.plant.robot.model.q_index("Hip_Yaw").unwrap();
+        let (mut sum, mut n) = (Vector3::zeros(), 0.0);
+        h.run(10.0, &[(hip, 0.48, 0.125)], |plant, d| {
+            if plant.t > 7.0 && !d.faults.contains(Faults::GYRO_STALE) {
+                sum += d.gyro.exafference;
+                n += 1.0;
+            }
+        });
+        (h.ctl.diagnostics().calibration, sum / n)
+    };
+    let (on, residual) = run(None);
+    assert_eq!(on.status, CalibrationStatus::Learning);
+    assert!((on.gyro_bias - bias).amax() < 2e-4, "{:?}", on.gyro_bias);
+    assert!(residual.amax() < 3e-4, "VOR input mean {residual:?}");
+    assert!(on.gyro_time_offset.abs() < 2e-3, "{}", on.gyro_time_offset);
+    let (off, residual) = run(Some(false));
+    assert_eq!(off.status, CalibrationStatus::Off);
+    assert_eq!(off.gyro_bias, Vector3::zeros());
+    assert!((residual - bias).amax() < 3e-4, "VOR input mean {residual:?}");
 }
 
 /// Without the IK the head turns with the hip, so the slip is large; its prediction must
