@@ -5,7 +5,8 @@ mod counting_alloc;
 
 use counting_alloc::{allocations_in, CountingAlloc};
 use gazestab::control::{
-    Controller, ControllerConfig, EncoderSample, GyroSample, ImageRate, Method, SlipSample,
+    CalibrationConfig, CalibrationStatus, Controller, ControllerConfig, EncoderSample, GyroSample,
+    ImageRate, Method, SlipSample,
 };
 use gazestab::robot::Robot;
 use nalgebra::Vector3;
@@ -16,8 +17,19 @@ static ALLOC: CountingAlloc = CountingAlloc;
 #[test]
 fn control_step_does_not_allocate() {
     let robot = Robot::load("armar3").unwrap();
-    for method in Method::ALL {
-        let mut ctl = Controller::new(&robot, ControllerConfig::default(), method).unwrap();
+    // Every method as configured by default, then with the online calibration forced on
+    // (time offsets applied).
+    let calibrating = ControllerConfig {
+        calibration: CalibrationConfig {
+            online: Some(true),
+            apply_time_offsets: true,
+            ..CalibrationConfig::default()
+        },
+        ..ControllerConfig::default()
+    };
+    let configs = [ControllerConfig::default(), calibrating];
+    for (method, config) in configs.iter().flat_map(|c| Method::ALL.map(|m| (m, *c))) {
+        let mut ctl = Controller::new(&robot, config, method).unwrap();
         let q = vec![0.05; robot.nq()];
         let qd = vec![0.1; robot.nq()];
         let nan = vec![f64::NAN; robot.nq()];
@@ -53,4 +65,48 @@ fn control_step_does_not_allocate() {
             "{method}: {count} allocations in 300 control steps"
         );
     }
+}
+
+/// The online calibration's learning path allocates nothing either: a still robot, a gyro
+/// with a bias and noise, a quiet slip, so that the calibration learns (checked).
+#[test]
+fn online_calibration_learns_without_allocating() {
+    let robot = Robot::load("armar3").unwrap();
+    let config = ControllerConfig {
+        calibration: CalibrationConfig {
+            apply_time_offsets: true,
+            ..CalibrationConfig::default()
+        },
+        ..ControllerConfig::default()
+    };
+    let mut ctl = Controller::new(&robot, config, Method::ReafferenceFull).unwrap();
+    let q = vec![0.0; robot.nq()];
+    // Deterministic noise in [−1, 1].
+    let noise = |k: u64| ((k.wrapping_mul(2654435761) % 2001) as f64 - 1000.0) / 1000.0;
+    let mut learned = 0;
+    let (count, ()) = allocations_in(|| {
+        for k in 0..400u64 {
+            let t = k as f64 * 0.01;
+            ctl.set_encoders(EncoderSample { t, q: &q, qd: &q });
+            let n = Vector3::new(noise(3 * k), noise(3 * k + 1), noise(3 * k + 2)) * 2e-3;
+            ctl.push_gyro(GyroSample {
+                t: t - 0.01,
+                omega: Vector3::new(1e-3, -1e-3, 5e-4) + n,
+            });
+            if k % 3 == 0 {
+                ctl.push_slip(SlipSample {
+                    t_prev: t - 0.09,
+                    t_next: t - 0.057,
+                    rate: ImageRate::new(2e-3 * noise(7 * k), 2e-3 * noise(7 * k + 5)),
+                    confidence: 0.9,
+                });
+            }
+            ctl.step(t);
+            if ctl.diagnostics().calibration.status == CalibrationStatus::Learning {
+                learned += 1;
+            }
+        }
+    });
+    assert!(learned > 100, "learned at {learned} steps of 400");
+    assert_eq!(count, 0, "{count} allocations while calibrating");
 }

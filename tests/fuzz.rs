@@ -2,7 +2,8 @@
 //! step, on arbitrary and mutated input. Nothing panics; every error names where.
 
 use gazestab::control::{
-    Controller, ControllerConfig, EncoderSample, GyroSample, ImageRate, Method, SlipSample,
+    CalibrationConfig, Controller, ControllerConfig, EncoderSample, GyroSample, ImageRate, Method,
+    SlipSample,
 };
 use gazestab::model::Model;
 use gazestab::robot::Robot;
@@ -122,10 +123,20 @@ proptest! {
     #[test]
     fn control_step_is_safe_on_arbitrary_input(
         method in 0usize..8,
+        calibrate in any::<bool>(),
         steps in prop::collection::vec((any_f64(), prop::collection::vec(any_f64(), 9), any_f64(), any_f64(), any_f64(), any_f64()), 1..30),
     ) {
         let robot = Robot::load("armar3").unwrap();
-        let mut ctl = Controller::new(&robot, ControllerConfig::default(), Method::ALL[method]).unwrap();
+        // With the online calibration forced on (time offsets applied) or left to the method.
+        let config = ControllerConfig {
+            calibration: CalibrationConfig {
+                online: calibrate.then_some(true),
+                apply_time_offsets: calibrate,
+                ..CalibrationConfig::default()
+            },
+            ..ControllerConfig::default()
+        };
+        let mut ctl = Controller::new(&robot, config, Method::ALL[method]).unwrap();
         for (k, (t, q, w, u, v, c)) in steps.iter().enumerate() {
             let tt = if k % 3 == 0 { *t } else { k as f64 * 0.01 };
             ctl.set_encoders(EncoderSample { t: tt, q, qd: q });
@@ -140,6 +151,11 @@ proptest! {
                     prop_assert_eq!(*x, 0.0);
                 }
             }
+            let e = ctl.diagnostics().calibration;
+            let bounds = config.calibration;
+            prop_assert!(e.gyro_bias.iter().all(|b| b.is_finite() && b.abs() <= bounds.max_gyro_bias));
+            prop_assert!(e.gyro_time_offset.is_finite() && e.gyro_time_offset.abs() <= bounds.max_time_offset);
+            prop_assert!(e.camera_time_offset.is_finite() && e.camera_time_offset.abs() <= bounds.max_time_offset);
         }
     }
 }

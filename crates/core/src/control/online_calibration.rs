@@ -580,9 +580,7 @@ impl OnlineCalibration {
                 if r.is_finite() {
                     let (r, a) = (r.to_array(), d.to_array());
                     self.slip_quiet.add(r, a, dt, tau);
-                    slip_quiet = self
-                        .slip_quiet
-                        .quiet(k, MIN_SLIP_NOISE, |da| max_dt * da);
+                    slip_quiet = self.slip_quiet.quiet(k, MIN_SLIP_NOISE, |da| max_dt * da);
                     if slip_quiet && status != CalibrationStatus::Frozen {
                         let step = (s.t_next - self.learned_slip_t).min(MAX_LEARNING_STEP_S);
                         self.learned_slip_t = s.t_next;
@@ -603,9 +601,7 @@ impl OnlineCalibration {
                 }
             }
         } else {
-            slip_quiet = self
-                .slip_quiet
-                .quiet(k, MIN_SLIP_NOISE, |da| max_dt * da);
+            slip_quiet = self.slip_quiet.quiet(k, MIN_SLIP_NOISE, |da| max_dt * da);
         }
 
         if let Some(g) = input.gyro.filter(|g| g.t > self.last_gyro_t) {
@@ -770,13 +766,17 @@ mod tests {
         assert_eq!(e.status, CalibrationStatus::Learning);
         let err = (e.gyro_bias - b).amax();
         assert!(err < 0.05 * b.amax(), "{:?} vs {b:?}", e.gyro_bias);
-        assert!(e.gyro_offset_observable && e.gyro_time_offset.abs() < 1e-3, "{e:?}");
+        assert!(
+            e.gyro_offset_observable && e.gyro_time_offset.abs() < 1e-3,
+            "{e:?}"
+        );
     }
 
     #[test]
     fn time_offsets_are_learned_within_2_ms_in_10_s() {
         let b = Vector3::new(0.0, 1e-3, 0.0);
-        let (cal, _) = run(b, 0.025, -0.04).go(10.0, &CalibrationConfig::default(), QUIET, NO_FAULT);
+        let (cal, _) =
+            run(b, 0.025, -0.04).go(10.0, &CalibrationConfig::default(), QUIET, NO_FAULT);
         let e = cal.estimate();
         assert!(
             (e.gyro_time_offset - 0.025).abs() < 2e-3,
@@ -825,9 +825,15 @@ mod tests {
         let (_, trace) = run(b, 0.0, 0.0).go(10.0, &config, QUIET, NO_FAULT);
         for w in trace.windows(2) {
             let d = (w[1].gyro_bias - w[0].gyro_bias).amax();
-            assert!(d <= config.gyro_bias_rate * MAX_LEARNING_STEP_S + 1e-15, "{d}");
+            assert!(
+                d <= config.gyro_bias_rate * MAX_LEARNING_STEP_S + 1e-15,
+                "{d}"
+            );
             let d = (w[1].gyro_time_offset - w[0].gyro_time_offset).abs();
-            assert!(d <= config.time_offset_rate * MAX_LEARNING_STEP_S + 1e-15, "{d}");
+            assert!(
+                d <= config.time_offset_rate * MAX_LEARNING_STEP_S + 1e-15,
+                "{d}"
+            );
         }
         let last = trace.last().unwrap();
         assert!((last.gyro_bias.z - 2e-3).abs() < 1e-12, "{last:?}");
@@ -866,7 +872,12 @@ mod tests {
         let before = at(1.99);
         for k in 200..(100.0 * (6.0 + QUIET_TIME_S)) as usize - 1 {
             let e = trace[k];
-            assert_eq!(e.status, CalibrationStatus::Frozen, "at {} s", k as f64 * 0.01);
+            assert_eq!(
+                e.status,
+                CalibrationStatus::Frozen,
+                "at {} s",
+                k as f64 * 0.01
+            );
             assert_eq!(e.gyro_bias, before.gyro_bias);
         }
         assert_eq!(at(7.5).status, CalibrationStatus::Learning);
@@ -881,7 +892,14 @@ mod tests {
             apply_time_offsets: true,
             ..CalibrationConfig::default()
         };
-        let bad = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e308, -1e308, 0.0];
+        let bad = [
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            1e308,
+            -1e308,
+            0.0,
+        ];
         for k in 0..2000 {
             let t = k as f64 * 0.01;
             let x = bad[k % bad.len()];

@@ -315,7 +315,10 @@ fn reafference_full_learns_the_gyro_bias_online() {
     let (off, residual) = run(Some(false));
     assert_eq!(off.status, CalibrationStatus::Off);
     assert_eq!(off.gyro_bias, Vector3::zeros());
-    assert!((residual - bias).amax() < 3e-4, "VOR input mean {residual:?}");
+    assert!(
+        (residual - bias).amax() < 3e-4,
+        "VOR input mean {residual:?}"
+    );
 }
 
 /// Without the IK the head turns with the hip, so the slip is large; its prediction must
