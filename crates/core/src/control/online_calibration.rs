@@ -298,11 +298,7 @@ impl<const N: usize> Regression<N> {
 
     /// The intercepts for a given slope.
     fn intercepts(&self, slope: f64) -> [f64; N] {
-        let mut c = [0.0; N];
-        for i in 0..N {
-            c[i] = self.r[i] - slope * self.a[i];
-        }
-        c
+        std::array::from_fn(|i| self.r[i] - slope * self.a[i])
     }
 }
 
@@ -355,9 +351,10 @@ impl<const N: usize> Quiet<N> {
             let wn = (1.0 - (-dt / noise_tau).exp())
                 .max(1.0 / self.noise_n)
                 .clamp(0.0, 1.0);
-            for i in 0..N {
-                let d2 = r[i] - 2.0 * self.prev[0][i] + self.prev[1][i];
-                self.noise[i] += wn * (d2 * d2 / 6.0 - self.noise[i]);
+            let [p1, p2] = &self.prev;
+            for (((noise, &x), &x1), &x2) in self.noise.iter_mut().zip(&r).zip(p1).zip(p2) {
+                let d2 = x - 2.0 * x1 + x2;
+                *noise += wn * (d2 * d2 / 6.0 - *noise);
             }
         }
         self.prev[1] = self.prev[0];
@@ -407,7 +404,7 @@ fn gyro_derivative(history: &PredictionHistory, t: f64) -> Option<Vector3<f64>> 
     let (t0, t1) = history.span()?;
     let lo = (t - DERIVATIVE_SPAN_S).max(t0);
     let hi = (t + DERIVATIVE_SPAN_S).min(t1);
-    if !(hi - lo >= DERIVATIVE_SPAN_S) {
+    if hi - lo < DERIVATIVE_SPAN_S || hi.is_nan() || lo.is_nan() {
         return None;
     }
     let d = (history.gyro_at(hi)? - history.gyro_at(lo)?) / (hi - lo);
@@ -419,7 +416,7 @@ fn slip_derivative(history: &PredictionHistory, s: &SlipSample) -> Option<ImageR
     let (t0, t1) = history.span()?;
     let lo = (-DERIVATIVE_SPAN_S).max(t0 - s.t_prev);
     let hi = DERIVATIVE_SPAN_S.min(t1 - s.t_next);
-    if !(hi - lo >= DERIVATIVE_SPAN_S) {
+    if hi - lo < DERIVATIVE_SPAN_S || hi.is_nan() || lo.is_nan() {
         return None;
     }
     let a = history.slip_mean(s.t_prev + lo, s.t_next + lo)?;
@@ -870,8 +867,8 @@ mod tests {
         let (_, trace) = run(b, 0.0, 0.0).go(8.0, &CalibrationConfig::default(), QUIET, fault);
         let at = |t: f64| trace[(t * 100.0) as usize];
         let before = at(1.99);
-        for k in 200..(100.0 * (6.0 + QUIET_TIME_S)) as usize - 1 {
-            let e = trace[k];
+        let end = (100.0 * (6.0 + QUIET_TIME_S)) as usize - 1;
+        for (k, e) in trace.iter().enumerate().take(end).skip(200) {
             assert_eq!(
                 e.status,
                 CalibrationStatus::Frozen,
