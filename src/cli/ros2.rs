@@ -26,6 +26,10 @@ pub struct Ros2Args {
     /// Print the end-to-end latency (sensor message in → command out) every 5 s and at the end.
     #[arg(long)]
     pub stats: bool,
+    /// Follow the simulated time on `/clock` (sets node.toml's `use_sim_time`): the control
+    /// timer, timeouts and stamps run on it; --duration stays wall time.
+    #[arg(long)]
+    pub use_sim_time: bool,
     /// Write the latency statistics as JSON here at the end.
     #[arg(long)]
     pub stats_json: Option<PathBuf>,
@@ -35,15 +39,21 @@ pub struct Ros2Args {
 pub fn run(args: Ros2Args) -> Result<(), String> {
     let MethodArg(method) = args.method;
     let robot = args.robot.load()?;
-    let config = args.node.load()?;
+    let mut config = args.node.load()?;
+    config.use_sim_time |= args.use_sim_time;
     let options = RunOptions {
         duration_s: args.duration,
         stats_every_s: args.stats.then_some(5.0),
     };
     eprintln!(
-        "gazestab ros2: robot {}, method {method}, domain {}, command {} [{}]",
+        "gazestab ros2: robot {}, method {method}, domain {}, {}, command {} [{}]",
         robot.name,
         config.domain_id,
+        if config.use_sim_time {
+            format!("simulated time from {}", config.topics.clock)
+        } else {
+            "system clock".to_string()
+        },
         config.topics.command,
         config
             .command_joints

@@ -27,6 +27,14 @@ pub struct SimArgs {
     /// What draws the camera images.
     #[arg(long, value_enum, default_value_t = ImagesArg::Rendered)]
     pub images: ImagesArg,
+    /// Publish `/clock` (rosgraph_msgs/Clock) and stamp every message with the simulated
+    /// time (from 0) instead of the system clock, for a node with `use_sim_time`.
+    #[arg(long)]
+    pub publish_clock: bool,
+    /// Simulated seconds per wall second (needs --publish-clock): 3 runs three times faster
+    /// than real time, 0.5 half as fast. 0.1 to 20.
+    #[arg(long, default_value_t = 1.0)]
+    pub rate_factor: f64,
     /// Write the report as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -34,6 +42,9 @@ pub struct SimArgs {
 
 /// The longest `--wait` for the controller's first command (s): an hour.
 const MAX_WAIT_S: f64 = 3600.0;
+
+/// The largest `--rate-factor`.
+const MAX_RATE_FACTOR: f64 = 20.0;
 
 /// Runs `gazestab sim`.
 pub fn run(args: SimArgs) -> Result<(), String> {
@@ -55,6 +66,18 @@ pub fn run(args: SimArgs) -> Result<(), String> {
             args.command_grace
         ));
     }
+    if !(args.rate_factor.is_finite() && (0.1..=MAX_RATE_FACTOR).contains(&args.rate_factor)) {
+        return Err(format!(
+            "--rate-factor {}: must be a number from 0.1 to {MAX_RATE_FACTOR} (simulated seconds per wall second)",
+            args.rate_factor
+        ));
+    }
+    if args.rate_factor != 1.0 && !args.publish_clock {
+        return Err(format!(
+            "--rate-factor {} needs --publish-clock: stamps on the system clock cannot run faster or slower than it",
+            args.rate_factor
+        ));
+    }
     let config = args.node.load()?;
     let options = SimOptions {
         domain_id: config.domain_id,
@@ -64,17 +87,27 @@ pub fn run(args: SimArgs) -> Result<(), String> {
         wait_s: args.wait,
         command_grace_s: args.command_grace,
         images: args.images.into(),
+        publish_clock: args.publish_clock,
+        rate_factor: args.rate_factor,
         ..SimOptions::default()
     };
+    let pace = if args.publish_clock {
+        format!(
+            "simulated time on {} at {}× real time",
+            config.topics.clock, args.rate_factor
+        )
+    } else {
+        "real time".to_string()
+    };
     eprintln!(
-        "gazestab sim: {} on robot {}, {} s real time, domain {}; waiting for the controller",
+        "gazestab sim: {} on robot {}, {} s, {pace}, domain {}; waiting for the controller",
         scenario.name, robot.name, scenario.duration_s, config.domain_id
     );
     let r = sim::run(&robot, &scenario, &options, &AtomicBool::new(false))
         .map_err(|e| e.to_string())?;
     eprintln!("gazestab sim: images from {}", r.images_from);
     println!(
-        "{} (ROS 2, real time): stabilization index {:.3} deg/s over {} frame pairs ({}); {} ticks, {} commands, {} reused-command ticks, {} stale-command ticks, {} late ticks (max {:.1} ms)",
+        "{} (ROS 2, {pace}): stabilization index {:.3} deg/s over {} frame pairs ({}); {} ticks, {} commands, {} reused-command ticks, {} stale-command ticks, {} late ticks (max {:.1} ms)",
         r.scenario,
         r.stabilization_index_deg_s,
         r.frames,

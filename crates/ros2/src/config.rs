@@ -6,6 +6,7 @@
 //! domain_id = 0                 # ROS_DOMAIN_ID
 //! control_rate_hz = 100.0
 //! diagnostics_rate_hz = 1.0     # /diagnostics, 1 to 10 Hz
+//! use_sim_time = false          # true: follow /clock (stamps, timer and timeouts on it)
 //! # command_joints = ["Neck_1_Pitch", "Neck_2_Roll", "Neck_3_Yaw", "Cameras", "Eye_Left", "Eye_Right"]
 //! [topics]
 //! joint_states = "/joint_states"
@@ -18,6 +19,7 @@
 //! diagnostics = "/gazestab/diagnostics"
 //! faults = "/gazestab/faults"
 //! ros_diagnostics = "/diagnostics"  # diagnostic_msgs/DiagnosticArray, diagnostics_rate_hz
+//! clock = "/clock"              # rosgraph_msgs/Clock in, with use_sim_time
 //! [qos]
 //! sensors = "best_effort"       # joint_states, imu, image, camera_info
 //! commands = "reliable"         # command, method, target, diagnostics, faults
@@ -77,6 +79,9 @@ pub struct Topics {
     /// diagnostic_msgs/DiagnosticArray out: one status per pathway at
     /// `diagnostics_rate_hz` (see [`crate::ros_diagnostics`]).
     pub ros_diagnostics: String,
+    /// rosgraph_msgs/Clock in (best effort), read only with `use_sim_time`: the simulated
+    /// time that the control timer, the timeouts and the stamps run on.
+    pub clock: String,
 }
 
 impl Default for Topics {
@@ -92,6 +97,7 @@ impl Default for Topics {
             diagnostics: "/gazestab/diagnostics".into(),
             faults: "/gazestab/faults".into(),
             ros_diagnostics: "/diagnostics".into(),
+            clock: "/clock".into(),
         }
     }
 }
@@ -178,6 +184,10 @@ pub struct NodeConfig {
     pub control_rate_hz: f64,
     /// Rate of `/diagnostics` (Hz), 1 to 10. Default 1.
     pub diagnostics_rate_hz: f64,
+    /// Follow the simulated time on `/clock` (`topics.clock`) instead of the system clock:
+    /// a control tick each time it passes the next period, stamps and timeouts on it (see
+    /// [`crate::clock`]). Default false.
+    pub use_sim_time: bool,
     /// Joint order of the command array; default the robot's controlled joints.
     pub command_joints: Option<Vec<String>>,
     /// Topic names.
@@ -200,6 +210,7 @@ impl Default for NodeConfig {
             domain_id: 0,
             control_rate_hz: 100.0,
             diagnostics_rate_hz: 1.0,
+            use_sim_time: false,
             command_joints: None,
             topics: Topics::default(),
             qos: Qos::default(),
@@ -320,6 +331,7 @@ impl NodeConfig {
             ("topics.diagnostics", &t.diagnostics),
             ("topics.faults", &t.faults),
             ("topics.ros_diagnostics", &t.ros_diagnostics),
+            ("topics.clock", &t.clock),
         ] {
             split_topic(v).map_err(|e| ConfigError::invalid(k, format!("= {v:?}: {e}")))?;
         }
@@ -371,6 +383,15 @@ mod tests {
             NodeConfig::parse("[timeouts]\nimu_s = 0.08\n[qos]\nsensors = \"reliable\"").unwrap();
         assert_eq!(c.controller_config().gyro_timeout, 0.08);
         assert_eq!(c.qos.sensors, Reliability::Reliable);
+        assert!(!c.use_sim_time);
+        assert_eq!(c.topics.clock, "/clock");
+        let c = NodeConfig::parse("use_sim_time = true\n[topics]\nclock = \"/sim/clock\"").unwrap();
+        assert!(c.use_sim_time);
+        assert_eq!(c.topics.clock, "/sim/clock");
+        let e = NodeConfig::parse("use_sim_time = 1")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("use_sim_time"), "{e}");
     }
 
     #[test]

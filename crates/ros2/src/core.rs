@@ -593,6 +593,12 @@ impl NodeCore {
         Float64MultiArray::vector("joints", out.command.clone())
     }
 
+    /// The simulated clock (`/clock`, `use_sim_time`) went back: restarts the controller
+    /// as for a sensor whose stamps jumped back ([`NodeFaults::CLOCK_RESET`]).
+    pub fn on_clock_reset(&mut self) {
+        self.reset_clock();
+    }
+
     /// Restarts the controller (same robot, parameters, method and target) and forgets every
     /// sensor's order, after a publisher's clock jumped back.
     fn reset_clock(&mut self) {

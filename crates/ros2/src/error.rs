@@ -62,6 +62,8 @@ pub enum SimError {
     },
     /// Asked to stop before the controller answered.
     Stopped,
+    /// A rate factor (simulated seconds per wall second) that is not a positive number.
+    RateFactor(f64),
     /// The simulated world refused a command at simulated time `t` (s).
     Backend {
         /// Simulated time of the refused command (s).
@@ -89,6 +91,10 @@ impl fmt::Display for SimError {
                 "no command from the controller on {topic} within {wait_s} s (is `gazestab ros2` running on domain {domain_id}?)"
             ),
             SimError::Stopped => f.write_str("stopped before the controller answered"),
+            SimError::RateFactor(x) => write!(
+                f,
+                "rate factor {x}: must be a positive number of simulated seconds per wall second"
+            ),
             SimError::Backend { t, error } => write!(f, "at t = {t:.3} s: {error}"),
         }
     }
@@ -101,9 +107,10 @@ impl std::error::Error for SimError {
             SimError::Camera(e) => Some(e),
             SimError::Dds(e) => Some(e),
             SimError::Backend { error, .. } => Some(error),
-            SimError::UnknownJoint { .. } | SimError::NoController { .. } | SimError::Stopped => {
-                None
-            }
+            SimError::UnknownJoint { .. }
+            | SimError::NoController { .. }
+            | SimError::Stopped
+            | SimError::RateFactor(_) => None,
         }
     }
 }

@@ -5,6 +5,7 @@
 //! The node's logic is transport-free ([`core::NodeCore`]) so it can be tested by feeding
 //! its message handlers directly; [`node::run`] wires it to DDS.
 
+pub mod clock;
 pub mod config;
 pub mod core;
 pub mod dds;

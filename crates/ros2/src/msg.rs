@@ -57,6 +57,19 @@ impl Time {
     }
 }
 
+/// `rosgraph_msgs/Clock`: the simulated time, published on `/clock` by a simulator (Gazebo,
+/// Isaac Sim, `gazestab sim --ros2 --publish-clock`) for nodes with `use_sim_time`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Clock {
+    /// The simulated time now.
+    pub clock: Time,
+}
+
+impl Clock {
+    /// Type name (`rosgraph_msgs::msg::dds_::Clock_` on the wire).
+    pub const TYPE: TypeName = ("rosgraph_msgs", "Clock");
+}
+
 /// `std_msgs/Header`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Header {
@@ -382,6 +395,22 @@ mod tests {
         };
         assert_eq!(bad.to_secs(), None);
         assert_eq!(Time::from_secs(0.9999999999).unwrap().nanosec, 0);
+    }
+
+    #[test]
+    fn clock_is_a_bare_time_on_the_wire() {
+        use byteorder::LittleEndian;
+        use ros2_client::dds::rustdds::cdr_encoding::{from_bytes, to_vec};
+        let m = Clock {
+            clock: Time {
+                sec: 12,
+                nanosec: 345,
+            },
+        };
+        let b = to_vec::<_, LittleEndian>(&m).unwrap();
+        assert_eq!(b, [12, 0, 0, 0, 89, 1, 0, 0]);
+        assert_eq!(from_bytes::<Clock, LittleEndian>(&b).unwrap(), (m, 8));
+        assert_eq!(type_name(Clock::TYPE), "rosgraph_msgs::msg::dds_::Clock_");
     }
 
     #[test]

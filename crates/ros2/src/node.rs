@@ -9,13 +9,16 @@
 //!   command, the diagnostics and the fault names.
 //!
 //! The node clock is the system clock (stamps must be too), counted from a whole second
-//! `origin_sec` at start so that f64 times keep nanosecond precision.
+//! `origin_sec` at start so that f64 times keep nanosecond precision. With `use_sim_time`
+//! it is the simulated time of `/clock` (origin 0) and the control thread follows it
+//! ([`crate::clock`]) instead of its timer; `duration_s` stays wall time.
 
+use super::clock::{self, ClockEvent, ClockFollower};
 use super::config::{NodeConfig, Reliability};
 use super::core::{GrayFrame, NodeCore, SlipTracker, DIAGNOSTICS_LAYOUT};
 use super::dds;
 use super::msg::{
-    CameraInfo, DiagnosticArray, Float64MultiArray, Image, Imu, JointState, Point, StringMsg,
+    CameraInfo, Clock, DiagnosticArray, Float64MultiArray, Image, Imu, JointState, Point, StringMsg,
 };
 use super::stats::{LatencyStats, Sensor};
 use crate::error::NodeError;
@@ -85,7 +88,11 @@ pub fn run(
     options: &RunOptions,
     stop: Arc<AtomicBool>,
 ) -> Result<LatencyStats, NodeError> {
-    let origin_sec = unix_now().floor() as i64;
+    let origin_sec = if config.use_sim_time {
+        0
+    } else {
+        unix_now().floor() as i64
+    };
     let core = NodeCore::new(robot, method, config, origin_sec)?;
     let mut tracker = SlipTracker::new(robot, config.slip.downscale)?;
     let command_names = core.command_joint_names();
@@ -129,6 +136,20 @@ pub fn run(
         DiagnosticArray::TYPE,
         &ros_diag_qos,
     )?;
+
+    // `/clock` as ROS publishes it: best effort, keep last.
+    let mut clock_follower = match config.use_sim_time {
+        true => Some(
+            ClockFollower::new(dds::subscription::<Clock>(
+                &mut node,
+                &t.clock,
+                Clock::TYPE,
+                &dds::qos(Reliability::BestEffort, 1, false),
+            )?)
+            .map_err(NodeError::Receive)?,
+        ),
+        false => None,
+    };
 
     let shared = Arc::new(Mutex::new(Shared {
         core,
@@ -320,10 +341,110 @@ pub fn run(
             .map(|p| Instant::now() + Duration::from_secs_f64(p));
         let labels_diag = DIAGNOSTICS_LAYOUT.join(",");
         let mut failure = None;
-        while !stop.load(Ordering::Relaxed) && end.is_none_or(|e| Instant::now() < e) {
-            if recv.is_finished() {
-                break;
+        let sim_time = config.use_sim_time;
+        // One control tick at node time `t`, its command and diagnostics published.
+        let mut tick_at = |t: f64| {
+            if sim_time {
+                // Let the joint state of this simulated instant arrive (bounded).
+                let until = Instant::now() + Duration::from_secs_f64(clock::SAMPLE_WAIT_S);
+                while lock(&shared)
+                    .core
+                    .last_joint_state_t()
+                    .is_none_or(|te| te < t - 1e-9)
+                    && Instant::now() < until
+                {
+                    std::thread::sleep(Duration::from_micros(100));
+                }
             }
+            let (out, cmd, ros_diag) = {
+                let mut g = lock(&shared);
+                let out = g.core.tick(t);
+                let ros_diag = g.core.ros_diagnostics(t);
+                if let Some(te) = g.core.last_joint_state_t().filter(|te| t - te < 1.0) {
+                    g.stats.encoder_age(t - te);
+                }
+                let cmd = Float64MultiArray::vector(&command_labels, out.command.clone());
+                (out, cmd, ros_diag)
+            };
+            if pub_cmd.publish(cmd).is_err() {
+                lock(&shared).stats.publish_failed += 1;
+            }
+            // Stamp → command on the node clock: simulated seconds with use_sim_time.
+            let now_stamp = if sim_time { t } else { unix_now() };
+            lock(&shared).stats.command_sent(Instant::now(), now_stamp);
+            let _ = pub_diag.publish(Float64MultiArray::vector(&labels_diag, out.diagnostics));
+            let _ = pub_faults.publish(StringMsg { data: out.faults });
+            if let Some(a) = ros_diag {
+                let _ = pub_ros_diag.publish(a);
+            }
+            if let Some(ns) = next_stats {
+                if Instant::now() >= ns {
+                    let mut g = lock(&shared);
+                    g.stats.counters = g.core.counters();
+                    eprintln!("{}", g.stats.report());
+                    next_stats = options
+                        .stats_every_s
+                        .map(|p| Instant::now() + Duration::from_secs_f64(p));
+                }
+            }
+        };
+        let keep_going = || {
+            !stop.load(Ordering::Relaxed)
+                && end.is_none_or(|e| Instant::now() < e)
+                && !recv.is_finished()
+        };
+        if let Some(follower) = clock_follower.as_mut() {
+            let clock_topic = config.topics.clock.as_str();
+            clock::follow(
+                follower,
+                config.control_rate_hz,
+                &keep_going,
+                &mut tick_at,
+                |e| {
+                    match e {
+                    ClockEvent::Started { ns } => eprintln!(
+                        "gazestab ros2: first {clock_topic} at {:.9} s: control ticks on simulated time",
+                        clock::ns_to_secs(ns)
+                    ),
+                    ClockEvent::Backwards { from_ns, to_ns } => {
+                        eprintln!(
+                            "gazestab ros2: warning: {clock_topic} went back from {:.3} s to {:.3} s: controller restarted",
+                            clock::ns_to_secs(from_ns),
+                            clock::ns_to_secs(to_ns)
+                        );
+                        lock(&shared).core.on_clock_reset();
+                    }
+                    ClockEvent::Missing {
+                        silent_s,
+                        last,
+                        first,
+                    } => {
+                        if first {
+                            eprintln!(
+                                "gazestab ros2: no {clock_topic} for {silent_s:.1} s (use_sim_time): no control ticks; zero velocity command sent"
+                            );
+                            let rest =
+                                Float64MultiArray::vector(&command_labels, vec![0.0; n_command]);
+                            let _ = pub_cmd.publish(rest);
+                        }
+                        let _ = pub_faults.publish(StringMsg {
+                            data: clock::CLOCK_MISSING.into(),
+                        });
+                        let _ = pub_ros_diag.publish(clock::clock_missing_diagnostics(
+                            &robot.name,
+                            clock_topic,
+                            silent_s,
+                            last,
+                        ));
+                    }
+                    ClockEvent::Resumed => {
+                        eprintln!("gazestab ros2: {clock_topic} back, control resumed")
+                    }
+                }
+                },
+            );
+        }
+        while clock_follower.is_none() && keep_going() {
             let now = Instant::now();
             if next > now {
                 std::thread::sleep(next - now);
@@ -346,36 +467,7 @@ pub fn run(
                     };
                 }
             }
-            let t = unix_now() - origin_sec as f64;
-            let (out, cmd, ros_diag) = {
-                let mut g = lock(&shared);
-                let out = g.core.tick(t);
-                let ros_diag = g.core.ros_diagnostics(t);
-                if let Some(te) = g.core.last_joint_state_t().filter(|te| t - te < 1.0) {
-                    g.stats.encoder_age(t - te);
-                }
-                let cmd = Float64MultiArray::vector(&command_labels, out.command.clone());
-                (out, cmd, ros_diag)
-            };
-            if pub_cmd.publish(cmd).is_err() {
-                lock(&shared).stats.publish_failed += 1;
-            }
-            lock(&shared).stats.command_sent(Instant::now(), unix_now());
-            let _ = pub_diag.publish(Float64MultiArray::vector(&labels_diag, out.diagnostics));
-            let _ = pub_faults.publish(StringMsg { data: out.faults });
-            if let Some(a) = ros_diag {
-                let _ = pub_ros_diag.publish(a);
-            }
-            if let Some(ns) = next_stats {
-                if Instant::now() >= ns {
-                    let mut g = lock(&shared);
-                    g.stats.counters = g.core.counters();
-                    eprintln!("{}", g.stats.report());
-                    next_stats = options
-                        .stats_every_s
-                        .map(|p| Instant::now() + Duration::from_secs_f64(p));
-                }
-            }
+            tick_at(unix_now() - origin_sec as f64);
         }
         // Leave the joints at rest: a velocity controller keeps its last command. Repeated
         // over STOP_TICKS control periods, so that a best-effort command topic cannot lose it

@@ -15,6 +15,14 @@
 //! * `/gazestab/target` (latched): the scenario's gaze target, at start and on every change;
 //! * `/head_velocity_controller/commands` in: joint velocities in the configured order.
 //!
+//! Simulated time (`publish_clock`): the sim publishes `rosgraph_msgs/Clock` on `/clock`
+//! (best effort, keep last 1, as Gazebo does) once per control tick, after that tick's
+//! samples, and stamps every message with the simulated time (0 at the sim's first tick;
+//! it runs while the sim waits for the controller, the world held at its initial state).
+//! Simulated time then maps to the wall clock at `rate_factor` simulated seconds per wall
+//! second (1: real time, 3: three times faster); the command timeout is in simulated
+//! seconds, the command grace in wall seconds. A node with `use_sim_time` follows it.
+//!
 //! Timing: the sim waits (publishing the initial joint state) until the controller answers
 //! with a first command, then maps simulated time `s` to the wall clock `start + s`. At wall
 //! time `start + (k+1)·T` it steps the world over `[k·T, (k+1)·T]` under the newest command
@@ -39,7 +47,7 @@ pub use robot::SimRobot;
 use super::config::{Qos, Topics};
 use super::dds;
 use super::error::SimError;
-use super::msg::{Float64MultiArray, Header, Image, Imu, JointState, Point, Time, Vector3};
+use super::msg::{Clock, Float64MultiArray, Header, Image, Imu, JointState, Point, Time, Vector3};
 use super::node::unix_now;
 use gazestab_core::robot::Robot;
 use gazestab_sim::Scenario;
@@ -75,6 +83,12 @@ pub struct SimOptions {
     pub command_grace_s: f64,
     /// What draws the camera images.
     pub images: Images,
+    /// Publish `/clock` (`topics.clock`) and stamp every message with the simulated time
+    /// instead of the system clock.
+    pub publish_clock: bool,
+    /// Simulated seconds per wall second, with `publish_clock` (1 = real time; the CLI
+    /// allows 0.1 to 20). Without `publish_clock` it must be 1.
+    pub rate_factor: f64,
 }
 
 impl Default for SimOptions {
@@ -88,6 +102,8 @@ impl Default for SimOptions {
             command_timeout_s: 0.1,
             command_grace_s: 0.002,
             images: Images::Rendered,
+            publish_clock: false,
+            rate_factor: 1.0,
         }
     }
 }
@@ -127,6 +143,15 @@ pub struct SimReport {
     pub frame_phi: Vec<(f64, f64)>,
     /// What drew the camera images.
     pub images_from: String,
+    /// Whether `/clock` was published and the stamps were simulated time.
+    pub publish_clock: bool,
+    /// Simulated seconds per wall second.
+    pub rate_factor: f64,
+    /// Wall-clock seconds of the run (from its first tick to its end).
+    pub wall_s: f64,
+    /// Simulated time (s, the stamps' clock) of the run's first and last ticks; with
+    /// `publish_clock`, the `/clock` values.
+    pub sim_time_span_s: (f64, f64),
 }
 
 fn header(unix_s: f64, frame_id: &str) -> Header {
@@ -181,6 +206,30 @@ pub fn run(
         Point::TYPE,
         &dds::qos(q.commands, 1, true),
     )?;
+    let speed = if options.publish_clock {
+        options.rate_factor
+    } else {
+        1.0
+    };
+    if !(speed.is_finite() && speed > 0.0) {
+        return Err(SimError::RateFactor(options.rate_factor));
+    }
+    let pub_clock = match options.publish_clock {
+        true => Some(dds::publisher::<Clock>(
+            &mut node,
+            &t.clock,
+            Clock::TYPE,
+            &dds::qos(super::config::Reliability::BestEffort, 1, false),
+        )?),
+        false => None,
+    };
+    let publish_clock = |s: f64| {
+        if let Some(p) = &pub_clock {
+            let _ = p.publish(Clock {
+                clock: Time::from_secs(s).unwrap_or_default(),
+            });
+        }
+    };
     let sub_cmd = dds::subscription::<Float64MultiArray>(
         &mut node,
         &t.command,
@@ -205,6 +254,10 @@ pub fn run(
         metric,
         frame_phi: Vec::new(),
         images_from,
+        publish_clock: options.publish_clock,
+        rate_factor: speed,
+        wall_s: 0.0,
+        sim_time_span_s: (f64::NAN, f64::NAN),
     };
     let mut command = vec![0.0; nq];
     let mut last_command: Option<Instant> = None;
@@ -249,6 +302,8 @@ pub fn run(
     publish_target(target);
     let wait_end = Instant::now() + Duration::from_secs_f64(options.wait_s.max(0.0));
     let period = backend.control_period_s();
+    // Wall seconds per control period.
+    let wall_period = period / speed;
     // The waiting ticks lie on the grid of the real-time ticks that follow, so a controller
     // whose timer locks onto the joint states stays locked at the start; the run starts
     // `SETTLE_TICKS` ticks after the first command.
@@ -267,11 +322,16 @@ pub fn run(
                 domain_id: options.domain_id,
             });
         }
-        let tick = grid0 + Duration::from_secs_f64(n as f64 * period);
+        let tick = grid0 + Duration::from_secs_f64(n as f64 * wall_period);
         if let Some(d) = tick.checked_duration_since(Instant::now()) {
             std::thread::sleep(d);
         }
-        publish_js(&backend, unix_now());
+        if options.publish_clock {
+            publish_js(&backend, n as f64 * period);
+            publish_clock(n as f64 * period);
+        } else {
+            publish_js(&backend, unix_now());
+        }
         if answered.is_none() && take_command(&mut command, &mut report) {
             answered = Some(n);
         }
@@ -284,8 +344,13 @@ pub fn run(
     command.fill(0.0);
     last_command = last_command.or(Some(Instant::now()));
 
-    // Real time.
-    let unix0 = unix_now() - start.elapsed().as_secs_f64() - backend.time();
+    // Real time (or `speed` × real time): the stamps are `stamp0 + backend.time()`.
+    let stamp0 = if options.publish_clock {
+        n as f64 * period - backend.time()
+    } else {
+        unix_now() - start.elapsed().as_secs_f64() - backend.time()
+    };
+    report.sim_time_span_s.0 = stamp0 + backend.time();
     let mut frames: Vec<(f64, f64)> = Vec::new();
     let mut phi_sum = 0.0;
     let mut gyro = Vec::with_capacity(16);
@@ -293,14 +358,14 @@ pub fn run(
     let mut k: u64 = 0;
     while !backend.is_finished() && !stop.load(Ordering::Relaxed) {
         k += 1;
-        let deadline = start + Duration::from_secs_f64(k as f64 * period);
+        let deadline = start + Duration::from_secs_f64(k as f64 * wall_period);
         let now = Instant::now();
         if deadline > now {
             std::thread::sleep(deadline - now);
         } else {
             let late = (now - deadline).as_secs_f64();
             report.max_lateness_ms = report.max_lateness_ms.max(late * 1e3);
-            if late > period {
+            if late > wall_period {
                 report.late_ticks += 1;
             }
         }
@@ -315,17 +380,20 @@ pub fn run(
         } else {
             report.reused_command_ticks += 1;
         }
-        if last_command.is_none_or(|c| c.elapsed().as_secs_f64() > options.command_timeout_s) {
+        // The command's age in simulated seconds.
+        if last_command
+            .is_none_or(|c| c.elapsed().as_secs_f64() * speed > options.command_timeout_s)
+        {
             command.fill(0.0);
             report.stale_command_ticks += 1;
         }
         backend.command(&command)?;
         report.ticks += 1;
-        publish_js(&backend, unix0 + backend.time());
+        publish_js(&backend, stamp0 + backend.time());
         backend.drain_imu(&mut gyro);
         for g in gyro.drain(..) {
             let _ = pub_imu.publish(Imu {
-                header: header(unix0 + g.t, "imu"),
+                header: header(stamp0 + g.t, "imu"),
                 orientation: Default::default(),
                 orientation_covariance: [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
                 angular_velocity: Vector3 {
@@ -343,7 +411,7 @@ pub fn run(
         backend.drain_images(&mut images);
         for (tf, data) in images.drain(..) {
             let _ = pub_img.publish(Image {
-                header: header(unix0 + tf, "camera"),
+                header: header(stamp0 + tf, "camera"),
                 height: intr.height as u32,
                 width: intr.width as u32,
                 encoding: "mono8".into(),
@@ -359,12 +427,16 @@ pub fn run(
             phi_sum += phi;
             report.frames += 1;
         }
+        // The clock last: a node following it then finds this tick's samples.
+        publish_clock(stamp0 + backend.time());
         let g = backend.gaze_target();
         if g != target {
             target = g;
             publish_target(g);
         }
     }
+    report.wall_s = start.elapsed().as_secs_f64();
+    report.sim_time_span_s.1 = stamp0 + backend.time();
     drop(node);
     if report.frames > 0 {
         report.stabilization_index_deg_s = phi_sum / report.frames as f64;
