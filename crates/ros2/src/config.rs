@@ -35,6 +35,10 @@
 //! k_okr = 0.8
 //! [slip]
 //! downscale = 2                 # Farnebäck working resolution: full / downscale
+//! [point_head]                  # the control_msgs/action/PointHead server
+//! action = "/head_controller/point_head_action"
+//! tolerance_rad = 0.01          # success: pointing error within this
+//! timeout_s = 10.0              # abort when not within it this long after min_duration
 //! ```
 
 use crate::error::ConfigError;
@@ -174,6 +178,39 @@ impl Default for SlipSection {
     }
 }
 
+/// `[point_head]`: the `control_msgs/action/PointHead` server ([`crate::point_head`]).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PointHeadSection {
+    /// The action's name. Default `/head_controller/point_head_action` (TIAGo's).
+    pub action: String,
+    /// A goal succeeds when the angle between the optical axis and the direction to the
+    /// target is within this (rad), after its `min_duration`. Default 0.01 (0.57°).
+    pub tolerance_rad: f64,
+    /// A goal not within the tolerance this long (s, node time) after its `min_duration`
+    /// is aborted. Default 10.
+    pub timeout_s: f64,
+}
+
+impl Default for PointHeadSection {
+    fn default() -> Self {
+        PointHeadSection {
+            action: "/head_controller/point_head_action".into(),
+            tolerance_rad: 0.01,
+            timeout_s: 10.0,
+        }
+    }
+}
+
+impl PointHeadSection {
+    /// A goal whose best reachable pointing error ([`crate::point_head::Aim::best_error`])
+    /// is above this (rad) is unreachable: five tolerances, at least 0.02 rad (the search
+    /// is not exact).
+    pub fn reach_rad(&self) -> f64 {
+        (5.0 * self.tolerance_rad).max(0.02)
+    }
+}
+
 /// The whole `node.toml`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -202,6 +239,8 @@ pub struct NodeConfig {
     pub controller: ControllerConfig,
     /// Slip estimator.
     pub slip: SlipSection,
+    /// The PointHead action server.
+    pub point_head: PointHeadSection,
 }
 
 impl Default for NodeConfig {
@@ -218,6 +257,7 @@ impl Default for NodeConfig {
             timing: Timing::default(),
             controller: ControllerConfig::default(),
             slip: SlipSection::default(),
+            point_head: PointHeadSection::default(),
         }
     }
 }
@@ -319,6 +359,25 @@ impl NodeConfig {
                 format!("= {}: must be 1, 2 or 4", self.slip.downscale),
             ));
         }
+        let ph = &self.point_head;
+        if !(ph.tolerance_rad.is_finite() && ph.tolerance_rad > 0.0 && ph.tolerance_rad < 1.0) {
+            return Err(ConfigError::invalid(
+                "point_head.tolerance_rad",
+                format!(
+                    "= {}: must be a number of radians > 0 and < 1",
+                    ph.tolerance_rad
+                ),
+            ));
+        }
+        if !(ph.timeout_s.is_finite() && ph.timeout_s > 0.0) {
+            return Err(ConfigError::invalid(
+                "point_head.timeout_s",
+                format!("= {}: must be a finite number of seconds > 0", ph.timeout_s),
+            ));
+        }
+        split_topic(&ph.action).map_err(|e| {
+            ConfigError::invalid("point_head.action", format!("= {:?}: {e}", ph.action))
+        })?;
         let t = &self.topics;
         for (k, v) in [
             ("topics.joint_states", &t.joint_states),
@@ -388,6 +447,16 @@ mod tests {
         let c = NodeConfig::parse("use_sim_time = true\n[topics]\nclock = \"/sim/clock\"").unwrap();
         assert!(c.use_sim_time);
         assert_eq!(c.topics.clock, "/sim/clock");
+        assert_eq!(c.point_head.action, "/head_controller/point_head_action");
+        assert_eq!(c.point_head.tolerance_rad, 0.01);
+        let e = NodeConfig::parse("[point_head]\ntolerance_rad = 0.0")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("point_head.tolerance_rad"), "{e}");
+        let e = NodeConfig::parse("[point_head]\naction = \"point\"")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("point_head.action"), "{e}");
         let e = NodeConfig::parse("use_sim_time = 1")
             .unwrap_err()
             .to_string();

@@ -287,6 +287,12 @@ impl NodeCore {
         self.prev_enc.as_ref().map(|p| p.0)
     }
 
+    /// The joint positions of the last accepted joint state (rad or m, the robot's order;
+    /// zeros before the first).
+    pub fn joint_positions(&self) -> &[f64] {
+        &self.q
+    }
+
     /// The counters.
     pub fn counters(&self) -> NodeCounters {
         self.counters

@@ -12,6 +12,8 @@ pub mod dds;
 pub mod error;
 pub mod msg;
 pub mod node;
+pub mod point_head;
+pub mod point_head_action;
 pub mod ros_diagnostics;
 pub mod sim;
 pub mod stats;

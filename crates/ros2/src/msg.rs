@@ -70,6 +70,22 @@ impl Clock {
     pub const TYPE: TypeName = ("rosgraph_msgs", "Clock");
 }
 
+/// `builtin_interfaces/Duration`: a signed span of seconds and nanoseconds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct RosDuration {
+    /// Whole seconds (may be negative).
+    pub sec: i32,
+    /// Nanoseconds, 0 ..= 999 999 999, added to `sec`.
+    pub nanosec: u32,
+}
+
+impl RosDuration {
+    /// Seconds; `None` if `nanosec` is out of range.
+    pub fn to_secs(self) -> Option<f64> {
+        (self.nanosec < 1_000_000_000).then_some(self.sec as f64 + self.nanosec as f64 * 1e-9)
+    }
+}
+
 /// `std_msgs/Header`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Header {
@@ -137,6 +153,15 @@ pub struct Point {
 impl Point {
     /// Type name.
     pub const TYPE: TypeName = ("geometry_msgs", "Point");
+}
+
+/// `geometry_msgs/PointStamped`: a point in the frame `header.frame_id`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct PointStamped {
+    /// Time and frame of the point.
+    pub header: Header,
+    /// The point (m).
+    pub point: Point,
 }
 
 /// `sensor_msgs/Imu`. Covariances are row-major 3×3; element 0 = −1 means "not provided".

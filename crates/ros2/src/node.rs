@@ -20,6 +20,7 @@ use super::dds;
 use super::msg::{
     CameraInfo, Clock, DiagnosticArray, Float64MultiArray, Image, Imu, JointState, Point, StringMsg,
 };
+use super::point_head_action::PointHeadAction;
 use super::stats::{LatencyStats, Sensor};
 use crate::error::NodeError;
 use gazestab_core::control::Method;
@@ -150,6 +151,8 @@ pub fn run(
         ),
         false => None,
     };
+
+    let mut point_head = PointHeadAction::new(&mut node, robot, &config.point_head, origin_sec)?;
 
     let shared = Arc::new(Mutex::new(Shared {
         core,
@@ -359,6 +362,7 @@ pub fn run(
             let (out, cmd, ros_diag) = {
                 let mut g = lock(&shared);
                 let out = g.core.tick(t);
+                point_head.service(t, &mut g.core);
                 let ros_diag = g.core.ros_diagnostics(t);
                 if let Some(te) = g.core.last_joint_state_t().filter(|te| t - te < 1.0) {
                     g.stats.encoder_age(t - te);
@@ -398,7 +402,7 @@ pub fn run(
             clock::follow(
                 follower,
                 config.control_rate_hz,
-                &keep_going,
+                keep_going,
                 &mut tick_at,
                 |e| {
                     match e {
