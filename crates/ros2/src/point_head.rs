@@ -34,7 +34,7 @@
 //!   joint_trajectory_controller does); a cancel request ends it CANCELED. The gaze target
 //!   stays where the goal left it.
 
-use super::msg::{PointStamped, RosDuration, Time, TypeName, Vector3 as MsgVector3};
+use super::msg::{PointStamped, RosDuration, TypeName, Vector3 as MsgVector3};
 use gazestab_core::control::Method;
 use gazestab_core::kinematics::{forward_kinematics, link_jacobian, Data};
 use gazestab_core::robot::Robot;
@@ -361,26 +361,27 @@ impl GoalRun {
     }
 }
 
-/// Why a method cannot serve a goal (it does not run the IK, which aims the gaze).
-pub fn method_aims(method: Method) -> Result<(), String> {
-    if method.combination().ik {
-        Ok(())
-    } else {
-        Err(format!(
+/// Why the controller cannot serve a goal: a method without the IK (which aims the gaze),
+/// or the IK's gain `kp` at 0 (the paper's stabilization setting: it holds the fixation and
+/// does not follow a target).
+pub fn method_aims(method: Method, kp: f64) -> Result<(), String> {
+    if !method.combination().ik {
+        return Err(format!(
             "method {method} does not aim the gaze (no IK): choose one with the IK"
-        ))
+        ));
     }
-}
-
-/// Node time (s) of a ROS time, for stamps of goal infos.
-pub fn stamp_secs(t: Time) -> f64 {
-    t.to_secs().unwrap_or(0.0)
+    if !(kp > 0.0) {
+        return Err(format!(
+            "the IK's gain kp is {kp}: it holds the fixation and follows no target; set [controller] kp > 0 (e.g. 4) in node.toml"
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::msg::{Header, Point};
+    use crate::msg::{Header, Point, Time};
 
     fn goal(frame: &str, x: f64, y: f64, z: f64) -> PointHeadGoal {
         PointHeadGoal {
@@ -486,8 +487,11 @@ mod tests {
         g.pointing_frame = camera.clone();
         g.pointing_axis.z = 2.0;
         assert!(aim.resolve(&g, &q, 0.02).is_ok());
-        assert!(method_aims(Method::Vor).is_err());
-        assert!(method_aims(Method::ReafferenceFull).is_ok());
+        assert!(method_aims(Method::Vor, 4.0).is_err());
+        assert!(method_aims(Method::ReafferenceFull, 0.0)
+            .unwrap_err()
+            .contains("kp"));
+        assert!(method_aims(Method::ReafferenceFull, 4.0).is_ok());
     }
 
     #[test]

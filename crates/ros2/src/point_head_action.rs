@@ -171,7 +171,8 @@ impl PointHeadAction {
             }
             self.changed = true;
             let q = core.joint_positions().to_vec();
-            let checked = method_aims(core.controller().method())
+            let ctl = core.controller();
+            let checked = method_aims(ctl.method(), ctl.config().ik.kp)
                 .and_then(|_| match core.last_joint_state_t() {
                     Some(_) => Ok(()),
                     None => Err("no joint state received yet".to_string()),
