@@ -213,7 +213,7 @@ impl Aim {
             let z = pose.rotation * Vector3::z();
             let d = target - pose.translation.vector;
             let n = d.norm();
-            if !(n > 1e-9) {
+            if n.is_nan() || n <= 1e-9 {
                 return f64::INFINITY;
             }
             let d = d / n;
@@ -328,7 +328,7 @@ impl GoalRun {
                 let b = self.target - c.coords;
                 let angle = a.angle(&b);
                 let step = self.max_velocity * dt;
-                if !(angle > step) {
+                if angle.is_nan() || angle <= step {
                     self.aim = self.target;
                 } else {
                     let axis = a.cross(&b);
@@ -370,7 +370,7 @@ pub fn method_aims(method: Method, kp: f64) -> Result<(), String> {
             "method {method} does not aim the gaze (no IK): choose one with the IK"
         ));
     }
-    if !(kp > 0.0) {
+    if kp.is_nan() || kp <= 0.0 {
         return Err(format!(
             "the IK's gain kp is {kp}: it holds the fixation and follows no target; set [controller] kp > 0 (e.g. 4) in node.toml"
         ));
