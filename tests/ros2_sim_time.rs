@@ -10,6 +10,9 @@
 //!   10 ms of simulated time (its tick count against the simulated seconds it saw × 100 Hz),
 //!   its joint-state ages are simulated milliseconds, and the VOR still compensates (the
 //!   stabilization index near the in-process run's and far below no stabilization).
+//! * Over DDS with the node in a thread: no `/clock`, no tick, and `clock_missing` on the
+//!   faults topic with an ERROR `gazestab: clock` on `/diagnostics`; ticks once a clock is
+//!   published; a backwards jump reported as `clock_reset`.
 
 mod ros2_util;
 
@@ -17,12 +20,19 @@ use gazestab::control::Method;
 use gazestab::experiment::{self, GeometricCamera};
 use gazestab::robot::Robot;
 use gazestab::ros2::clock::{ns_to_secs, ClockStep, SimTimer};
-use gazestab::ros2::msg::{Header, Imu, JointState, Time, Vector3};
+use gazestab::ros2::config::Reliability;
+use gazestab::ros2::dds;
+use gazestab::ros2::msg::{
+    Clock, DiagnosticArray, DiagnosticStatus, Header, Imu, JointState, StringMsg, Time, Vector3,
+};
+use gazestab::ros2::node::{self, RunOptions};
 use gazestab::ros2::{NodeConfig, NodeCore};
 use gazestab::sim::Scenario;
 use ros2_util::*;
 use std::process::Command;
-use std::time::Duration;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 fn header(t: f64) -> Header {
     Header {
@@ -249,4 +259,124 @@ fn the_node_follows_a_simulator_running_three_times_faster_than_real_time() {
         ));
     }
     panic!("{}", failures.join("\n"));
+}
+
+const SILENT: &str = "a_silent_clock_stops_the_ticks_and_is_reported_and_a_backwards_one_resets";
+
+#[test]
+fn a_silent_clock_stops_the_ticks_and_is_reported_and_a_backwards_one_resets() {
+    if let Place::Done = in_netns(SILENT, Duration::from_secs(45)) {
+        return;
+    }
+    let robot = Robot::load("armar3").unwrap();
+    let mut config = NodeConfig::parse("use_sim_time = true").unwrap();
+    config.domain_id = private_domain();
+    let stop = Arc::new(AtomicBool::new(false));
+    let node_thread = std::thread::spawn({
+        let (robot, config, stop) = (robot.clone(), config.clone(), stop.clone());
+        move || {
+            let options = RunOptions {
+                duration_s: Some(20.0),
+                stats_every_s: None,
+            };
+            node::run(&robot, Method::Vor, &config, &options, stop).map(|s| s.commands)
+        }
+    });
+    let mut peer = dds::node(config.domain_id, "sim_time_peer").unwrap();
+    let t = &config.topics;
+    let reliable = dds::qos(Reliability::Reliable, 100, false);
+    let clock = dds::publisher::<Clock>(
+        &mut peer,
+        &t.clock,
+        Clock::TYPE,
+        &dds::qos(Reliability::BestEffort, 1, false),
+    )
+    .unwrap();
+    let faults =
+        dds::subscription::<StringMsg>(&mut peer, &t.faults, StringMsg::TYPE, &reliable).unwrap();
+    let diags = dds::subscription::<DiagnosticArray>(
+        &mut peer,
+        &t.ros_diagnostics,
+        DiagnosticArray::TYPE,
+        &reliable,
+    )
+    .unwrap();
+    let drain = |faults_seen: &mut Vec<String>, clock_errors: &mut usize| {
+        while let Ok(Some((m, _))) = faults.take() {
+            faults_seen.push(m.data);
+        }
+        while let Ok(Some((m, _))) = diags.take() {
+            *clock_errors += m
+                .status
+                .iter()
+                .filter(|s| s.name == "gazestab: clock" && s.level == DiagnosticStatus::ERROR)
+                .count();
+        }
+    };
+
+    // 1. No clock for 2.5 s: no tick, the missing clock reported.
+    let (mut seen, mut clock_errors) = (Vec::new(), 0);
+    let end = Instant::now() + Duration::from_millis(2500);
+    while Instant::now() < end {
+        drain(&mut seen, &mut clock_errors);
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    println!("silent clock: faults {seen:?}, {clock_errors} clock ERROR statuses");
+    assert!(!seen.is_empty(), "nothing on the faults topic");
+    assert!(
+        seen.iter().all(|f| f == "clock_missing"),
+        "ticks without a clock: {seen:?}"
+    );
+    assert!(
+        clock_errors >= 1,
+        "no ERROR status for the clock on /diagnostics"
+    );
+
+    // 2. A clock at 100 Hz from 5 s: ticks, each reporting the controller's faults (no
+    //    joint states: encoder_stale), the missing clock no more.
+    let publish = |from_ms: i64, n: i64| {
+        for k in 0..n {
+            let ms = from_ms + 10 * k;
+            let _ = clock.publish(Clock {
+                clock: Time {
+                    sec: (ms / 1000) as i32,
+                    nanosec: (ms % 1000) as u32 * 1_000_000,
+                },
+            });
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    };
+    seen.clear();
+    publish(5000, 50);
+    std::thread::sleep(Duration::from_millis(100));
+    drain(&mut seen, &mut clock_errors);
+    let ticks = seen.iter().filter(|f| f.contains("encoder_stale")).count();
+    let phase2_ticks = seen.iter().filter(|f| *f != "clock_missing").count();
+    println!("clock at 100 Hz for 0.5 s: {ticks} ticks");
+    assert!(
+        (40..=51).contains(&ticks),
+        "ticks on the clock: {ticks} ({seen:?})"
+    );
+    assert!(
+        !seen.iter().skip(1).any(|f| f == "clock_missing"),
+        "{seen:?}"
+    );
+
+    // 3. Back to 1 s: the controller restarted, clock_reset at the next tick.
+    seen.clear();
+    publish(1000, 20);
+    std::thread::sleep(Duration::from_millis(100));
+    drain(&mut seen, &mut clock_errors);
+    println!("after the backwards jump: {:?}", &seen[..seen.len().min(3)]);
+    assert!(
+        seen.iter().any(|f| f.contains("clock_reset")),
+        "no clock_reset after the jump back: {seen:?}"
+    );
+    let phase3_ticks = seen.iter().filter(|f| *f != "clock_missing").count();
+    assert!(phase3_ticks >= 10, "ticks after the jump back: {seen:?}");
+
+    stop.store(true, Ordering::Relaxed);
+    let commands = node_thread.join().unwrap().unwrap();
+    // Every tick published its faults: the node's command count is the ticks seen.
+    assert_eq!(commands as usize, phase2_ticks + phase3_ticks);
 }
