@@ -39,6 +39,7 @@
 //! action = "/head_controller/point_head_action"
 //! tolerance_rad = 0.01          # success: pointing error within this
 //! timeout_s = 10.0              # abort when not within it this long after min_duration
+//! service_mapping = "enhanced"  # RPC over DDS as the clients' RMW: enhanced (Fast DDS), cyclone, basic
 //! ```
 
 use crate::error::ConfigError;
@@ -190,6 +191,22 @@ pub struct PointHeadSection {
     /// A goal not within the tolerance this long (s, node time) after its `min_duration`
     /// is aborted. Default 10.
     pub timeout_s: f64,
+    /// How the action's services map onto DDS, which must be the clients' RMW's: ROS 2's
+    /// default `rmw_fastrtps_cpp` (Humble, Jazzy) uses `enhanced` (default), `rmw_cyclonedds_cpp`
+    /// uses `cyclone`, RTI Connext's basic mapping `basic`.
+    pub service_mapping: ServiceMappingKey,
+}
+
+/// `[point_head] service_mapping`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ServiceMappingKey {
+    /// RPC over DDS "Enhanced": the request id in the sample identity (Fast DDS).
+    Enhanced,
+    /// rmw_cyclonedds_cpp's: the request id in the payload.
+    Cyclone,
+    /// RPC over DDS "Basic".
+    Basic,
 }
 
 impl Default for PointHeadSection {
@@ -198,6 +215,7 @@ impl Default for PointHeadSection {
             action: "/head_controller/point_head_action".into(),
             tolerance_rad: 0.01,
             timeout_s: 10.0,
+            service_mapping: ServiceMappingKey::Enhanced,
         }
     }
 }
@@ -449,6 +467,13 @@ mod tests {
         assert_eq!(c.topics.clock, "/sim/clock");
         assert_eq!(c.point_head.action, "/head_controller/point_head_action");
         assert_eq!(c.point_head.tolerance_rad, 0.01);
+        assert_eq!(c.point_head.service_mapping, ServiceMappingKey::Enhanced);
+        let c = NodeConfig::parse("[point_head]\nservice_mapping = \"cyclone\"").unwrap();
+        assert_eq!(c.point_head.service_mapping, ServiceMappingKey::Cyclone);
+        let e = NodeConfig::parse("[point_head]\nservice_mapping = \"fast\"")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("fast"), "{e}");
         let e = NodeConfig::parse("[point_head]\ntolerance_rad = 0.0")
             .unwrap_err()
             .to_string();

@@ -12,7 +12,7 @@
 //! unknown to the server (status UNKNOWN). The status array of the last [`KEPT_GOALS`]
 //! goals is published (reliable, transient local) on every change.
 
-use super::config::{split_topic, PointHeadSection, Reliability};
+use super::config::{split_topic, PointHeadSection, Reliability, ServiceMappingKey};
 use super::core::NodeCore;
 use super::dds;
 use super::error::DdsError;
@@ -94,7 +94,11 @@ impl PointHeadAction {
         };
         let server = node
             .create_action_server(
-                ServiceMapping::Enhanced,
+                match config.service_mapping {
+                    ServiceMappingKey::Enhanced => ServiceMapping::Enhanced,
+                    ServiceMappingKey::Cyclone => ServiceMapping::Cyclone,
+                    ServiceMappingKey::Basic => ServiceMapping::Basic,
+                },
                 &name,
                 &ActionTypeName::new(ACTION_TYPE.0, ACTION_TYPE.1),
                 policies,
