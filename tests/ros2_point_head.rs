@@ -1,6 +1,9 @@
 //! The `control_msgs/action/PointHead` server of `gazestab ros2`, driven by a ros2-client
 //! action client in this test, with `gazestab sim --ros2` as the robot (a still robot, the
-//! TV ahead), over loopback DDS in a fresh network namespace when permitted:
+//! TV ahead), over loopback DDS in a fresh network namespace when permitted. Both run on
+//! simulated time (`--publish-clock`, `--use-sim-time`, the sim waiting for each command), so
+//! that a loaded machine slows the pair down instead of making its samples stale; goal
+//! durations are then simulated seconds, never more than wall seconds:
 //!
 //! * a reachable goal (given in the root link's frame): accepted, feedback
 //!   `pointing_angle_error` falling from the initial angle to within the tolerance,
@@ -108,7 +111,7 @@ impl Drop for Killed {
 fn point_head_goals_succeed_abort_preempt_and_cancel() {
     if let Place::Done = in_netns(
         "point_head_goals_succeed_abort_preempt_and_cancel",
-        Duration::from_secs(90),
+        Duration::from_secs(170),
     ) {
         return;
     }
@@ -134,7 +137,15 @@ fn point_head_goals_succeed_abort_preempt_and_cancel() {
     let d = domain.to_string();
     let log = |name: &str| std::fs::File::create(dir.join(name)).unwrap();
     let node = Command::new(bin)
-        .args(["ros2", "--domain-id", &d, "--duration", "60", "--config"])
+        .args([
+            "ros2",
+            "--use-sim-time",
+            "--domain-id",
+            &d,
+            "--duration",
+            "120",
+        ])
+        .arg("--config")
         .arg(dir.join("node.toml"))
         .env("RAYON_NUM_THREADS", "1")
         .stdout(Stdio::null())
@@ -151,6 +162,9 @@ fn point_head_goals_succeed_abort_preempt_and_cancel() {
             "20",
             "--domain-id",
             &d,
+            "--publish-clock",
+            "--command-grace",
+            "0.02",
         ])
         .arg("--scenario")
         .arg(dir.join("still.toml"))
@@ -195,7 +209,7 @@ fn point_head_goals_succeed_abort_preempt_and_cancel() {
     // 1. Reachable, in the root link's frame: 0.3 m beside the TV's centre, 2.2 m ahead.
     let g = goal(&root, 2.2, 0.3, 1.5, 1, 0.5);
     let id = send(&client, &g);
-    let (status, fb, took) = result(&client, id, 15.0);
+    let (status, fb, took) = result(&client, id, 40.0);
     println!(
         "reachable goal: {status:?} after {took:.2} s, {} feedback messages, error {:.4} → {:.4} rad",
         fb.len(),
@@ -203,26 +217,29 @@ fn point_head_goals_succeed_abort_preempt_and_cancel() {
         fb.last().copied().unwrap_or(f64::NAN)
     );
     assert_eq!(status, GoalStatusEnum::Succeeded, "{}", logs());
-    assert!(took >= 1.0, "succeeded before min_duration: {took} s");
+    assert!(
+        took >= 1.0,
+        "succeeded before min_duration: {took} s (wall)"
+    );
     assert!(fb.len() >= 5, "feedback {fb:?}");
     assert!(fb[0] > 0.05, "the first error is the shift's angle: {fb:?}");
     assert!(*fb.last().unwrap() <= TOLERANCE, "{fb:?}");
 
     // 2. Behind the head: aborted at once.
     let id = send(&client, &goal("", -2.0, 0.0, 1.6, 0, 0.0));
-    let (status, _, took) = result(&client, id, 5.0);
+    let (status, _, took) = result(&client, id, 10.0);
     println!("behind the head: {status:?} after {took:.2} s");
     assert_eq!(status, GoalStatusEnum::Aborted, "{}", logs());
-    assert!(took < 2.0);
+    assert!(took < 3.0, "{took} s");
 
     // 3. Preemption: a slow goal (0.02 rad/s) is replaced by a new one.
     let slow = send(&client, &goal("", 2.2, -0.3, 1.6, 0, 0.02));
     std::thread::sleep(Duration::from_millis(500));
     let fast = send(&client, &goal("", 2.2, 0.0, 1.6, 0, 0.0));
-    let (status, _, _) = result(&client, slow, 5.0);
+    let (status, _, _) = result(&client, slow, 10.0);
     println!("preempted goal: {status:?}");
     assert_eq!(status, GoalStatusEnum::Canceled, "{}", logs());
-    let (status, fb, took) = result(&client, fast, 15.0);
+    let (status, fb, took) = result(&client, fast, 40.0);
     println!(
         "preempting goal: {status:?} after {took:.2} s, final error {:?}",
         fb.last()
@@ -233,7 +250,7 @@ fn point_head_goals_succeed_abort_preempt_and_cancel() {
     let slow = send(&client, &goal("", 2.2, 0.3, 1.6, 0, 0.02));
     std::thread::sleep(Duration::from_millis(300));
     let req = client.cancel_goal(slow).unwrap();
-    let end = Instant::now() + Duration::from_secs(5);
+    let end = Instant::now() + Duration::from_secs(10);
     let answer = loop {
         if let Ok(Some(a)) = client.receive_cancel_response(req) {
             break a;
@@ -245,7 +262,7 @@ fn point_head_goals_succeed_abort_preempt_and_cancel() {
         answer.goals_canceling.iter().any(|g| g.goal_id == slow),
         "{answer:?}"
     );
-    let (status, _, _) = result(&client, slow, 5.0);
+    let (status, _, _) = result(&client, slow, 10.0);
     println!("canceled goal: {status:?}");
     assert_eq!(status, GoalStatusEnum::Canceled, "{}", logs());
     let _ = std::fs::remove_dir_all(&dir);
