@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Interoperability of gazestab's ROS 2 node (RustDDS via ros2-client) with a foreign DDS
 # implementation: a Python Eclipse Cyclone DDS peer (PyPI `cyclonedds`, installed into a
-# temporary virtualenv) publishes JointState and Imu and receives the velocity command.
+# temporary virtualenv) publishes JointState and Imu and receives the velocity command; a
+# second Python Cyclone DDS peer drives the node's control_msgs/action/PointHead server as
+# rmw_cyclonedds_cpp would (goal, feedback, status, cancel, result, abort).
 # Runs in a fresh network namespace with only loopback when permitted (else plain loopback
 # on a private DDS domain); every step is bounded in time. Prints one final line
 #   ros2-interop: PASS | FAIL (<reason>) | SKIP (<reason>)
@@ -37,6 +39,11 @@ NAMES="$("$BIN" inspect --robot armar3 --json | "$WORK/venv/bin/python" -c \
   || result "FAIL (gazestab inspect)"
 NCMD="$("$BIN" inspect --robot armar3 --json | "$WORK/venv/bin/python" -c \
   'import json,sys; print(sum(1 for j in json.load(sys.stdin)["joints"] if j["controlled"]))')"
+CAMERA="$("$WORK/venv/bin/python" -c \
+  'import sys, tomllib; print(tomllib.load(open(sys.argv[1], "rb"))["camera"]["link"])' \
+  "$ROOT/robots/armar3/head.toml")" || result "FAIL (the camera link of robots/armar3/head.toml)"
+# The PointHead peer speaks rmw_cyclonedds_cpp's request/reply mapping; goals need kp > 0.
+printf '[controller]\nkp = 4.0\n[point_head]\nservice_mapping = "cyclone"\n' > "$WORK/point_head.toml"
 DOMAIN=$((100 + $$ % 100))
 RUN="'$BIN' ros2 --domain-id $DOMAIN --duration 12 > '$WORK/node.log' 2>&1 &
 NODE=\$!
@@ -44,16 +51,24 @@ sleep 0.5
 timeout 30 '$WORK/venv/bin/python' '$ROOT/scripts/ros2_interop_peer.py' $DOMAIN '$NAMES' $NCMD 6
 RC=\$?
 kill \$NODE 2>/dev/null; wait \$NODE 2>/dev/null
+[ \$RC -eq 0 ] || exit \$RC
+'$BIN' ros2 --domain-id $DOMAIN --duration 20 --config '$WORK/point_head.toml' > '$WORK/node_point_head.log' 2>&1 &
+NODE=\$!
+sleep 0.5
+timeout 30 '$WORK/venv/bin/python' '$ROOT/scripts/ros2_interop_point_head.py' $DOMAIN '$NAMES' '$CAMERA'
+RC=\$?
+kill \$NODE 2>/dev/null; wait \$NODE 2>/dev/null
 exit \$RC"
 LO='ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo'
 if unshare -n bash -c "$LO" >/dev/null 2>&1; then
   echo "ros2-interop: in a fresh network namespace (loopback only), domain $DOMAIN"
-  timeout -k 5 60 unshare -n bash -c "$LO && { $RUN; }"
+  timeout -k 5 100 unshare -n bash -c "$LO && { $RUN; }"
 else
   echo "ros2-interop: unshare -n not permitted; plain loopback, domain $DOMAIN"
-  timeout -k 5 60 bash -c "$RUN"
+  timeout -k 5 100 bash -c "$RUN"
 fi
 RC=$?
 echo "--- node log"; tail -5 "$WORK/node.log"
+[ -f "$WORK/node_point_head.log" ] && { echo "--- node log (PointHead)"; tail -8 "$WORK/node_point_head.log"; }
 [ $RC -eq 0 ] && result "PASS"
 result "FAIL (peer exit $RC)"

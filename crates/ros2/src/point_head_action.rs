@@ -242,9 +242,14 @@ impl PointHeadAction {
         }
 
         if let Some((id, mut run)) = self.active.take() {
-            let q = core.joint_positions().to_vec();
             let c = &self.config;
-            let progress = run.step(&mut self.aim, &q, t, c.tolerance_rad, c.timeout_s);
+            let progress = run.step(
+                &mut self.aim,
+                core.joint_positions(),
+                t,
+                c.tolerance_rad,
+                c.timeout_s,
+            );
             let a = run.aim;
             core.on_target(&Point {
                 x: a.x,
