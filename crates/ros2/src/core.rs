@@ -287,6 +287,12 @@ impl NodeCore {
         self.prev_enc.as_ref().map(|p| p.0)
     }
 
+    /// The joint positions of the last accepted joint state (rad or m, the robot's order;
+    /// zeros before the first).
+    pub fn joint_positions(&self) -> &[f64] {
+        &self.q
+    }
+
     /// The counters.
     pub fn counters(&self) -> NodeCounters {
         self.counters
@@ -591,6 +597,12 @@ impl NodeCore {
     /// The command as the ros2_control message.
     pub fn command_message(&self, out: &TickOutput) -> Float64MultiArray {
         Float64MultiArray::vector("joints", out.command.clone())
+    }
+
+    /// The simulated clock (`/clock`, `use_sim_time`) went back: restarts the controller
+    /// as for a sensor whose stamps jumped back ([`NodeFaults::CLOCK_RESET`]).
+    pub fn on_clock_reset(&mut self) {
+        self.reset_clock();
     }
 
     /// Restarts the controller (same robot, parameters, method and target) and forgets every

@@ -57,6 +57,35 @@ impl Time {
     }
 }
 
+/// `rosgraph_msgs/Clock`: the simulated time, published on `/clock` by a simulator (Gazebo,
+/// Isaac Sim, `gazestab sim --ros2 --publish-clock`) for nodes with `use_sim_time`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Clock {
+    /// The simulated time now.
+    pub clock: Time,
+}
+
+impl Clock {
+    /// Type name (`rosgraph_msgs::msg::dds_::Clock_` on the wire).
+    pub const TYPE: TypeName = ("rosgraph_msgs", "Clock");
+}
+
+/// `builtin_interfaces/Duration`: a signed span of seconds and nanoseconds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct RosDuration {
+    /// Whole seconds (may be negative).
+    pub sec: i32,
+    /// Nanoseconds, 0 ..= 999 999 999, added to `sec`.
+    pub nanosec: u32,
+}
+
+impl RosDuration {
+    /// Seconds; `None` if `nanosec` is out of range.
+    pub fn to_secs(self) -> Option<f64> {
+        (self.nanosec < 1_000_000_000).then_some(self.sec as f64 + self.nanosec as f64 * 1e-9)
+    }
+}
+
 /// `std_msgs/Header`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Header {
@@ -124,6 +153,15 @@ pub struct Point {
 impl Point {
     /// Type name.
     pub const TYPE: TypeName = ("geometry_msgs", "Point");
+}
+
+/// `geometry_msgs/PointStamped`: a point in the frame `header.frame_id`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct PointStamped {
+    /// Time and frame of the point.
+    pub header: Header,
+    /// The point (m).
+    pub point: Point,
 }
 
 /// `sensor_msgs/Imu`. Covariances are row-major 3×3; element 0 = −1 means "not provided".
@@ -382,6 +420,22 @@ mod tests {
         };
         assert_eq!(bad.to_secs(), None);
         assert_eq!(Time::from_secs(0.9999999999).unwrap().nanosec, 0);
+    }
+
+    #[test]
+    fn clock_is_a_bare_time_on_the_wire() {
+        use byteorder::LittleEndian;
+        use ros2_client::dds::rustdds::cdr_encoding::{from_bytes, to_vec};
+        let m = Clock {
+            clock: Time {
+                sec: 12,
+                nanosec: 345,
+            },
+        };
+        let b = to_vec::<_, LittleEndian>(&m).unwrap();
+        assert_eq!(b, [12, 0, 0, 0, 89, 1, 0, 0]);
+        assert_eq!(from_bytes::<Clock, LittleEndian>(&b).unwrap(), (m, 8));
+        assert_eq!(type_name(Clock::TYPE), "rosgraph_msgs::msg::dds_::Clock_");
     }
 
     #[test]
