@@ -692,7 +692,11 @@ fn ros_diagnostics_healthy_inputs_are_ok_with_the_fed_rates() {
     let gyro = status(a, "gazestab: gyro / VOR");
     assert!((rate(gyro, "rate_hz") - 100.0).abs() < 2.0, "{gyro:?}");
     assert!(rate(gyro, "exafference_rms_rad_s").is_finite());
+    // The paper's `reafference` does not calibrate online: reported as such, estimates zero.
+    assert_eq!(gyro.value("calibration"), Some("off"), "{gyro:?}");
+    assert_eq!(rate(gyro, "gyro_bias_x_rad_s"), 0.0, "{gyro:?}");
     let slip = status(a, "gazestab: slip / OKR");
+    assert_eq!(rate(slip, "camera_time_offset_s"), 0.0, "{slip:?}");
     let cam = robot.camera_rate_hz;
     assert!(
         (rate(slip, "rate_hz") - cam).abs() < 0.05 * cam + 1.0,
@@ -703,6 +707,35 @@ fn ros_diagnostics_healthy_inputs_are_ok_with_the_fed_rates() {
         (rate(gaze, "control_rate_hz") - 100.0).abs() < 2.0,
         "{gaze:?}"
     );
+}
+
+#[test]
+fn ros_diagnostics_report_the_online_calibration_of_reafference_full() {
+    let robot = Robot::load("armar3").unwrap();
+    let mut core = NodeCore::new(
+        &robot,
+        "reafference-full".parse().unwrap(),
+        &NodeConfig::default(),
+        0,
+    )
+    .unwrap();
+    let arrays = run_diag(&robot, &mut core, 20.0, 3.0, false, f64::INFINITY);
+    let (_, a) = arrays.last().unwrap();
+    print_statuses(a);
+    let gyro = status(a, "gazestab: gyro / VOR");
+    let cal = gyro.value("calibration").unwrap();
+    assert!(
+        ["learning", "exafference", "frozen"].contains(&cal),
+        "reafference-full calibrates online by default: {gyro:?}"
+    );
+    for axis in ["x", "y", "z"] {
+        let b = rate(gyro, &format!("gyro_bias_{axis}_rad_s"));
+        assert!(
+            b.is_finite() && b.abs() <= 0.02,
+            "bounded bias {axis}: {gyro:?}"
+        );
+    }
+    assert!(rate(gyro, "gyro_time_offset_s").is_finite());
 }
 
 #[test]

@@ -15,7 +15,9 @@
 
 use crate::core::{NodeCounters, NodeFaults};
 use crate::msg::{DiagnosticArray, DiagnosticStatus, Header, KeyValue, Time};
-use gazestab_core::control::{ControllerConfig, Diagnostics, Faults, Method, ReflexInput};
+use gazestab_core::control::{
+    CalibrationEstimate, ControllerConfig, Diagnostics, Faults, Method, ReflexInput,
+};
 
 /// The statuses' names, in the order of [`DiagnosticArray::status`].
 pub const STATUS_NAMES: [&str; 4] = [
@@ -192,6 +194,8 @@ pub struct DiagnosticsAggregator {
     last_node_faults: NodeFaults,
     /// Last tick each pathway was off (for attributing `recovering`).
     last_off_t: [f64; 4],
+    /// The online calibration's estimates at the last tick.
+    last_calibration: CalibrationEstimate,
 }
 
 impl DiagnosticsAggregator {
@@ -214,6 +218,7 @@ impl DiagnosticsAggregator {
             last_faults: Faults::NONE,
             last_node_faults: NodeFaults::NONE,
             last_off_t: [f64::NEG_INFINITY; 4],
+            last_calibration: CalibrationEstimate::default(),
         }
     }
 
@@ -283,6 +288,7 @@ impl DiagnosticsAggregator {
         self.last_counters = counters;
         self.last_faults = faults;
         self.last_node_faults = node_faults;
+        self.last_calibration = d.calibration;
     }
 
     /// The statuses if a period has passed since the last ones (at node time `now`, with
@@ -446,12 +452,28 @@ impl DiagnosticsAggregator {
                     push_age(&mut values, "age", a.imu_age);
                     values.push(kv("afference_rms_rad_s", rms(a.gyro_afference)));
                     values.push(kv("exafference_rms_rad_s", rms(a.gyro_exafference)));
+                    let cal = &self.last_calibration;
+                    values.push(kv("calibration", cal.status.as_str().to_string()));
+                    for (axis, b) in ["x", "y", "z"].iter().zip(cal.gyro_bias.iter()) {
+                        values.push(kv(&format!("gyro_bias_{axis}_rad_s"), fmt(*b, 6)));
+                    }
+                    values.push(kv("gyro_time_offset_s", fmt(cal.gyro_time_offset, 4)));
+                    values.push(kv(
+                        "gyro_offset_observable",
+                        cal.gyro_offset_observable.to_string(),
+                    ));
                 }
                 SLIP => {
                     values.push(kv("rate_hz", rate(c.slips, c0.slips)));
                     values.push(kv("image_rate_hz", rate(c.images, c0.images)));
                     push_age(&mut values, "image_age", a.image_age);
                     values.push(kv("exafference_rms_rad_s", rms(a.slip_exafference)));
+                    let cal = &self.last_calibration;
+                    values.push(kv("camera_time_offset_s", fmt(cal.camera_time_offset, 4)));
+                    values.push(kv(
+                        "camera_offset_observable",
+                        cal.camera_offset_observable.to_string(),
+                    ));
                 }
                 GAZE => {
                     values.push(kv("control_rate_hz", rate(c.ticks, c0.ticks)));
