@@ -49,6 +49,7 @@
 //! println!("pan {:.3} rad/s, faults {}", ctl.command()[robot.eye_pan], d.faults);
 //! ```
 
+pub mod calibration;
 pub mod control;
 pub mod flags;
 pub mod kinematics;

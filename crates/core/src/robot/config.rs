@@ -20,6 +20,9 @@ pub struct HeadFile {
     /// Servo limits beyond the URDF's.
     #[serde(default)]
     pub limits: LimitsSection,
+    /// The sensors' calibration (`gazestab calibrate` writes it; see
+    /// [`crate::calibration::SensorErrorsFile`] for the keys).
+    pub calibration: Option<crate::calibration::SensorErrorsFile>,
 }
 
 /// `[joints]`: joint names by role.

@@ -112,6 +112,15 @@ pub struct Robot {
     /// What loading found suspicious but usable, one line per joint and problem (see
     /// [`load_warnings`]); a command line prints them once.
     pub warnings: Vec<String>,
+    /// The sensors' calibration from the `[calibration]` table (identity without one):
+    /// applied to raw samples by [`crate::calibration::SensorCorrection`] before they reach
+    /// the controller.
+    pub calibration: crate::calibration::HeadCalibration,
+}
+
+/// The texts of a built-in robot: its head configuration and its URDF.
+pub fn builtin_files(name: &str) -> Option<(&'static str, &'static str)> {
+    BUILTIN.iter().find(|b| b.0 == name).map(|b| (b.1, b.2))
 }
 
 /// The fastest joint velocity a real servo reaches (rad/s, or m/s for a prismatic joint);
@@ -523,8 +532,26 @@ impl Robot {
             }
         }
 
+        let calibration = match &file.calibration {
+            None => crate::calibration::HeadCalibration::default(),
+            Some(c) => {
+                if c.focal_length_factor.is_some() {
+                    return Err(err(
+                        "calibration.focal_length_factor",
+                        "a head configuration gives the focal length itself: set camera.fx (and camera.fy)".into(),
+                    ));
+                }
+                let cal = crate::calibration::HeadCalibration::from_file(c)
+                    .map_err(|(k, p)| err(&format!("calibration.{k}"), p))?;
+                for (name, _) in &cal.encoder_offsets {
+                    find_joint(&format!("calibration.encoder_offset.{name}"), name, false)?;
+                }
+                cal
+            }
+        };
         let warnings = load_warnings(&model, &joints, eye_pan, &eye_pan_followers);
         Ok(Robot {
+            calibration,
             warnings,
             name: file.name,
             model,
@@ -550,6 +577,18 @@ impl Robot {
     /// Name of configuration variable `qi`.
     pub fn joint_name(&self, qi: usize) -> &str {
         &self.model.joints[self.model.q_joints[qi]].name
+    }
+
+    /// The correction of raw samples by this head's `[calibration]` (encoder offsets in `q`
+    /// order).
+    pub fn sensor_correction(&self) -> crate::calibration::SensorCorrection {
+        let mut offsets = vec![0.0; self.nq()];
+        for (name, o) in &self.calibration.encoder_offsets {
+            if let Some(qi) = self.model.q_index(name) {
+                offsets[qi] = *o;
+            }
+        }
+        crate::calibration::SensorCorrection::new(&self.calibration, offsets)
     }
 }
 
