@@ -30,6 +30,7 @@ use super::scenario::{Scenario, ScenarioError};
 use super::sensors::gyro::whole_steps;
 use super::sensors::{CameraClock, Encoders, Gyro, SlipPipeline, SlipSource};
 use super::world::{World, WorldError, WORLD_RATE_HZ};
+use crate::miscalibration::Miscalibration;
 use gazestab_core::control::{EncoderSample, GyroSample, SlipSample};
 use gazestab_core::robot::Robot;
 use nalgebra::Point3;
@@ -121,6 +122,7 @@ pub struct SimBackend<S: SlipSource> {
     source: S,
     steps_per_tick: u64,
     control_period_s: f64,
+    miscalibration: Option<Miscalibration>,
 }
 
 impl<S: SlipSource> SimBackend<S> {
@@ -171,6 +173,25 @@ impl<S: SlipSource> SimBackend<S> {
             sensors.camera.exposure_s,
             clock.period(),
         );
+        let miscalibration = if scenario.miscalibration.is_identity() {
+            None
+        } else {
+            let mut offsets = vec![0.0; robot.nq()];
+            for (name, o) in &scenario.miscalibration.encoder_offsets {
+                let qi = encoder_offset_joint(robot, name).ok_or_else(|| {
+                    scenario.error(
+                        &format!("miscalibration.encoder_offset.{name}"),
+                        format!(
+                            "robot '{}' has no movable joint or role '{name}' (its joints: {})",
+                            robot.name,
+                            robot.model.q_names().collect::<Vec<_>>().join(", ")
+                        ),
+                    )
+                })?;
+                offsets[qi] = *o;
+            }
+            Some(Miscalibration::new(scenario.miscalibration.clone(), offsets))
+        };
         let mut sim = SimBackend {
             encoders: Encoders::new(world.q().len(), sensors.encoder),
             world,
@@ -180,7 +201,11 @@ impl<S: SlipSource> SimBackend<S> {
             source,
             steps_per_tick,
             control_period_s: steps_per_tick as f64 / WORLD_RATE_HZ,
+            miscalibration: None,
         };
+        if let Some(m) = miscalibration {
+            sim.set_miscalibration(m);
+        }
         sim.sense_step();
         sim.encoders
             .sample(sim.world.time(), sim.world.q(), sim.world.qd());
@@ -217,10 +242,41 @@ impl<S: SlipSource> SimBackend<S> {
         self.pipeline.dropped()
     }
 
+    /// Applies sensor errors ([`crate::miscalibration`]) from now on.
+    pub fn set_miscalibration(&mut self, m: Miscalibration) {
+        self.encoders.set_offsets(&m.encoder_offsets);
+        self.gyro.set_time_offset(m.errors.gyro_time_offset_s);
+        self.pipeline.set_miscalibration(m.clone());
+        self.miscalibration = Some(m);
+    }
+
+    /// The sensor errors applied, if any.
+    pub fn miscalibration(&self) -> Option<&Miscalibration> {
+        self.miscalibration.as_ref()
+    }
+
+    /// The controller converts the slip with focal length `f_controller` (px), the world's
+    /// camera has its robot's: the slip is scaled by their ratio (times any focal-length
+    /// error). Without a miscalibration and with equal focal lengths nothing changes.
+    pub fn set_controller_focal_length(&mut self, f_controller: f64) {
+        let f_world = self.world.robot().intrinsics.fx;
+        if self.miscalibration.is_none() && f_world == f_controller {
+            return;
+        }
+        let mut m = self.miscalibration.clone().unwrap_or_else(|| {
+            Miscalibration::new(Default::default(), vec![0.0; self.world.q().len()])
+        });
+        m.set_focal_lengths(f_world, f_controller);
+        self.set_miscalibration(m);
+    }
+
     /// Gyro measurement and camera captures due at the current world step.
     fn sense_step(&mut self) {
         let step = self.world.step_count();
-        let omega = self.world.imu_angular_velocity();
+        let mut omega = self.world.imu_angular_velocity();
+        if let Some(m) = &self.miscalibration {
+            omega = m.gyro(&omega);
+        }
         self.gyro.update(step, &omega);
         let now = self.world.time();
         loop {
@@ -302,4 +358,12 @@ impl<S: SlipSource> Simulated for SimBackend<S> {
     fn source_mut(&mut self) -> &mut S {
         &mut self.source
     }
+}
+
+/// The joint an `encoder_offset` key names: a joint name, or a role of the head
+/// configuration (`neck`, `eye_tilt`, `eye_pan`, …: its first joint in `q` order).
+pub fn encoder_offset_joint(robot: &Robot, name: &str) -> Option<usize> {
+    robot.model.q_index(name).or_else(|| {
+        (0..robot.nq()).find(|&qi| robot.joints[qi].role.as_str() == name)
+    })
 }

@@ -7,6 +7,7 @@
 //! - [`world`]: the world state, its step, the TV plane and camera views.
 //! - [`sensors`]: encoders, gyroscope, camera clock and the retinal-slip pipeline.
 //! - [`backend`]: the controller/robot boundary and its simulated implementation.
+//! - [`miscalibration`]: the true robot's sensor errors against the head configuration.
 //! - [`faults`]: sensor faults scheduled by a scenario, injected around any backend.
 //! - [`scenario`]: the scenario TOML files (built in and from paths).
 
@@ -14,6 +15,7 @@ pub mod backend;
 pub mod experiment;
 pub mod faults;
 pub mod layout;
+pub mod miscalibration;
 pub mod perturbation;
 pub mod scenario;
 pub mod sensors;

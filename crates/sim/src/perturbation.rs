@@ -161,6 +161,21 @@ impl Trajectory {
         })
     }
 
+    /// A trajectory through the knots `(times[k], offset + values[k])`; `None` unless the
+    /// times are finite and strictly increasing, the values finite, and there is a knot.
+    pub fn from_knots(source: &str, times: &[f64], values: &[f64], offset: f64) -> Option<Trajectory> {
+        let ok = !times.is_empty()
+            && times.len() == values.len()
+            && times.iter().chain(values).all(|v| v.is_finite())
+            && offset.is_finite()
+            && times.windows(2).all(|w| w[1] > w[0]);
+        ok.then(|| Trajectory {
+            source: source.to_string(),
+            times: times.to_vec(),
+            values: values.iter().map(|v| v + offset).collect(),
+        })
+    }
+
     /// The file the trajectory came from.
     pub fn source(&self) -> &str {
         &self.source

@@ -7,7 +7,7 @@
 //! command it is given (zero for held joints).
 
 use super::layout::Layout;
-use super::perturbation::{GazeShift, GazeTarget, Signal};
+use super::perturbation::{GazeShift, GazeTarget, Signal, Trajectory};
 use super::scenario::{Scenario, ScenarioError};
 use super::servo::{Servo, ServoParams};
 use gazestab_core::kinematics::{forward_kinematics, forward_velocities, Data};
@@ -239,6 +239,54 @@ impl World {
         if scenario.aim_eyes {
             aim_eyes(robot, &mut data, &mut q, &fixation)
                 .map_err(|p| scenario.error("fixation_point", p))?;
+        }
+        if let Some(sm) = &scenario.self_motion {
+            let m = &sm.motion;
+            for (j, name) in m.joints.iter().enumerate() {
+                let Some(qi) = model.q_index(name) else {
+                    return Err(scenario.error(
+                        "self_motion",
+                        format!(
+                            "{}: column '{name}' is not a movable joint of robot '{}' (its joints: {})",
+                            sm.source,
+                            robot.name,
+                            model.q_names().collect::<Vec<_>>().join(", ")
+                        ),
+                    ));
+                };
+                if matches!(drives[qi], Drive::Driven(_)) {
+                    return Err(scenario.error(
+                        "self_motion",
+                        format!("{}: joint '{name}' is already driven by a joint_perturbation", sm.source),
+                    ));
+                }
+                let Some(traj) = Trajectory::from_knots(&sm.source, &m.times, &m.values[j], q[qi]) else {
+                    return Err(scenario.error("self_motion", format!("{}: column '{name}' is not a trajectory", sm.source)));
+                };
+                let signal = Signal::Trajectory(traj);
+                let (lo, hi) = model.q_limits(qi);
+                let (vmin, vmax) = signal.value_range();
+                if vmin < lo || vmax > hi {
+                    return Err(scenario.error(
+                        "self_motion",
+                        format!(
+                            "{}: joint '{name}' would move over [{vmin:.4}, {vmax:.4}], outside its limits [{lo}, {hi}]",
+                            sm.source
+                        ),
+                    ));
+                }
+                let vel = signal.max_abs_rate();
+                let vlim = robot.joints[qi].velocity_limit;
+                if vel > vlim * (1.0 + 1e-9) {
+                    return Err(scenario.error(
+                        "self_motion",
+                        format!("{}: joint '{name}' would move at {vel:.4}, above its velocity limit {vlim}", sm.source),
+                    ));
+                }
+                q[qi] = signal.value(0.0);
+                qd[qi] = signal.rate(0.0);
+                drives[qi] = Drive::Driven(signal);
+            }
         }
         let _ = forward_velocities(model, &mut data, &q, &qd);
         let eye = Point3::from(data.link_pose[robot.camera_link].translation.vector);

@@ -2,7 +2,9 @@
 //! summary with the stabilization index and every parameter.
 
 use crate::scenario::Scenario;
-use gazestab_core::control::{ControllerConfig, Diagnostics, ImageRate, Method};
+use gazestab_core::control::{
+    ControllerConfig, Diagnostics, GyroSample, ImageRate, Method, SlipSample,
+};
 use gazestab_core::robot::Robot;
 use nalgebra::Vector3;
 use serde_json::{json, Value};
@@ -84,6 +86,13 @@ pub struct RunLog {
     /// Warnings about the scenario on this robot (e.g. a fixation point off the TV, see
     /// [`crate::layout::Layout::warnings`]), each naming the scenario file and key.
     pub warnings: Vec<String>,
+    /// Every gyro sample the controller received, raw (before its head's correction), with
+    /// its stamp, in arrival order.
+    pub gyro_samples: Vec<GyroSample>,
+    /// Every slip sample the controller received, raw, with its frame times.
+    pub slip_samples: Vec<SlipSample>,
+    /// The encoder positions the controller received at each tick, raw (`ticks` order).
+    pub encoder_q: Vec<Vec<f64>>,
     limits: Vec<(f64, f64)>,
 }
 
@@ -126,6 +135,9 @@ impl RunLog {
                 "target": format!("{:?}", scenario.target),
                 "gaze_shifts": format!("{:?}", scenario.gaze_shifts),
                 "faults": format!("{:?}", scenario.faults),
+                "miscalibration": (!scenario.miscalibration.is_identity())
+                    .then(|| scenario.miscalibration.to_toml()),
+                "self_motion": scenario.self_motion.as_ref().map(|m| m.source.clone()),
             },
             "sensors": serde_json::to_value(scenario.sensors).unwrap_or(Value::Null),
             "controller": serde_json::to_value(config).unwrap_or(Value::Null),
@@ -161,6 +173,9 @@ impl RunLog {
             fault_events: Vec::new(),
             non_finite_commands: 0,
             timing: RunTiming::default(),
+            gyro_samples: Vec::new(),
+            slip_samples: Vec::new(),
+            encoder_q: Vec::new(),
             limits: (0..robot.nq()).map(|i| robot.model.q_limits(i)).collect(),
         }
     }
@@ -193,6 +208,28 @@ impl RunLog {
             },
             faults: d.faults.0,
         });
+    }
+
+    /// Records the controller's head in the parameters (`controller_head`) and the
+    /// scenario's sensor errors (`miscalibration`, TOML text).
+    pub(super) fn set_controller_head(&mut self, head: &Robot) {
+        if let Value::Object(p) = &mut self.parameters {
+            p.insert(
+                "controller_head".into(),
+                json!({
+                    "name": head.name,
+                    "fx_px": head.intrinsics.fx,
+                    "fy_px": head.intrinsics.fy,
+                    "calibration": (!head.calibration.is_identity())
+                        .then(|| head.calibration.to_toml()),
+                }),
+            );
+        }
+    }
+
+    /// Records the encoder positions the controller received this tick (raw).
+    pub(super) fn push_encoders(&mut self, q: &[f64]) {
+        self.encoder_q.push(q.to_vec());
     }
 
     pub(super) fn push_frame(&mut self, t: f64, phi: f64) {
@@ -232,10 +269,14 @@ impl RunLog {
                 let _ = write!(s, ",slip_{kind}_{axis}");
             }
         }
-        s.push_str(",phi_rmse_deg_s,faults\n");
+        s.push_str(",phi_rmse_deg_s,faults");
+        for n in &self.joint_names {
+            let _ = write!(s, ",enc_q_{n}");
+        }
+        s.push('\n');
         let mut f = 0;
         let mut phi: Option<f64> = None;
-        for r in &self.ticks {
+        for (k, r) in self.ticks.iter().enumerate() {
             while f < self.frames.len() && self.frames[f].0 <= r.t + 1e-9 {
                 phi = Some(self.frames[f].1);
                 f += 1;
@@ -260,7 +301,38 @@ impl RunLog {
                 }
                 None => s.push(','),
             }
-            let _ = writeln!(s, ",{}", r.faults);
+            let _ = write!(s, ",{}", r.faults);
+            match self.encoder_q.get(k) {
+                Some(q) => {
+                    for v in q {
+                        let _ = write!(s, ",{v:.9}");
+                    }
+                }
+                None => s.push_str(&",".repeat(self.joint_names.len())),
+            }
+            s.push('\n');
+        }
+        s
+    }
+
+    /// The raw gyro samples as CSV: `t_s` (stamp) and the rate per sensor axis (rad/s).
+    pub fn gyro_csv(&self) -> String {
+        let mut s = String::from("t_s,gyro_x,gyro_y,gyro_z\n");
+        for g in &self.gyro_samples {
+            let _ = writeln!(s, "{:.6},{:.9},{:.9},{:.9}", g.t, g.omega.x, g.omega.y, g.omega.z);
+        }
+        s
+    }
+
+    /// The raw slip samples as CSV: the two frames' times (s), the rate (rad/s), confidence.
+    pub fn slip_csv(&self) -> String {
+        let mut s = String::from("t_prev_s,t_next_s,slip_u,slip_v,confidence\n");
+        for x in &self.slip_samples {
+            let _ = writeln!(
+                s,
+                "{:.6},{:.6},{:.9},{:.9},{:.4}",
+                x.t_prev, x.t_next, x.rate.u, x.rate.v, x.confidence
+            );
         }
         s
     }

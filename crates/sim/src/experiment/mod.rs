@@ -18,7 +18,9 @@ use crate::backend::{SimBackend, Simulated};
 use crate::faults::Faulty;
 use crate::scenario::Scenario;
 use crate::sensors::SlipSource;
-use gazestab_core::control::{Controller, ControllerConfig, GyroSample, Method, SlipSample};
+use gazestab_core::control::{
+    Controller, ControllerConfig, EncoderSample, GyroSample, Method, SlipSample,
+};
 use gazestab_core::robot::Robot;
 use nalgebra::Vector3;
 use std::time::Instant;
@@ -76,10 +78,38 @@ pub fn run<C: EvaluationCamera>(
     camera: C,
     on_tick: impl FnMut(f64, f64),
 ) -> Result<RunLog, ExperimentError> {
+    run_with_controller_head(robot, robot, scenario, method, config, camera, on_tick)
+}
+
+/// [`run`] with the controller given another head configuration, `controller_head` (e.g. a
+/// calibrated one), while the world stays `robot` with the scenario's `[miscalibration]`:
+/// the controller's raw samples pass through `controller_head`'s `[calibration]`
+/// ([`gazestab_core::calibration::SensorCorrection`]) and the slip is converted with its
+/// focal length. The two must be the same kinematic robot (same joints in the same order;
+/// the caller checks and says what else differs).
+pub fn run_with_controller_head<C: EvaluationCamera>(
+    robot: &Robot,
+    controller_head: &Robot,
+    scenario: &Scenario,
+    method: Method,
+    config: ControllerConfig,
+    camera: C,
+    on_tick: impl FnMut(f64, f64),
+) -> Result<RunLog, ExperimentError> {
     let start = Instant::now();
-    let sim = SimBackend::new(robot, scenario, camera)?;
+    let mut sim = SimBackend::new(robot, scenario, camera)?;
+    sim.set_controller_focal_length(controller_head.intrinsics.fx);
     let backend = Faulty::new(sim, &scenario.faults, robot.eye_pan);
-    closed_loop(robot, scenario, method, config, backend, start, on_tick)
+    closed_loop(
+        robot,
+        controller_head,
+        scenario,
+        method,
+        config,
+        backend,
+        start,
+        on_tick,
+    )
 }
 
 /// Runs `method` on `backend` (a simulation of `scenario` on `robot`, its faults already
@@ -98,6 +128,7 @@ where
 {
     closed_loop(
         robot,
+        robot,
         scenario,
         method,
         config,
@@ -107,9 +138,13 @@ where
     )
 }
 
-/// The closed loop; `start` is when building the run began (for its timing).
+/// The closed loop; `start` is when building the run began (for its timing). The
+/// controller runs on `controller_head` and gets the raw samples through its correction;
+/// the log records the raw samples.
+#[allow(clippy::too_many_arguments)]
 fn closed_loop<B>(
     robot: &Robot,
+    controller_head: &Robot,
     scenario: &Scenario,
     method: Method,
     config: ControllerConfig,
@@ -121,13 +156,17 @@ where
     B: Simulated,
     B::Source: EvaluationCamera,
 {
-    let mut ctl = Controller::new(robot, config, method).map_err(ExperimentError::Controller)?;
+    let mut ctl =
+        Controller::new(controller_head, config, method).map_err(ExperimentError::Controller)?;
+    let correction = controller_head.sensor_correction();
+    let mut q_corrected = vec![0.0; robot.nq()];
     let metric_name = backend.source().metric_name();
     let vision = backend.source().vision_parameters();
     let mut gyro: Vec<GyroSample> = Vec::with_capacity(16);
     let mut slip: Vec<SlipSample> = Vec::with_capacity(16);
     let mut frames: Vec<(f64, f64)> = Vec::with_capacity(16);
     let mut log = RunLog::new(robot, scenario, method, config, &metric_name, vision);
+    log.set_controller_head(controller_head);
     let mut cmd = vec![0.0; robot.nq()];
     let mut last_target: Option<Vector3<f64>> = None;
     while !backend.is_finished() {
@@ -137,14 +176,28 @@ where
             ctl.set_target(target);
             last_target = Some(target);
         }
-        ctl.set_encoders(backend.encoders());
+        let enc = backend.encoders();
+        log.push_encoders(enc.q);
+        if correction.is_identity() || enc.q.len() != q_corrected.len() {
+            ctl.set_encoders(enc);
+        } else {
+            q_corrected.copy_from_slice(enc.q);
+            correction.encoders(&mut q_corrected);
+            ctl.set_encoders(EncoderSample {
+                t: enc.t,
+                q: &q_corrected,
+                qd: enc.qd,
+            });
+        }
         backend.drain_gyro(&mut gyro);
         for g in gyro.drain(..) {
-            ctl.push_gyro(g);
+            log.gyro_samples.push(g);
+            ctl.push_gyro(if correction.is_identity() { g } else { correction.gyro(g) });
         }
         backend.drain_slip(&mut slip);
         for s in slip.drain(..) {
-            ctl.push_slip(s);
+            log.slip_samples.push(s);
+            ctl.push_slip(if correction.is_identity() { s } else { correction.slip(s) });
         }
         cmd.copy_from_slice(ctl.step(t));
         log.push_tick(backend.true_q(), &cmd, ctl.diagnostics());

@@ -302,6 +302,36 @@ impl Checker<'_> {
     }
 
     /// The robot: a built-in name as is, a path resolved against the base directory.
+    /// The `[miscalibration]` table (joint names are checked against the robot later).
+    pub(super) fn miscalibration(
+        &self,
+        m: &Option<gazestab_core::calibration::SensorErrorsFile>,
+    ) -> Result<gazestab_core::calibration::HeadCalibration, ScenarioError> {
+        match m {
+            None => Ok(Default::default()),
+            Some(f) => gazestab_core::calibration::HeadCalibration::from_file(f)
+                .map_err(|(k, p)| self.err(&format!("miscalibration.{k}"), p)),
+        }
+    }
+
+    /// The `self_motion` trajectory file (joint names are checked against the robot later).
+    pub(super) fn self_motion(
+        &self,
+        path: &Option<String>,
+    ) -> Result<Option<super::SelfMotion>, ScenarioError> {
+        let Some(p) = path else { return Ok(None) };
+        let file = self.resolve(p);
+        let text = std::fs::read_to_string(&file).map_err(|e| {
+            self.err("self_motion", format!("{}: cannot read: {e}", file.display()))
+        })?;
+        let motion = gazestab_core::calibration::motion::Motion::from_csv(&text)
+            .map_err(|e| self.err("self_motion", format!("{}: {e}", file.display())))?;
+        Ok(Some(super::SelfMotion {
+            source: file.display().to_string(),
+            motion,
+        }))
+    }
+
     pub(super) fn robot(&self, robot: String) -> String {
         if gazestab_core::robot::builtin_names().any(|n| n == robot) {
             robot

@@ -45,6 +45,10 @@ pub(super) struct ScenarioFile {
     pub(super) sensors: SensorParams,
     #[serde(default)]
     pub(super) controller: ControllerConfig,
+    #[serde(default)]
+    pub(super) miscalibration: Option<gazestab_core::calibration::SensorErrorsFile>,
+    #[serde(default)]
+    pub(super) self_motion: Option<String>,
 }
 
 fn default_robot() -> String {

@@ -35,7 +35,18 @@
 //!
 //! [sensors.gyro]                    # overrides of the sensor defaults (see sensors.rs)
 //! noise_density = 1.745e-4
+//!
+//! # self_motion = "motion.csv"       # the robot moves its own joints (see below)
+//! [miscalibration]                  # the true robot's sensor errors (crate::miscalibration)
+//! camera_time_offset_s = 0.040
 //! ```
+//!
+//! **Self-motion.** `self_motion` names a trajectory file (`gazestab calibration-motion`
+//! writes one; format in [`gazestab_core::calibration::motion`]): each column drives its
+//! joint (any joint, neck and eyes included) to its start position plus the column's
+//! displacement, exactly as a perturbation drives its joint: the controllers' commands to
+//! it are ignored and its encoder measures it. This is how the robot moves itself for a
+//! calibration recording.
 //!
 //! **Joints by role.** `joint` is a joint's URDF name or a perturbation role of the robot's
 //! head configuration, `"known_perturbation"` (e.g. the hip, measured by the controllers) or
@@ -92,6 +103,10 @@ const BUILTIN: &[(&str, &str)] = &[
     (
         "combined",
         include_str!("../../../../scenarios/combined.toml"),
+    ),
+    (
+        "miscalibrated",
+        include_str!("../../../../scenarios/miscalibrated.toml"),
     ),
 ];
 
@@ -224,6 +239,20 @@ pub struct Scenario {
     /// Controller parameters for this scenario (`[controller]` table; the paper's values by
     /// default), the same for every method.
     pub controller: gazestab_core::control::ControllerConfig,
+    /// The true robot's sensor errors against its head configuration (`[miscalibration]`;
+    /// identity by default).
+    pub miscalibration: gazestab_core::calibration::HeadCalibration,
+    /// The robot's own motion of any joints (`self_motion` file), if any.
+    pub self_motion: Option<SelfMotion>,
+}
+
+/// A scenario's `self_motion`: displacements of joints from their start positions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SelfMotion {
+    /// The file it was read from (or what made it).
+    pub source: String,
+    /// The trajectory.
+    pub motion: gazestab_core::calibration::motion::Motion,
 }
 
 // ---- loading -------------------------------------------------------------------------
@@ -289,6 +318,8 @@ impl Scenario {
         check.sensors(&file.sensors)?;
         let faults = check.faults(&file.fault)?;
         check.controller(&file.controller)?;
+        let miscalibration = check.miscalibration(&file.miscalibration)?;
+        let self_motion = check.self_motion(&file.self_motion)?;
         let robot = check.robot(file.robot);
         Ok(Scenario {
             name: file.name,
@@ -309,6 +340,8 @@ impl Scenario {
             faults,
             sensors: file.sensors,
             controller: file.controller,
+            miscalibration,
+            self_motion,
         })
     }
 
@@ -622,6 +655,6 @@ mod tests {
             assert_eq!(s.name, name);
             assert!(!s.description.is_empty());
         }
-        assert_eq!(Scenario::builtin_names().count(), 5);
+        assert_eq!(Scenario::builtin_names().count(), 6);
     }
 }

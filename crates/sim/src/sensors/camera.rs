@@ -354,6 +354,7 @@ pub struct SlipPipeline {
     previous_frame_t: Option<f64>,
     pending: VecDeque<(f64, SlipSample)>,
     dropped: u64,
+    miscalibration: Option<crate::miscalibration::Miscalibration>,
 }
 
 impl SlipPipeline {
@@ -371,7 +372,17 @@ impl SlipPipeline {
             previous_frame_t: None,
             pending: VecDeque::with_capacity(capacity),
             dropped: 0,
+            miscalibration: None,
         }
+    }
+
+    /// Miscalibration: each slip's rate scaled and rotated, its frame times shifted by the
+    /// camera's time offset and, for a positive offset, delivered that much later
+    /// ([`crate::miscalibration`]).
+    pub fn set_miscalibration(&mut self, m: crate::miscalibration::Miscalibration) {
+        let extra = (m.errors.camera_time_offset_s.max(0.0) * 60.0).ceil() as usize;
+        self.pending.reserve(extra.min(1000));
+        self.miscalibration = Some(m);
     }
 
     /// Records that `frame` completed with `estimate` (from the [`SlipSource`]). The first
@@ -391,14 +402,19 @@ impl SlipPipeline {
         } else {
             est.confidence.clamp(0.0, 1.0)
         };
-        let sample = SlipSample {
+        let mut sample = SlipSample {
             t_prev,
             t_next: frame.t,
             rate: est.rate,
             confidence,
         };
-        self.pending
-            .push_back((frame.exposure_end + self.latency, sample));
+        let mut due = frame.exposure_end + self.latency;
+        if let Some(m) = &self.miscalibration {
+            sample.rate = m.slip_rate(sample.rate);
+            sample = m.slip_stamps(sample);
+            due += m.errors.camera_time_offset_s.max(0.0);
+        }
+        self.pending.push_back((due, sample));
     }
 
     /// Appends to `out` every sample whose delivery time is ≤ `t`, oldest first.

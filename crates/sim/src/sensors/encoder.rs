@@ -60,6 +60,7 @@ pub struct Encoders {
     q: Vec<f64>,
     qd: Vec<f64>,
     has_previous: bool,
+    offsets: Vec<f64>,
 }
 
 impl Encoders {
@@ -71,6 +72,15 @@ impl Encoders {
             q: vec![0.0; nq],
             qd: vec![0.0; nq],
             has_previous: false,
+            offsets: vec![0.0; nq],
+        }
+    }
+
+    /// Miscalibration: each encoder reads its joint's position plus its offset (`q` order;
+    /// missing entries are 0).
+    pub fn set_offsets(&mut self, offsets: &[f64]) {
+        for (o, v) in self.offsets.iter_mut().zip(offsets) {
+            *o = if v.is_finite() { *v } else { 0.0 };
         }
     }
 
@@ -97,7 +107,7 @@ impl Encoders {
         let differencing =
             self.params.velocity == EncoderVelocity::Difference && self.has_previous && dt > 0.0;
         for i in 0..self.q.len().min(q.len()).min(qd.len()) {
-            let qm = self.quantise(q[i]);
+            let qm = self.quantise(q[i] + self.offsets[i]);
             self.qd[i] = if differencing {
                 (qm - self.q[i]) / dt
             } else {

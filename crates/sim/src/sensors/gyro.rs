@@ -110,6 +110,8 @@ pub struct Gyro {
     bias: Vector3<f64>,
     rng: Rng,
     pending: VecDeque<(u64, GyroSample)>,
+    stamp_offset: f64,
+    extra_delay_steps: u64,
 }
 
 impl Gyro {
@@ -145,7 +147,20 @@ impl Gyro {
             bias,
             rng,
             pending: VecDeque::with_capacity(capacity),
+            stamp_offset: 0.0,
+            extra_delay_steps: 0,
         })
+    }
+
+    /// Miscalibration: stamps each sample `offset_s` after its measurement and, for a
+    /// positive offset, delivers it that much later too (rounded to the world step).
+    pub fn set_time_offset(&mut self, offset_s: f64) {
+        if offset_s.is_finite() {
+            self.stamp_offset = offset_s;
+            self.extra_delay_steps = (offset_s.max(0.0) * self.world_rate_hz).round() as u64;
+            let extra = (self.extra_delay_steps / self.period_steps) as usize;
+            self.pending.reserve(extra);
+        }
     }
 
     /// The parameters.
@@ -190,10 +205,11 @@ impl Gyro {
             self.bias[i] += self.sigma_walk * self.rng.normal();
         }
         let sample = GyroSample {
-            t: step as f64 / self.world_rate_hz,
+            t: step as f64 / self.world_rate_hz + self.stamp_offset,
             omega,
         };
-        self.pending.push_back((step + self.delay_steps, sample));
+        self.pending
+            .push_back((step + self.delay_steps + self.extra_delay_steps, sample));
     }
 
     /// Appends to `out` every sample delivered by world step `step`, oldest first.
