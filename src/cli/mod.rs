@@ -1,6 +1,8 @@
 //! Argument parsing and dispatch; each subcommand lives in its own module.
 
 mod args;
+mod calibrate;
+mod calibration_motion;
 mod faults;
 mod flow;
 mod init_head;
@@ -39,6 +41,13 @@ pub enum Command {
     Ros2(ros2::Ros2Args),
     /// The simulator as a ROS 2 robot, in real time (`--ros2`); prints the stabilization index.
     Sim(sim::SimArgs),
+    /// Estimate the sensors' calibration (IMU rotation, gyro bias/scale, time offsets, focal
+    /// length, roll) from a recording; write a calibrated head configuration.
+    Calibrate(calibrate::CalibrateArgs),
+    /// Write a self-motion exciting every neck and eye axis within limits (a trajectory file).
+    CalibrationMotion(calibration_motion::CalibrationMotionArgs),
+    /// What each sensor error of a scenario's [miscalibration] costs the index.
+    MiscalibrationCost(calibrate::CostArgs),
 }
 
 /// Runs one parsed command line. Errors are returned as text, printed once by `main`.
@@ -52,5 +61,8 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Flow(args) => flow::run(args),
         Command::Ros2(a) => ros2::run(a),
         Command::Sim(a) => sim::run(a),
+        Command::Calibrate(a) => calibrate::run(a),
+        Command::CalibrationMotion(a) => calibration_motion::run(a),
+        Command::MiscalibrationCost(a) => calibrate::run_cost(a),
     }
 }

@@ -21,9 +21,14 @@ pub struct RunArgs {
     /// The evaluation camera.
     #[arg(long, value_enum, default_value_t = CameraArg::Rendered)]
     pub camera: CameraArg,
-    /// Output folder for `timeseries.csv` and `summary.json`.
+    /// Output folder for `timeseries.csv`, `gyro.csv`, `slip.csv` and `summary.json`.
     #[arg(long, default_value = "out/run")]
     pub out: PathBuf,
+    /// Give the controller this head configuration (e.g. one `gazestab calibrate` wrote)
+    /// while the world stays the scenario's robot with its [miscalibration]; it must be the
+    /// same kinematic robot.
+    #[arg(long, value_name = "FILE")]
+    pub controller_head: Option<String>,
 }
 
 /// Runs `gazestab run`.
@@ -32,6 +37,23 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     let scenario = args.scenario.load()?;
     let robot = args.robot.load_for(&[&scenario])?;
     super::args::warn_about_layout(&robot, &scenario);
+    let head = match &args.controller_head {
+        None => robot.clone(),
+        Some(path) => {
+            let head = gazestab::robot::Robot::load(path).map_err(|e| e.to_string())?;
+            let diff = gazestab::calibration::head_differences(&robot, &head)
+                .map_err(|e| format!("--controller-head {path}: {e}"))?;
+            if diff.is_empty() {
+                eprintln!("--controller-head {path}: the same head as the world's");
+            } else {
+                eprintln!("--controller-head {path}: differs from the world's robot in:");
+                for d in diff {
+                    eprintln!("  {d}");
+                }
+            }
+            head
+        }
+    };
     let bar = indicatif::ProgressBar::new(1000);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -42,8 +64,9 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     bar.set_message(format!("{} / {}", scenario.name, method));
     let progress = |t: f64, d: f64| bar.set_position((1000.0 * t / d) as u64);
     let log = match CameraKind::from(args.camera) {
-        CameraKind::Geometric => experiment::run(
+        CameraKind::Geometric => experiment::run_with_controller_head(
             &robot,
+            &head,
             &scenario,
             method,
             scenario.controller,
@@ -54,8 +77,9 @@ pub fn run(args: RunArgs) -> Result<(), String> {
         CameraKind::Rendered => {
             let camera = RenderedCamera::new(robot.intrinsics, robot.camera_rate_hz)
                 .map_err(|e| e.to_string())?;
-            experiment::run(
+            experiment::run_with_controller_head(
                 &robot,
+                &head,
                 &scenario,
                 method,
                 scenario.controller,
@@ -71,6 +95,10 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     let csv = args.out.join("timeseries.csv");
     std::fs::write(&csv, log.to_csv())
         .map_err(|e| format!("{}: cannot write: {e}", csv.display()))?;
+    for (name, text) in [("gyro.csv", log.gyro_csv()), ("slip.csv", log.slip_csv())] {
+        let p = args.out.join(name);
+        std::fs::write(&p, text).map_err(|e| format!("{}: cannot write: {e}", p.display()))?;
+    }
     let json = args.out.join("summary.json");
     let text = serde_json::to_string_pretty(&log.summary_json()).map_err(|e| e.to_string())?;
     std::fs::write(&json, text + "\n")

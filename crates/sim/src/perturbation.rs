@@ -247,6 +247,88 @@ impl Trajectory {
     }
 }
 
+/// A C¹ cubic (Catmull–Rom) interpolation of a trajectory's knots: the slope at each knot
+/// is the central difference of its neighbours (one-sided at the ends), so the rate at a
+/// knot is that of the smooth motion sampled there, not of the next segment (a
+/// piecewise-linear rate read at the knots leads the motion by half a segment, which a
+/// gyro sampled at the knots would show as a time offset). Used for self-motions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Spline {
+    knots: Trajectory,
+    slopes: Vec<f64>,
+}
+
+impl Spline {
+    /// The spline through a trajectory's knots.
+    pub fn new(knots: Trajectory) -> Spline {
+        let (t, v) = (&knots.times, &knots.values);
+        let n = t.len();
+        let slopes = (0..n)
+            .map(|k| {
+                if n < 2 {
+                    0.0
+                } else if k == 0 {
+                    (v[1] - v[0]) / (t[1] - t[0])
+                } else if k == n - 1 {
+                    (v[n - 1] - v[n - 2]) / (t[n - 1] - t[n - 2])
+                } else {
+                    (v[k + 1] - v[k - 1]) / (t[k + 1] - t[k - 1])
+                }
+            })
+            .collect();
+        Spline { knots, slopes }
+    }
+
+    /// Value and rate at `t` (held outside the knots, rate 0 there).
+    fn eval(&self, t: f64) -> (f64, f64) {
+        let (ts, vs) = (&self.knots.times, &self.knots.values);
+        let n = ts.len();
+        if n == 0 {
+            return (0.0, 0.0);
+        }
+        if !(t > ts[0]) {
+            return (vs[0], 0.0);
+        }
+        if t >= ts[n - 1] {
+            return (vs[n - 1], 0.0);
+        }
+        let j = ts.partition_point(|&x| x <= t).clamp(1, n - 1);
+        let (t0, t1) = (ts[j - 1], ts[j]);
+        let h = t1 - t0;
+        let s = (t - t0) / h;
+        let (p0, p1, m0, m1) = (vs[j - 1], vs[j], self.slopes[j - 1] * h, self.slopes[j] * h);
+        let (s2, s3) = (s * s, s * s * s);
+        let value = (2.0 * s3 - 3.0 * s2 + 1.0) * p0
+            + (s3 - 2.0 * s2 + s) * m0
+            + (-2.0 * s3 + 3.0 * s2) * p1
+            + (s3 - s2) * m1;
+        let d = (6.0 * s2 - 6.0 * s) * p0
+            + (3.0 * s2 - 4.0 * s + 1.0) * m0
+            + (-6.0 * s2 + 6.0 * s) * p1
+            + (3.0 * s2 - 2.0 * s) * m1;
+        (value, d / h)
+    }
+}
+
+/// `((min, max) value, max |rate|)` of a spline, sampled at 8 points per segment.
+fn spline_extremes(s: &Spline) -> ((f64, f64), f64) {
+    let ts = &s.knots.times;
+    let (mut lo, mut hi, mut rate) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+    for w in ts.windows(2) {
+        for i in 0..=8 {
+            let (v, r) = s.eval(w[0] + (w[1] - w[0]) * i as f64 / 8.0);
+            lo = lo.min(v);
+            hi = hi.max(v);
+            rate = rate.max(r.abs());
+        }
+    }
+    if ts.len() == 1 {
+        lo = s.knots.values[0];
+        hi = lo;
+    }
+    ((lo, hi), rate)
+}
+
 /// A scalar perturbation signal of time.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Signal {
@@ -254,6 +336,8 @@ pub enum Signal {
     Sinusoid(Sinusoid),
     /// A piecewise-linear trajectory from a CSV file.
     Trajectory(Trajectory),
+    /// A smooth interpolation of a trajectory (self-motions).
+    Spline(Spline),
 }
 
 impl Signal {
@@ -262,6 +346,7 @@ impl Signal {
         match self {
             Signal::Sinusoid(s) => s.value(t),
             Signal::Trajectory(s) => s.value(t),
+            Signal::Spline(s) => s.eval(t).0,
         }
     }
 
@@ -270,6 +355,7 @@ impl Signal {
         match self {
             Signal::Sinusoid(s) => s.rate(t),
             Signal::Trajectory(s) => s.rate(t),
+            Signal::Spline(s) => s.eval(t).1,
         }
     }
 
@@ -278,6 +364,7 @@ impl Signal {
         match self {
             Signal::Sinusoid(s) => (s.offset - s.amplitude.abs(), s.offset + s.amplitude.abs()),
             Signal::Trajectory(s) => s.value_range(),
+            Signal::Spline(s) => spline_extremes(s).0,
         }
     }
 
@@ -286,6 +373,10 @@ impl Signal {
         match self {
             Signal::Sinusoid(s) => s.max_abs_value(),
             Signal::Trajectory(s) => s.max_abs_value(),
+            Signal::Spline(s) => {
+                let (lo, hi) = spline_extremes(s).0;
+                lo.abs().max(hi.abs())
+            }
         }
     }
 
@@ -294,6 +385,7 @@ impl Signal {
         match self {
             Signal::Sinusoid(s) => s.max_abs_rate(),
             Signal::Trajectory(s) => s.max_abs_rate(),
+            Signal::Spline(s) => spline_extremes(s).1,
         }
     }
 
@@ -311,6 +403,13 @@ impl Signal {
                     *v = -*v;
                 }
                 Signal::Trajectory(s)
+            }
+            Signal::Spline(s) => {
+                let mut s = s.clone();
+                for v in s.knots.values.iter_mut().chain(s.slopes.iter_mut()) {
+                    *v = -*v;
+                }
+                Signal::Spline(s)
             }
         }
     }

@@ -7,7 +7,7 @@
 //! command it is given (zero for held joints).
 
 use super::layout::Layout;
-use super::perturbation::{GazeShift, GazeTarget, Signal, Trajectory};
+use super::perturbation::{GazeShift, GazeTarget, Signal, Spline, Trajectory};
 use super::scenario::{Scenario, ScenarioError};
 use super::servo::{Servo, ServoParams};
 use gazestab_core::kinematics::{forward_kinematics, forward_velocities, Data};
@@ -263,7 +263,7 @@ impl World {
                 let Some(traj) = Trajectory::from_knots(&sm.source, &m.times, &m.values[j], q[qi]) else {
                     return Err(scenario.error("self_motion", format!("{}: column '{name}' is not a trajectory", sm.source)));
                 };
-                let signal = Signal::Trajectory(traj);
+                let signal = Signal::Spline(Spline::new(traj));
                 let (lo, hi) = model.q_limits(qi);
                 let (vmin, vmax) = signal.value_range();
                 if vmin < lo || vmax > hi {
