@@ -17,7 +17,6 @@ use gazestab_sim::{Scenario, World, WORLD_RATE_HZ};
 use nalgebra::{Point3, Vector3};
 use std::path::{Path, PathBuf};
 
-
 /// What a recording says besides its samples.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecordingInfo {
@@ -38,7 +37,10 @@ fn read(path: &Path) -> Result<String, String> {
 /// Parses a CSV with a header into columns by name; every value a number.
 fn parse_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
     let text = read(path)?;
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
     let Some((_, header)) = lines.next() else {
         return Err(format!("{}: empty file", path.display()));
     };
@@ -61,7 +63,12 @@ fn parse_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
                 f64::NAN
             } else {
                 f.parse::<f64>().map_err(|_| {
-                    format!("{}:{}: column '{}': '{f}' is not a number", path.display(), ln + 1, names[c])
+                    format!(
+                        "{}:{}: column '{}': '{f}' is not a number",
+                        path.display(),
+                        ln + 1,
+                        names[c]
+                    )
                 })?
             };
             cols[c].push(v);
@@ -70,7 +77,12 @@ fn parse_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
     Ok((names, cols))
 }
 
-fn column<'a>(path: &Path, names: &[String], cols: &'a [Vec<f64>], name: &str) -> Result<&'a [f64], String> {
+fn column<'a>(
+    path: &Path,
+    names: &[String],
+    cols: &'a [Vec<f64>],
+    name: &str,
+) -> Result<&'a [f64], String> {
     names
         .iter()
         .position(|n| n == name)
@@ -99,7 +111,12 @@ pub fn read_recording(dir: &Path, robot: &Robot) -> Result<(Recording, Recording
     let faults = column(&ts, &names, &cols, "faults")?;
     let mut q_cols = Vec::new();
     for qi in 0..robot.nq() {
-        q_cols.push(column(&ts, &names, &cols, &format!("enc_q_{}", robot.joint_name(qi)))?);
+        q_cols.push(column(
+            &ts,
+            &names,
+            &cols,
+            &format!("enc_q_{}", robot.joint_name(qi)),
+        )?);
     }
     let extra: Vec<&String> = names
         .iter()
@@ -113,8 +130,13 @@ pub fn read_recording(dir: &Path, robot: &Robot) -> Result<(Recording, Recording
             robot.name
         ));
     }
-    let encoder_q: Vec<Vec<f64>> = (0..t.len()).map(|k| q_cols.iter().map(|c| c[k]).collect()).collect();
-    let flags: Vec<u32> = faults.iter().map(|&f| if f.is_finite() { f as u32 } else { u32::MAX }).collect();
+    let encoder_q: Vec<Vec<f64>> = (0..t.len())
+        .map(|k| q_cols.iter().map(|c| c[k]).collect())
+        .collect();
+    let flags: Vec<u32> = faults
+        .iter()
+        .map(|&f| if f.is_finite() { f as u32 } else { u32::MAX })
+        .collect();
     let (faulty, faulty_ticks) = faulty_stretches(&t, &flags);
     let gp = dir.join("gyro.csv");
     let (gn, gc) = parse_csv(&gp)?;
@@ -202,7 +224,13 @@ pub fn faulty_stretches(t: &[f64], flags: &[u32]) -> (Vec<(f64, f64)>, usize) {
 fn fixation_depth(robot: &Robot, parameters: &serde_json::Value, q: Option<&Vec<f64>>) -> f64 {
     let fixation = parameters["scenario"]["fixation_point"]
         .as_array()
-        .and_then(|a| Some(Point3::new(a.first()?.as_f64()?, a.get(1)?.as_f64()?, a.get(2)?.as_f64()?)));
+        .and_then(|a| {
+            Some(Point3::new(
+                a.first()?.as_f64()?,
+                a.get(1)?.as_f64()?,
+                a.get(2)?.as_f64()?,
+            ))
+        });
     match (fixation, q) {
         (Some(f), Some(q)) if q.len() == robot.nq() && q.iter().all(|x| x.is_finite()) => {
             let mut d = Data::new(&robot.model);
@@ -246,12 +274,22 @@ pub fn calibrated_head(
         match gazestab_core::robot::builtin_files(source) {
             Some((toml, urdf)) => {
                 let name = format!("{source}.urdf");
-                (toml.to_string(), Err((out_dir.join(&name), urdf.to_string())))
+                (
+                    toml.to_string(),
+                    Err((out_dir.join(&name), urdf.to_string())),
+                )
             }
             None => {
                 let path = Path::new(source);
                 let text = read(path)?;
-                (text, Ok(path.parent().unwrap_or(Path::new(".")).display().to_string()))
+                (
+                    text,
+                    Ok(path
+                        .parent()
+                        .unwrap_or(Path::new("."))
+                        .display()
+                        .to_string()),
+                )
             }
         };
     let mut table: toml::Table = toml::from_str(&text).map_err(|e| format!("{source}: {e}"))?;
@@ -260,15 +298,27 @@ pub fn calibrated_head(
         Err((path, text)) => {
             table.insert(
                 "urdf".into(),
-                toml::Value::String(path.file_name().unwrap_or_default().to_string_lossy().into()),
+                toml::Value::String(
+                    path.file_name()
+                        .unwrap_or_default()
+                        .to_string_lossy()
+                        .into(),
+                ),
             );
             extra_file = Some((path, text));
         }
         Ok(dir) => {
-            let rel = table.get("urdf").and_then(|v| v.as_str()).unwrap_or_default().to_string();
+            let rel = table
+                .get("urdf")
+                .and_then(|v| v.as_str())
+                .unwrap_or_default()
+                .to_string();
             let abs = std::fs::canonicalize(Path::new(&dir).join(&rel))
                 .map_err(|e| format!("{source}: urdf {rel}: {e}"))?;
-            table.insert("urdf".into(), toml::Value::String(abs.display().to_string()));
+            table.insert(
+                "urdf".into(),
+                toml::Value::String(abs.display().to_string()),
+            );
         }
     }
     let k = calibration.focal_length_factor;
@@ -306,7 +356,11 @@ pub fn truth(robot: &Robot, scenario: &Scenario) -> Result<HeadCalibration, Stri
 
 /// The scenario with the calibration motion (`duration_s` long) as its self-motion and
 /// duration.
-pub fn with_calibration_motion(robot: &Robot, scenario: &Scenario, duration_s: f64) -> Result<(Scenario, Motion), String> {
+pub fn with_calibration_motion(
+    robot: &Robot,
+    scenario: &Scenario,
+    duration_s: f64,
+) -> Result<(Scenario, Motion), String> {
     let world = World::new(robot, scenario).map_err(|e| e.to_string())?;
     let motion = calibration_motion(robot, world.q(), duration_s).map_err(|e| e.to_string())?;
     let mut s = scenario.clone();
@@ -333,7 +387,12 @@ pub fn write_run(log: &RunLog, dir: &Path) -> Result<(), String> {
 }
 
 /// One run with the geometric camera.
-pub fn run_geometric(world: &Robot, head: &Robot, scenario: &Scenario, method: Method) -> Result<RunLog, String> {
+pub fn run_geometric(
+    world: &Robot,
+    head: &Robot,
+    scenario: &Scenario,
+    method: Method,
+) -> Result<RunLog, String> {
     experiment::run_with_controller_head(
         world,
         head,
@@ -358,7 +417,11 @@ pub struct CostRow {
 /// The Reafference index of `scenario` with no sensor error, each error of its
 /// `[miscalibration]` alone, and all together (geometric camera; the controller given the
 /// nominal head).
-pub fn miscalibration_cost(robot: &Robot, scenario: &Scenario, method: Method) -> Result<Vec<CostRow>, String> {
+pub fn miscalibration_cost(
+    robot: &Robot,
+    scenario: &Scenario,
+    method: Method,
+) -> Result<Vec<CostRow>, String> {
     let all = scenario.miscalibration.clone();
     let id = HeadCalibration::default();
     let mut cases: Vec<(String, HeadCalibration)> = vec![("none".into(), id.clone())];
@@ -367,14 +430,62 @@ pub fn miscalibration_cost(robot: &Robot, scenario: &Scenario, method: Method) -
             cases.push((name.to_string(), c));
         }
     };
-    add("imu_rotation", HeadCalibration { imu_rotation: all.imu_rotation, ..id.clone() });
-    add("gyro_bias", HeadCalibration { gyro_bias: all.gyro_bias, ..id.clone() });
-    add("gyro_scale", HeadCalibration { gyro_scale: all.gyro_scale, ..id.clone() });
-    add("gyro_time_offset", HeadCalibration { gyro_time_offset_s: all.gyro_time_offset_s, ..id.clone() });
-    add("camera_time_offset", HeadCalibration { camera_time_offset_s: all.camera_time_offset_s, ..id.clone() });
-    add("focal_length", HeadCalibration { focal_length_factor: all.focal_length_factor, ..id.clone() });
-    add("camera_roll", HeadCalibration { camera_roll_rad: all.camera_roll_rad, ..id.clone() });
-    add("encoder_offsets", HeadCalibration { encoder_offsets: all.encoder_offsets.clone(), ..id.clone() });
+    add(
+        "imu_rotation",
+        HeadCalibration {
+            imu_rotation: all.imu_rotation,
+            ..id.clone()
+        },
+    );
+    add(
+        "gyro_bias",
+        HeadCalibration {
+            gyro_bias: all.gyro_bias,
+            ..id.clone()
+        },
+    );
+    add(
+        "gyro_scale",
+        HeadCalibration {
+            gyro_scale: all.gyro_scale,
+            ..id.clone()
+        },
+    );
+    add(
+        "gyro_time_offset",
+        HeadCalibration {
+            gyro_time_offset_s: all.gyro_time_offset_s,
+            ..id.clone()
+        },
+    );
+    add(
+        "camera_time_offset",
+        HeadCalibration {
+            camera_time_offset_s: all.camera_time_offset_s,
+            ..id.clone()
+        },
+    );
+    add(
+        "focal_length",
+        HeadCalibration {
+            focal_length_factor: all.focal_length_factor,
+            ..id.clone()
+        },
+    );
+    add(
+        "camera_roll",
+        HeadCalibration {
+            camera_roll_rad: all.camera_roll_rad,
+            ..id.clone()
+        },
+    );
+    add(
+        "encoder_offsets",
+        HeadCalibration {
+            encoder_offsets: all.encoder_offsets.clone(),
+            ..id.clone()
+        },
+    );
     add("all", all.clone());
     let mut rows = Vec::new();
     for (name, c) in cases {
@@ -415,20 +526,25 @@ pub fn compare(c: &Calibration, truth: &HeadCalibration) -> Vec<Comparison> {
     let e = &c.calibration;
     let param = |n: &str| c.parameters.iter().find(|p| p.name == n);
     let mut rows = Vec::new();
-    let mut row = |name: &str, unit: &str, t: f64, v: f64, err: Option<f64>, target: Option<f64>| {
-        let p = param(name);
-        let determined = p.is_some_and(|p| p.determined);
-        rows.push(Comparison {
-            name: name.into(),
-            unit: unit.into(),
-            truth: t,
-            estimate: if determined { v } else { f64::NAN },
-            std: p.map_or(f64::NAN, |p| p.estimate.std),
-            error: if determined { err.unwrap_or((v - t).abs()) } else { f64::NAN },
-            target,
-            determined,
-        });
-    };
+    let mut row =
+        |name: &str, unit: &str, t: f64, v: f64, err: Option<f64>, target: Option<f64>| {
+            let p = param(name);
+            let determined = p.is_some_and(|p| p.determined);
+            rows.push(Comparison {
+                name: name.into(),
+                unit: unit.into(),
+                truth: t,
+                estimate: if determined { v } else { f64::NAN },
+                std: p.map_or(f64::NAN, |p| p.estimate.std),
+                error: if determined {
+                    err.unwrap_or((v - t).abs())
+                } else {
+                    f64::NAN
+                },
+                target,
+                determined,
+            });
+        };
     row(
         "imu_rotation_deg",
         "°",
@@ -438,13 +554,41 @@ pub fn compare(c: &Calibration, truth: &HeadCalibration) -> Vec<Comparison> {
         Some(0.5),
     );
     for i in 0..3 {
-        row(&format!("gyro_bias[{i}]"), "rad/s", truth.gyro_bias[i], e.gyro_bias[i], None, None);
+        row(
+            &format!("gyro_bias[{i}]"),
+            "rad/s",
+            truth.gyro_bias[i],
+            e.gyro_bias[i],
+            None,
+            None,
+        );
     }
     for i in 0..3 {
-        row(&format!("gyro_scale[{i}]"), "", truth.gyro_scale[i], e.gyro_scale[i], None, None);
+        row(
+            &format!("gyro_scale[{i}]"),
+            "",
+            truth.gyro_scale[i],
+            e.gyro_scale[i],
+            None,
+            None,
+        );
     }
-    row("gyro_time_offset_s", "s", truth.gyro_time_offset_s, e.gyro_time_offset_s, None, Some(0.002));
-    row("camera_time_offset_s", "s", truth.camera_time_offset_s, e.camera_time_offset_s, None, Some(0.002));
+    row(
+        "gyro_time_offset_s",
+        "s",
+        truth.gyro_time_offset_s,
+        e.gyro_time_offset_s,
+        None,
+        Some(0.002),
+    );
+    row(
+        "camera_time_offset_s",
+        "s",
+        truth.camera_time_offset_s,
+        e.camera_time_offset_s,
+        None,
+        Some(0.002),
+    );
     let k = e.focal_length_factor;
     row(
         "focal_length_factor",
@@ -501,7 +645,8 @@ pub fn simulate(
     let (rec_scenario, motion) = with_calibration_motion(robot, scenario, motion_s)?;
     std::fs::create_dir_all(out).map_err(|e| format!("{}: cannot create: {e}", out.display()))?;
     let mp = out.join("calibration_motion.csv");
-    std::fs::write(&mp, motion.to_csv()).map_err(|e| format!("{}: cannot write: {e}", mp.display()))?;
+    std::fs::write(&mp, motion.to_csv())
+        .map_err(|e| format!("{}: cannot write: {e}", mp.display()))?;
     let log = run_geometric(robot, robot, &rec_scenario, Method::None)?;
     let recording_dir = out.join("recording");
     write_run(&log, &recording_dir)?;
@@ -519,7 +664,8 @@ pub fn simulate(
         std::fs::write(&p, text).map_err(|e| format!("{}: cannot write: {e}", p.display()))?;
     }
     let head_path = out.join("head.toml");
-    std::fs::write(&head_path, toml).map_err(|e| format!("{}: cannot write: {e}", head_path.display()))?;
+    std::fs::write(&head_path, toml)
+        .map_err(|e| format!("{}: cannot write: {e}", head_path.display()))?;
     let head = Robot::load(&head_path.display().to_string()).map_err(|e| e.to_string())?;
     let truth = truth(robot, scenario)?;
     let comparisons = compare(&calibration, &truth);
@@ -543,7 +689,11 @@ pub fn simulate(
 /// `world` (the same movable joints, in the same order) and lists what else differs, one
 /// line each (name, camera and IMU links, intrinsics, rates, roles, `[calibration]`).
 pub fn head_differences(world: &Robot, head: &Robot) -> Result<Vec<String>, String> {
-    let names = |r: &Robot| (0..r.nq()).map(|i| r.joint_name(i).to_string()).collect::<Vec<_>>();
+    let names = |r: &Robot| {
+        (0..r.nq())
+            .map(|i| r.joint_name(i).to_string())
+            .collect::<Vec<_>>()
+    };
     let (a, b) = (names(world), names(head));
     if a != b {
         let missing: Vec<&String> = a.iter().filter(|n| !b.contains(n)).collect();
@@ -563,15 +713,48 @@ pub fn head_differences(world: &Robot, head: &Robot) -> Result<Vec<String>, Stri
     };
     diff("name", world.name.clone(), head.name.clone());
     let link = |r: &Robot, l: usize| r.model.links[l].name.clone();
-    diff("camera link", link(world, world.camera_link), link(head, head.camera_link));
-    diff("IMU link", link(world, world.imu_link), link(head, head.imu_link));
-    let k = |r: &Robot| format!("fx {:.3} fy {:.3} cx {:.2} cy {:.2} px", r.intrinsics.fx, r.intrinsics.fy, r.intrinsics.cx, r.intrinsics.cy);
+    diff(
+        "camera link",
+        link(world, world.camera_link),
+        link(head, head.camera_link),
+    );
+    diff(
+        "IMU link",
+        link(world, world.imu_link),
+        link(head, head.imu_link),
+    );
+    let k = |r: &Robot| {
+        format!(
+            "fx {:.3} fy {:.3} cx {:.2} cy {:.2} px",
+            r.intrinsics.fx, r.intrinsics.fy, r.intrinsics.cx, r.intrinsics.cy
+        )
+    };
     diff("intrinsics", k(world), k(head));
-    diff("camera rate", format!("{} Hz", world.camera_rate_hz), format!("{} Hz", head.camera_rate_hz));
-    diff("IMU rate", format!("{} Hz", world.imu_rate_hz), format!("{} Hz", head.imu_rate_hz));
-    let roles = |r: &Robot| r.joints.iter().map(|j| j.role.as_str()).collect::<Vec<_>>().join(",");
+    diff(
+        "camera rate",
+        format!("{} Hz", world.camera_rate_hz),
+        format!("{} Hz", head.camera_rate_hz),
+    );
+    diff(
+        "IMU rate",
+        format!("{} Hz", world.imu_rate_hz),
+        format!("{} Hz", head.imu_rate_hz),
+    );
+    let roles = |r: &Robot| {
+        r.joints
+            .iter()
+            .map(|j| j.role.as_str())
+            .collect::<Vec<_>>()
+            .join(",")
+    };
     diff("joint roles", roles(world), roles(head));
-    let ctl = |r: &Robot| r.controlled.iter().map(|&q| r.joint_name(q)).collect::<Vec<_>>().join(",");
+    let ctl = |r: &Robot| {
+        r.controlled
+            .iter()
+            .map(|&q| r.joint_name(q))
+            .collect::<Vec<_>>()
+            .join(",")
+    };
     diff("controlled joints", ctl(world), ctl(head));
     let cal = |r: &Robot| {
         if r.calibration.is_identity() {

@@ -56,7 +56,11 @@ fn paper_quick_runs_every_scenario_on_the_test_head() {
     let results: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap();
     let runs = results["runs"].as_array().unwrap();
-    for sc in Scenario::builtin_names() {
+    // The paper's scenarios and its extras (`miscalibrated` is not part of `paper`).
+    let paper = gazestab::paper::PAPER_SCENARIOS
+        .iter()
+        .chain(gazestab::paper::EXTRA_SCENARIOS.iter());
+    for &sc in paper {
         let of_sc: Vec<_> = runs.iter().filter(|r| r["scenario"] == sc).collect();
         assert_eq!(of_sc.len(), 8, "{sc}: {stdout}");
         for r in of_sc {

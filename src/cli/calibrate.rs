@@ -50,7 +50,10 @@ pub struct CalibrateArgs {
 /// The parameter table and the rest of the report of one calibration.
 pub fn report(c: &Calibration) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "| parameter | estimate | σ | determined | note |\n|---|---|---|---|---|");
+    let _ = writeln!(
+        s,
+        "| parameter | estimate | σ | determined | note |\n|---|---|---|---|---|"
+    );
     for p in &c.parameters {
         let _ = writeln!(
             s,
@@ -78,9 +81,18 @@ pub fn report(c: &Calibration) -> String {
         c.used_samples.0,
         c.used_samples.1
     );
-    let not: Vec<&str> = c.parameters.iter().filter(|p| !p.determined).map(|p| p.name.as_str()).collect();
+    let not: Vec<&str> = c
+        .parameters
+        .iter()
+        .filter(|p| !p.determined)
+        .map(|p| p.name.as_str())
+        .collect();
     if not.is_empty() {
-        let _ = writeln!(s, "Not excited by this motion (left nominal, not guessed): {}.", not.join(", "));
+        let _ = writeln!(
+            s,
+            "Not excited by this motion (left nominal, not guessed): {}.",
+            not.join(", ")
+        );
     } else {
         let _ = writeln!(s, "Every parameter was determined.");
     }
@@ -91,7 +103,9 @@ pub fn report(c: &Calibration) -> String {
 }
 
 fn comparison_table(rows: &[Comparison]) -> String {
-    let mut s = String::from("| parameter | truth | estimate ± σ | error | target |\n|---|---|---|---|---|\n");
+    let mut s = String::from(
+        "| parameter | truth | estimate ± σ | error | target |\n|---|---|---|---|---|\n",
+    );
     for r in rows {
         let est = if r.determined {
             format!("{:.5} ± {:.1e}", r.estimate, r.std)
@@ -102,7 +116,11 @@ fn comparison_table(rows: &[Comparison]) -> String {
             let met = r.determined && r.error <= t;
             format!("{t} ({})", if met { "met" } else { "missed" })
         });
-        let _ = writeln!(s, "| {} | {:.5} {} | {est} | {:.2e} | {target} |", r.name, r.truth, r.unit, r.error);
+        let _ = writeln!(
+            s,
+            "| {} | {:.5} {} | {est} | {:.2e} | {target} |",
+            r.name, r.truth, r.unit, r.error
+        );
     }
     s
 }
@@ -132,7 +150,15 @@ pub fn run(a: CalibrateArgs) -> Result<(), String> {
         let robot = Robot::load(&source).map_err(|e| e.to_string())?;
         let out = a.out.unwrap_or_else(|| PathBuf::from("out/calibrate"));
         let run_s = a.duration.unwrap_or(scenario.duration_s);
-        let r = cal::simulate(&source, &robot, &scenario, a.motion_duration, run_s, method, &out)?;
+        let r = cal::simulate(
+            &source,
+            &robot,
+            &scenario,
+            a.motion_duration,
+            run_s,
+            method,
+            &out,
+        )?;
         let mut md = format!(
             "# Calibration in simulation: {} on {}\n\nRecording: {:.0} s of the calibration motion (method none) in `{}` with its [miscalibration]; geometric camera.\n\n",
             scenario.name,
@@ -158,17 +184,29 @@ pub fn run(a: CalibrateArgs) -> Result<(), String> {
         );
         let rp = out.join("report.md");
         std::fs::write(&rp, &md).map_err(|e| format!("{}: cannot write: {e}", rp.display()))?;
-        println!("{md}\nwrote {}, {} and the recording in {}", r.head_path.display(), rp.display(), r.recording_dir.display());
+        println!(
+            "{md}\nwrote {}, {} and the recording in {}",
+            r.head_path.display(),
+            rp.display(),
+            r.recording_dir.display()
+        );
         return Ok(());
     }
-    let dir = a.recording.ok_or("give RECORDING (a `gazestab run` directory) or --simulate")?;
+    let dir = a
+        .recording
+        .ok_or("give RECORDING (a `gazestab run` directory) or --simulate")?;
     let source = match &a.robot {
         Some(r) => r.clone(),
         None => {
             let sj = dir.join("summary.json");
-            let text = std::fs::read_to_string(&sj).map_err(|e| format!("{}: cannot read: {e}", sj.display()))?;
-            let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{}: not JSON: {e}", sj.display()))?;
-            let name = v["parameters"]["robot"].as_str().unwrap_or_default().to_string();
+            let text = std::fs::read_to_string(&sj)
+                .map_err(|e| format!("{}: cannot read: {e}", sj.display()))?;
+            let v: serde_json::Value = serde_json::from_str(&text)
+                .map_err(|e| format!("{}: not JSON: {e}", sj.display()))?;
+            let name = v["parameters"]["robot"]
+                .as_str()
+                .unwrap_or_default()
+                .to_string();
             if !gazestab::robot::builtin_names().any(|b| b == name) {
                 return Err(format!(
                     "{}: the recording's robot '{name}' is not built in: give --robot with its head configuration",
@@ -182,15 +220,31 @@ pub fn run(a: CalibrateArgs) -> Result<(), String> {
     let (rec, info) = cal::read_recording(&dir, &robot)?;
     if let Some(r) = &info.robot {
         if r != &robot.name {
-            eprintln!("warning: the recording was made with robot '{r}', calibrating with '{}'", robot.name);
+            eprintln!(
+                "warning: the recording was made with robot '{r}', calibrating with '{}'",
+                robot.name
+            );
         }
     }
-    let c = calibrate(&robot, &rec, &Options::default()).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let c = calibrate(&robot, &rec, &Options::default())
+        .map_err(|e| format!("{}: {e}", dir.display()))?;
     let out = a.out.unwrap_or_else(|| dir.join("head.toml"));
     let out_dir = out.parent().map(PathBuf::from).unwrap_or_default();
-    let out_dir = if out_dir.as_os_str().is_empty() { PathBuf::from(".") } else { out_dir };
-    std::fs::create_dir_all(&out_dir).map_err(|e| format!("{}: cannot create: {e}", out_dir.display()))?;
-    let (toml, urdf) = cal::calibrated_head(&source, &robot, &c.calibration, info.fx_px, info.fy_px, &out_dir)?;
+    let out_dir = if out_dir.as_os_str().is_empty() {
+        PathBuf::from(".")
+    } else {
+        out_dir
+    };
+    std::fs::create_dir_all(&out_dir)
+        .map_err(|e| format!("{}: cannot create: {e}", out_dir.display()))?;
+    let (toml, urdf) = cal::calibrated_head(
+        &source,
+        &robot,
+        &c.calibration,
+        info.fx_px,
+        info.fy_px,
+        &out_dir,
+    )?;
     if let Some((p, text)) = urdf {
         std::fs::write(&p, text).map_err(|e| format!("{}: cannot write: {e}", p.display()))?;
     }
@@ -222,7 +276,8 @@ pub fn run_cost(a: CostArgs) -> Result<(), String> {
     if let Some(d) = a.duration {
         scenario.duration_s = d;
     }
-    let robot = Robot::load(a.robot.as_deref().unwrap_or(&scenario.robot)).map_err(|e| e.to_string())?;
+    let robot =
+        Robot::load(a.robot.as_deref().unwrap_or(&scenario.robot)).map_err(|e| e.to_string())?;
     let rows = cal::miscalibration_cost(&robot, &scenario, a.method.0)?;
     println!(
         "{} index of {} on {} ({:.0} s, geometric camera: exact image motion of the TV plane), each sensor error alone and all together; the controller given the nominal head:\n\n{}",

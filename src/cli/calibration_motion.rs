@@ -34,9 +34,11 @@ pub fn run(a: CalibrationMotionArgs) -> Result<(), String> {
         .collect();
     let m = calibration_motion(&robot, &q0, a.duration).map_err(|e| e.to_string())?;
     if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
     }
-    std::fs::write(&a.out, m.to_csv()).map_err(|e| format!("{}: cannot write: {e}", a.out.display()))?;
+    std::fs::write(&a.out, m.to_csv())
+        .map_err(|e| format!("{}: cannot write: {e}", a.out.display()))?;
     let dt = 1.0 / SAMPLE_RATE_HZ;
     println!(
         "{} s calibration motion of {} ({} joints, at most {:.0} % of each limit):",
@@ -47,7 +49,10 @@ pub fn run(a: CalibrationMotionArgs) -> Result<(), String> {
     );
     for (name, x) in m.joints.iter().zip(&m.values) {
         let peak = x.iter().fold(0.0f64, |s, v| s.max(v.abs()));
-        let v = x.windows(2).map(|w| ((w[1] - w[0]) / dt).abs()).fold(0.0, f64::max);
+        let v = x
+            .windows(2)
+            .map(|w| ((w[1] - w[0]) / dt).abs())
+            .fold(0.0, f64::max);
         println!("  {name}: ±{peak:.3} rad, up to {v:.3} rad/s");
     }
     println!(

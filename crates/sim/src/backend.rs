@@ -190,7 +190,10 @@ impl<S: SlipSource> SimBackend<S> {
                 })?;
                 offsets[qi] = *o;
             }
-            Some(Miscalibration::new(scenario.miscalibration.clone(), offsets))
+            Some(Miscalibration::new(
+                scenario.miscalibration.clone(),
+                offsets,
+            ))
         };
         let mut sim = SimBackend {
             encoders: Encoders::new(world.q().len(), sensors.encoder),
@@ -363,7 +366,8 @@ impl<S: SlipSource> Simulated for SimBackend<S> {
 /// The joint an `encoder_offset` key names: a joint name, or a role of the head
 /// configuration (`neck`, `eye_tilt`, `eye_pan`, …: its first joint in `q` order).
 pub fn encoder_offset_joint(robot: &Robot, name: &str) -> Option<usize> {
-    robot.model.q_index(name).or_else(|| {
-        (0..robot.nq()).find(|&qi| robot.joints[qi].role.as_str() == name)
-    })
+    robot
+        .model
+        .q_index(name)
+        .or_else(|| (0..robot.nq()).find(|&qi| robot.joints[qi].role.as_str() == name))
 }

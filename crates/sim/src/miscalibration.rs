@@ -62,7 +62,11 @@ impl Miscalibration {
     pub fn set_focal_lengths(&mut self, f_world: f64, f_controller: f64) {
         let ratio = f_world / f_controller;
         self.slip_scale = self.errors.focal_length_factor
-            * if ratio.is_finite() && ratio > 0.0 { ratio } else { 1.0 };
+            * if ratio.is_finite() && ratio > 0.0 {
+                ratio
+            } else {
+                1.0
+            };
     }
 
     /// The gyro's reading of the true rate `omega` (IMU link frame), before its own noise.
@@ -114,10 +118,18 @@ mod tests {
         assert!((m.slip_scale - 1.0).abs() < 1e-12);
         let corr = SensorCorrection::new(&errors, vec![]);
         let w = Vector3::new(0.2, -0.4, 0.1);
-        let g = corr.gyro(gazestab_core::control::GyroSample { t: 0.0, omega: m.gyro(&w) });
+        let g = corr.gyro(gazestab_core::control::GyroSample {
+            t: 0.0,
+            omega: m.gyro(&w),
+        });
         assert!((g.omega - w).norm() < 1e-12);
         let p = ImageRate::new(0.3, 0.1);
-        let s = SlipSample { t_prev: 0.0, t_next: 0.033, rate: m.slip_rate(p), confidence: 1.0 };
+        let s = SlipSample {
+            t_prev: 0.0,
+            t_next: 0.033,
+            rate: m.slip_rate(p),
+            confidence: 1.0,
+        };
         let c = corr.slip(m.slip_stamps(s));
         assert!((c.rate.u - p.u).abs() < 1e-12 && (c.t_next - 0.033).abs() < 1e-12);
     }

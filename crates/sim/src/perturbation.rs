@@ -163,7 +163,12 @@ impl Trajectory {
 
     /// A trajectory through the knots `(times[k], offset + values[k])`; `None` unless the
     /// times are finite and strictly increasing, the values finite, and there is a knot.
-    pub fn from_knots(source: &str, times: &[f64], values: &[f64], offset: f64) -> Option<Trajectory> {
+    pub fn from_knots(
+        source: &str,
+        times: &[f64],
+        values: &[f64],
+        offset: f64,
+    ) -> Option<Trajectory> {
         let ok = !times.is_empty()
             && times.len() == values.len()
             && times.iter().chain(values).all(|v| v.is_finite())

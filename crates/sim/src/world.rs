@@ -257,11 +257,18 @@ impl World {
                 if matches!(drives[qi], Drive::Driven(_)) {
                     return Err(scenario.error(
                         "self_motion",
-                        format!("{}: joint '{name}' is already driven by a joint_perturbation", sm.source),
+                        format!(
+                            "{}: joint '{name}' is already driven by a joint_perturbation",
+                            sm.source
+                        ),
                     ));
                 }
-                let Some(traj) = Trajectory::from_knots(&sm.source, &m.times, &m.values[j], q[qi]) else {
-                    return Err(scenario.error("self_motion", format!("{}: column '{name}' is not a trajectory", sm.source)));
+                let Some(traj) = Trajectory::from_knots(&sm.source, &m.times, &m.values[j], q[qi])
+                else {
+                    return Err(scenario.error(
+                        "self_motion",
+                        format!("{}: column '{name}' is not a trajectory", sm.source),
+                    ));
                 };
                 let signal = Signal::Spline(Spline::new(traj));
                 let (lo, hi) = model.q_limits(qi);

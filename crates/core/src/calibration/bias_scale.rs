@@ -84,7 +84,11 @@ pub fn fit_affine(a: &[Vector3<f64>], r: &[Vector3<f64>]) -> Option<AffineFit> {
         let cov = &information[i].covariance;
         let unobserved = (0..3).any(|k| !cov[(k, k)].is_finite());
         let var = information[i].variance_along(&DVector::from_vec(vec![u.x, u.y, u.z, 0.0]));
-        let std = if s > 0.0 && !unobserved { var.max(0.0).sqrt() } else { f64::INFINITY };
+        let std = if s > 0.0 && !unobserved {
+            var.max(0.0).sqrt()
+        } else {
+            f64::INFINITY
+        };
         scale[i] = Estimate::new(s, std);
     }
     Some(AffineFit {
@@ -108,7 +112,12 @@ mod tests {
         n: usize,
         axes: Vector3<f64>,
         sigma: f64,
-    ) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>, Vector3<f64>, Vector3<f64>) {
+    ) -> (
+        Vec<Vector3<f64>>,
+        Vec<Vector3<f64>>,
+        Vector3<f64>,
+        Vector3<f64>,
+    ) {
         let rot = UnitQuaternion::from_euler_angles(0.1, 0.05, -0.08);
         let s = Vector3::new(1.04, 0.97, 1.01);
         let b = Vector3::new(0.01, -0.004, 0.002);
@@ -133,9 +142,15 @@ mod tests {
         let fit = fit_affine(&a, &r).unwrap();
         for i in 0..3 {
             let (e, t) = (fit.scale[i], s[i]);
-            assert!((e.value - t).abs() < 4.0 * e.std && e.std < 1e-3, "{i}: {e:?} vs {t}");
+            assert!(
+                (e.value - t).abs() < 4.0 * e.std && e.std < 1e-3,
+                "{i}: {e:?} vs {t}"
+            );
             let (e, t) = (fit.bias[i], b[i]);
-            assert!((e.value - t).abs() < 4.0 * e.std && e.std < 1e-4, "{i}: {e:?} vs {t}");
+            assert!(
+                (e.value - t).abs() < 4.0 * e.std && e.std < 1e-4,
+                "{i}: {e:?} vs {t}"
+            );
         }
     }
 
@@ -146,7 +161,11 @@ mod tests {
         // mounting's tilt confounds (only s_z·cos(tilt) is seen); the bias still is.
         let (a, r, _, b) = data(&mut rng, 2000, Vector3::new(0.0, 0.0, 1.0), 1e-3);
         let fit = fit_affine(&a, &r).unwrap();
-        assert!(fit.scale.iter().all(|s| !s.is_confident(0.01)), "{:?}", fit.scale);
+        assert!(
+            fit.scale.iter().all(|s| !s.is_confident(0.01)),
+            "{:?}",
+            fit.scale
+        );
         for i in 0..3 {
             assert!(fit.bias[i].is_confident(1e-4) && (fit.bias[i].value - b[i]).abs() < 1e-3);
         }

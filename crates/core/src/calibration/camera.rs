@@ -91,8 +91,14 @@ mod tests {
             .collect();
         let fit = fit_similarity(&m, &p).unwrap();
         let (fk, fr) = (fit.focal_length_factor, fit.roll_rad);
-        assert!((fk.value - k).abs() < 4.0 * fk.std && fk.std < 2e-3, "{fk:?}");
-        assert!((fr.value - rho).abs() < 4.0 * fr.std && fr.std < 2e-3, "{fr:?}");
+        assert!(
+            (fk.value - k).abs() < 4.0 * fk.std && fk.std < 2e-3,
+            "{fk:?}"
+        );
+        assert!(
+            (fr.value - rho).abs() < 4.0 * fr.std && fr.std < 2e-3,
+            "{fr:?}"
+        );
         assert!((fit.residual_rms - 0.01).abs() < 2e-3);
     }
 

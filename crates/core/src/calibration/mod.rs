@@ -199,7 +199,8 @@ impl HeadCalibration {
         }
         if let Some(b) = f.gyro_bias {
             for (i, v) in b.iter().enumerate() {
-                c.gyro_bias[i] = within(&format!("gyro_bias[{i}]"), *v, -1.0, 1.0, "a bias (rad/s)")?;
+                c.gyro_bias[i] =
+                    within(&format!("gyro_bias[{i}]"), *v, -1.0, 1.0, "a bias (rad/s)")?;
             }
         }
         if let Some(s) = f.gyro_scale {
@@ -223,8 +224,10 @@ impl HeadCalibration {
         }
         for (name, v) in &f.encoder_offset {
             let key = format!("encoder_offset.{name}");
-            c.encoder_offsets
-                .push((name.clone(), within(&key, *v, -0.5, 0.5, "an offset (rad)")?));
+            c.encoder_offsets.push((
+                name.clone(),
+                within(&key, *v, -0.5, 0.5, "an offset (rad)")?,
+            ));
         }
         Ok(c)
     }
@@ -354,7 +357,10 @@ mod tests {
         for (bad, key) in [
             ("gyro_scale = [1.0, 3.0, 1.0]", "gyro_scale[1]"),
             ("camera_time_offset_s = nan", "camera_time_offset_s"),
-            ("imu_rotation_axis = [0.0, 0.0, 0.0]\nimu_rotation_deg = 5.0", "imu_rotation_axis"),
+            (
+                "imu_rotation_axis = [0.0, 0.0, 0.0]\nimu_rotation_deg = 5.0",
+                "imu_rotation_axis",
+            ),
             ("imu_rotation_axis = [0.0, 0.0, 1.0]", "imu_rotation_deg"),
             ("[encoder_offset]\nx = 2.0", "encoder_offset.x"),
         ] {
@@ -377,11 +383,19 @@ mod tests {
         let corr = SensorCorrection::new(&c, vec![0.01, 0.0]);
         let w = Vector3::new(0.3, -0.2, 0.5);
         let raw = (c.imu_rotation.inverse() * w).component_mul(&c.gyro_scale) + c.gyro_bias;
-        let g = corr.gyro(GyroSample { t: 1.007, omega: raw });
+        let g = corr.gyro(GyroSample {
+            t: 1.007,
+            omega: raw,
+        });
         assert!((g.omega - w).norm() < 1e-12 && (g.t - 1.0).abs() < 1e-12);
         let p = ImageRate::new(0.2, -0.1);
         let m = rotate_rate(p, -c.camera_roll_rad);
-        let s = corr.slip(SlipSample { t_prev: 1.04, t_next: 1.07, rate: m, confidence: 1.0 });
+        let s = corr.slip(SlipSample {
+            t_prev: 1.04,
+            t_next: 1.07,
+            rate: m,
+            confidence: 1.0,
+        });
         assert!((s.rate.u - p.u).abs() < 1e-12 && (s.rate.v - p.v).abs() < 1e-12);
         assert!((s.t_prev - 1.0).abs() < 1e-12);
         let mut q = [0.51, 0.2, 0.3];

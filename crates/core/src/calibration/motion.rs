@@ -56,8 +56,10 @@ pub fn calibration_joints(robot: &Robot) -> Vec<usize> {
     (0..robot.nq())
         .filter(|&qi| {
             let j = &robot.joints[qi];
-            matches!(j.role, Role::Neck | Role::EyeTilt | Role::EyePan | Role::EyePanFollower)
-                && (j.controlled || j.role != Role::Neck)
+            matches!(
+                j.role,
+                Role::Neck | Role::EyeTilt | Role::EyePan | Role::EyePanFollower
+            ) && (j.controlled || j.role != Role::Neck)
         })
         .collect()
 }
@@ -86,7 +88,11 @@ fn window(t: f64, duration: f64, fade: f64) -> (f64, f64, f64) {
 /// Makes the motion of [`calibration_joints`] for `duration_s` seconds around the start
 /// configuration `q0` (`q` order). Followers copy the eye pan. Errors if a joint has no
 /// room to move or the duration is too short for the fades.
-pub fn calibration_motion(robot: &Robot, q0: &[f64], duration_s: f64) -> Result<Motion, MotionError> {
+pub fn calibration_motion(
+    robot: &Robot,
+    q0: &[f64],
+    duration_s: f64,
+) -> Result<Motion, MotionError> {
     if !(duration_s.is_finite() && duration_s >= 4.0 * FADE_S && duration_s <= 600.0) {
         return Err(MotionError(format!(
             "duration {duration_s} s: a calibration motion lasts {} to 600 s",
@@ -164,7 +170,10 @@ pub fn calibration_motion(robot: &Robot, q0: &[f64], duration_s: f64) -> Result<
         values[f] = values[robot.eye_pan].clone();
     }
     Ok(Motion {
-        joints: joints.iter().map(|&qi| robot.joint_name(qi).to_string()).collect(),
+        joints: joints
+            .iter()
+            .map(|&qi| robot.joint_name(qi).to_string())
+            .collect(),
         times,
         values: joints.iter().map(|&qi| values[qi].clone()).collect(),
     })
@@ -233,7 +242,11 @@ impl Motion {
             let mut row = Vec::with_capacity(fields.len());
             for (c, f) in fields.iter().enumerate() {
                 let v: f64 = f.parse().map_err(|_| {
-                    MotionError(format!("line {}: column {}: '{f}' is not a number", ln + 1, c + 1))
+                    MotionError(format!(
+                        "line {}: column {}: '{f}' is not a number",
+                        ln + 1,
+                        c + 1
+                    ))
                 })?;
                 if !v.is_finite() {
                     return Err(MotionError(format!(
@@ -282,20 +295,34 @@ mod tests {
         let q0 = vec![0.0; robot.nq()];
         let m = calibration_motion(&robot, &q0, 20.0).unwrap();
         assert_eq!(m.joints.len(), calibration_joints(&robot).len());
-        assert!(m.joints.iter().any(|j| j == "Neck_2_Roll") && m.joints.iter().any(|j| j == "Cameras"));
+        assert!(
+            m.joints.iter().any(|j| j == "Neck_2_Roll") && m.joints.iter().any(|j| j == "Cameras")
+        );
         let dt = 1.0 / SAMPLE_RATE_HZ;
         for (name, x) in m.joints.iter().zip(&m.values) {
             let qi = robot.model.q_index(name).unwrap();
             let info = &robot.joints[qi];
             let peak = x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-            assert!(peak > 0.02 && peak <= MAX_DISPLACEMENT_RAD + 1e-6, "{name}: {peak}");
-            let vmax = x.windows(2).map(|w| ((w[1] - w[0]) / dt).abs()).fold(0.0, f64::max);
-            assert!(vmax <= LIMIT_FRACTION * info.velocity_limit * 1.01 + 1e-9 && vmax > 0.05, "{name}: {vmax}");
+            assert!(
+                peak > 0.02 && peak <= MAX_DISPLACEMENT_RAD + 1e-6,
+                "{name}: {peak}"
+            );
+            let vmax = x
+                .windows(2)
+                .map(|w| ((w[1] - w[0]) / dt).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                vmax <= LIMIT_FRACTION * info.velocity_limit * 1.01 + 1e-9 && vmax > 0.05,
+                "{name}: {vmax}"
+            );
             let amax = x
                 .windows(3)
                 .map(|w| ((w[2] - 2.0 * w[1] + w[0]) / (dt * dt)).abs())
                 .fold(0.0, f64::max);
-            assert!(amax <= LIMIT_FRACTION * info.acceleration_limit * 1.05, "{name}: {amax}");
+            assert!(
+                amax <= LIMIT_FRACTION * info.acceleration_limit * 1.05,
+                "{name}: {amax}"
+            );
             assert!(x[0].abs() < 1e-9 && x[x.len() - 1].abs() < 1e-6);
         }
         let back = Motion::from_csv(&m.to_csv()).unwrap();
@@ -305,10 +332,22 @@ mod tests {
 
     #[test]
     fn bad_files_and_arguments_are_errors() {
-        assert!(Motion::from_csv("x,a\n0,1\n1,2\n").unwrap_err().0.contains("header"));
-        assert!(Motion::from_csv("t_s,a\n0,1\n0,2\n").unwrap_err().0.contains("line 3"));
-        assert!(Motion::from_csv("t_s,a\n0,1\n1,x\n").unwrap_err().0.contains("not a number"));
-        assert!(Motion::from_csv("t_s,a,a\n0,1,1\n").unwrap_err().0.contains("repeated"));
+        assert!(Motion::from_csv("x,a\n0,1\n1,2\n")
+            .unwrap_err()
+            .0
+            .contains("header"));
+        assert!(Motion::from_csv("t_s,a\n0,1\n0,2\n")
+            .unwrap_err()
+            .0
+            .contains("line 3"));
+        assert!(Motion::from_csv("t_s,a\n0,1\n1,x\n")
+            .unwrap_err()
+            .0
+            .contains("not a number"));
+        assert!(Motion::from_csv("t_s,a,a\n0,1,1\n")
+            .unwrap_err()
+            .0
+            .contains("repeated"));
         let robot = Robot::load("armar3").unwrap();
         assert!(calibration_motion(&robot, &vec![0.0; robot.nq()], 1.0).is_err());
     }

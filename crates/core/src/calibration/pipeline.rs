@@ -202,10 +202,16 @@ impl Predicted {
     }
 }
 
-fn predict(robot: &Robot, rec: &Recording, excluded: &[(f64, f64)]) -> Result<Predicted, CalibrationError> {
+fn predict(
+    robot: &Robot,
+    rec: &Recording,
+    excluded: &[(f64, f64)],
+) -> Result<Predicted, CalibrationError> {
     let nq = robot.nq();
     if rec.encoder_t.len() != rec.encoder_q.len() {
-        return Err(CalibrationError("encoder times and positions differ in number".into()));
+        return Err(CalibrationError(
+            "encoder times and positions differ in number".into(),
+        ));
     }
     if let Some(q) = rec.encoder_q.iter().find(|q| q.len() != nq) {
         return Err(CalibrationError(format!(
@@ -214,7 +220,12 @@ fn predict(robot: &Robot, rec: &Recording, excluded: &[(f64, f64)]) -> Result<Pr
             robot.name
         )));
     }
-    let mut dts: Vec<f64> = rec.encoder_t.windows(2).map(|w| w[1] - w[0]).filter(|d| *d > 0.0).collect();
+    let mut dts: Vec<f64> = rec
+        .encoder_t
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| *d > 0.0)
+        .collect();
     dts.sort_by(f64::total_cmp);
     let Some(&period) = dts.get(dts.len() / 2) else {
         return Err(CalibrationError("fewer than two encoder samples".into()));
@@ -228,13 +239,21 @@ fn predict(robot: &Robot, rec: &Recording, excluded: &[(f64, f64)]) -> Result<Pr
         max_gap,
     };
     let mut qd = vec![0.0; nq];
-    let z = if rec.depth_m.is_finite() && rec.depth_m > 0.05 { rec.depth_m } else { 2.0 };
+    let z = if rec.depth_m.is_finite() && rec.depth_m > 0.05 {
+        rec.depth_m
+    } else {
+        2.0
+    };
     for k in 1..rec.encoder_t.len().saturating_sub(1) {
         let (t0, t, t1) = (rec.encoder_t[k - 1], rec.encoder_t[k], rec.encoder_t[k + 1]);
         if !(t1 > t0 && t1 - t0 <= max_gap) || inside(excluded, t0, t1) {
             continue;
         }
-        let (a, b, q) = (&rec.encoder_q[k - 1], &rec.encoder_q[k + 1], &rec.encoder_q[k]);
+        let (a, b, q) = (
+            &rec.encoder_q[k - 1],
+            &rec.encoder_q[k + 1],
+            &rec.encoder_q[k],
+        );
         for i in 0..nq {
             qd[i] = (b[i] - a[i]) / (t1 - t0);
         }
@@ -262,7 +281,11 @@ fn variance_total(a: &[Vector3<f64>]) -> f64 {
 }
 
 /// Calibrates `robot`'s sensors from `rec` (see the module documentation).
-pub fn calibrate(robot: &Robot, rec: &Recording, opt: &Options) -> Result<Calibration, CalibrationError> {
+pub fn calibrate(
+    robot: &Robot,
+    rec: &Recording,
+    opt: &Options,
+) -> Result<Calibration, CalibrationError> {
     let tol = opt.tolerances;
     let excluded = widen(&rec.faulty, opt.fault_margin_s);
     let pred = predict(robot, rec, &excluded)?;
@@ -272,7 +295,9 @@ pub fn calibrate(robot: &Robot, rec: &Recording, opt: &Options) -> Result<Calibr
         .gyro
         .iter()
         .copied()
-        .filter(|g| g.t.is_finite() && g.omega.iter().all(|v| v.is_finite()) && !inside(&excluded, g.t, g.t))
+        .filter(|g| {
+            g.t.is_finite() && g.omega.iter().all(|v| v.is_finite()) && !inside(&excluded, g.t, g.t)
+        })
         .collect();
     let slip: Vec<SlipSample> = rec
         .slip
@@ -314,26 +339,27 @@ pub fn calibrate(robot: &Robot, rec: &Recording, opt: &Options) -> Result<Calibr
     };
     let mut params = Vec::new();
     let mut cal = HeadCalibration::default();
-    let mut push = |name: &str, unit: &'static str, e: Estimate, limit: f64, gate: Option<&str>| -> bool {
-        let ok = gate.is_none() && e.is_confident(0.5 * limit);
-        let note = match gate {
-            Some(g) => g.to_string(),
-            None if ok => String::new(),
-            None => format!(
-                "not excited by this motion: σ {:.3e} > {:.3e} {unit} (half the tolerance)",
-                e.std,
-                0.5 * limit
-            ),
+    let mut push =
+        |name: &str, unit: &'static str, e: Estimate, limit: f64, gate: Option<&str>| -> bool {
+            let ok = gate.is_none() && e.is_confident(0.5 * limit);
+            let note = match gate {
+                Some(g) => g.to_string(),
+                None if ok => String::new(),
+                None => format!(
+                    "not excited by this motion: σ {:.3e} > {:.3e} {unit} (half the tolerance)",
+                    e.std,
+                    0.5 * limit
+                ),
+            };
+            params.push(Parameter {
+                name: name.to_string(),
+                unit,
+                estimate: e,
+                determined: ok,
+                note,
+            });
+            ok
         };
-        params.push(Parameter {
-            name: name.to_string(),
-            unit,
-            estimate: e,
-            determined: ok,
-            note,
-        });
-        ok
-    };
 
     // ---- gyro ------------------------------------------------------------------------
     let (a0, r0) = gyro_pairs(0.0);
@@ -355,7 +381,11 @@ pub fn calibrate(robot: &Robot, rec: &Recording, opt: &Options) -> Result<Calibr
     let mut rotation_condition = f64::INFINITY;
     let mut gyro_after = gyro_residual_before;
     if let Some(gs) = gscan {
-        gyro_explained = if sst > 0.0 { 1.0 - gs.ssr_min / sst } else { 0.0 };
+        gyro_explained = if sst > 0.0 {
+            1.0 - gs.ssr_min / sst
+        } else {
+            0.0
+        };
         let gate_owned = (gyro_explained < MIN_EXPLAINED).then(|| {
             format!(
                 "the gyro fit explains only {:.0} % of the gyro's variance (< {:.0} %): the motion did not excite the gyro, or the data are noise",
@@ -375,11 +405,23 @@ pub fn calibrate(robot: &Robot, rec: &Recording, opt: &Options) -> Result<Calibr
             let mut scale = Vector3::repeat(1.0);
             let mut bias = Vector3::zeros();
             for i in 0..3 {
-                if push(&format!("gyro_scale[{i}]"), "", fit.scale[i], tol.scale, gate) {
+                if push(
+                    &format!("gyro_scale[{i}]"),
+                    "",
+                    fit.scale[i],
+                    tol.scale,
+                    gate,
+                ) {
                     scale[i] = fit.scale[i].value;
                 }
                 // The bias is the fit's intercept: determined even without motion (at rest).
-                if push(&format!("gyro_bias[{i}]"), "rad/s", fit.bias[i], tol.bias_rad_s, None) {
+                if push(
+                    &format!("gyro_bias[{i}]"),
+                    "rad/s",
+                    fit.bias[i],
+                    tol.bias_rad_s,
+                    None,
+                ) {
                     bias[i] = fit.bias[i].value;
                 }
             }
@@ -390,7 +432,13 @@ pub fn calibrate(robot: &Robot, rec: &Recording, opt: &Options) -> Result<Calibr
                 let mount = rot.rotation.inverse();
                 let std_deg = rot.std_rad.amax().to_degrees();
                 let angle = mount.angle().to_degrees();
-                let ok = push("imu_rotation_deg", "°", Estimate::new(angle, std_deg), tol.rotation_deg, gate);
+                let ok = push(
+                    "imu_rotation_deg",
+                    "°",
+                    Estimate::new(angle, std_deg),
+                    tol.rotation_deg,
+                    gate,
+                );
                 if ok {
                     cal.imu_rotation = mount;
                 } else if gate.is_none() {
@@ -452,7 +500,11 @@ pub fn calibrate(robot: &Robot, rec: &Recording, opt: &Options) -> Result<Calibr
         2,
     );
     if let Some(cs) = cscan {
-        slip_explained = if slip_sst > 0.0 { 1.0 - cs.ssr_min / slip_sst } else { 0.0 };
+        slip_explained = if slip_sst > 0.0 {
+            1.0 - cs.ssr_min / slip_sst
+        } else {
+            0.0
+        };
         let gate_owned = (slip_explained < MIN_EXPLAINED).then(|| {
             format!(
                 "the slip fit explains only {:.0} % of the slip's variance (< {:.0} %): the motion did not excite the camera, or the data are noise",
@@ -468,10 +520,19 @@ pub fn calibrate(robot: &Robot, rec: &Recording, opt: &Options) -> Result<Calibr
         let delta = if off_ok { cs.offset.value } else { 0.0 };
         let (m, p) = slip_pairs(delta);
         if let Some(fit) = camera::fit_similarity(&m, &p) {
-            if push("focal_length_factor", "", fit.focal_length_factor, tol.focal, gate) {
+            if push(
+                "focal_length_factor",
+                "",
+                fit.focal_length_factor,
+                tol.focal,
+                gate,
+            ) {
                 cal.focal_length_factor = fit.focal_length_factor.value;
             }
-            let roll = Estimate::new(fit.roll_rad.value.to_degrees(), fit.roll_rad.std.to_degrees());
+            let roll = Estimate::new(
+                fit.roll_rad.value.to_degrees(),
+                fit.roll_rad.std.to_degrees(),
+            );
             if push("camera_roll_deg", "°", roll, tol.roll_deg, gate) {
                 cal.camera_roll_rad = fit.roll_rad.value;
             }
@@ -517,7 +578,12 @@ fn rms_diff(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> f64 {
     if n == 0 {
         return f64::NAN;
     }
-    (a.iter().zip(b).map(|(x, y)| (x - y).norm_squared()).sum::<f64>() / (3 * n) as f64).sqrt()
+    (a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).norm_squared())
+        .sum::<f64>()
+        / (3 * n) as f64)
+        .sqrt()
 }
 
 fn rms_rate_diff(a: &[ImageRate], b: &[ImageRate]) -> f64 {
@@ -544,11 +610,20 @@ mod tests {
     /// A synthetic recording of the calibration motion on ARMAR-III with known errors:
     /// encoders at 100 Hz, gyro at 100 Hz with noise, slip at 30 Hz with noise; a fault
     /// (garbage gyro and slip) in `[fault_t, fault_t + 1]` if given.
-    fn recording(truth: &HeadCalibration, noise: f64, fault: Option<f64>, still: bool) -> (Robot, Recording) {
+    fn recording(
+        truth: &HeadCalibration,
+        noise: f64,
+        fault: Option<f64>,
+        still: bool,
+    ) -> (Robot, Recording) {
         let robot = Robot::load("armar3").unwrap();
         let q0 = vec![0.0; robot.nq()];
         let m = calibration_motion(&robot, &q0, 16.0).unwrap();
-        let idx: Vec<usize> = m.joints.iter().map(|n| robot.model.q_index(n).unwrap()).collect();
+        let idx: Vec<usize> = m
+            .joints
+            .iter()
+            .map(|n| robot.model.q_index(n).unwrap())
+            .collect();
         let q_at = |t: f64| -> Vec<f64> {
             let mut q = q0.clone();
             if still {
@@ -567,7 +642,10 @@ mod tests {
             fm.predict(&robot, &q_at(t), &qd, 2.0).unwrap()
         };
         let mut rng = Rng::new(99);
-        let mut rec = Recording { depth_m: 2.0, ..Recording::default() };
+        let mut rec = Recording {
+            depth_m: 2.0,
+            ..Recording::default()
+        };
         for k in 0..1600 {
             let t = k as f64 * 0.01;
             rec.encoder_t.push(t);
@@ -583,7 +661,10 @@ mod tests {
             if bad(t) {
                 a = Vector3::new(3.0, -2.0, 1.0);
             }
-            rec.gyro.push(GyroSample { t: t + truth.gyro_time_offset_s, omega: a });
+            rec.gyro.push(GyroSample {
+                t: t + truth.gyro_time_offset_s,
+                omega: a,
+            });
         }
         for k in 2..475 {
             let (t0, t1) = ((k - 1) as f64 / 30.0, k as f64 / 30.0);
@@ -602,7 +683,12 @@ mod tests {
                 rate = ImageRate::new(2.0, 2.0);
             }
             let d = truth.camera_time_offset_s;
-            rec.slip.push(SlipSample { t_prev: t0 + d, t_next: t1 + d, rate, confidence: 1.0 });
+            rec.slip.push(SlipSample {
+                t_prev: t0 + d,
+                t_next: t1 + d,
+                rate,
+                confidence: 1.0,
+            });
         }
         if let Some(f) = fault {
             rec.faulty.push((f + 0.1, f + 0.9));
@@ -628,13 +714,27 @@ mod tests {
 
     fn check(c: &Calibration, t: &HeadCalibration) {
         let e = &c.calibration;
-        assert!(c.parameters.iter().all(|p| p.determined), "{:#?}", c.parameters);
+        assert!(
+            c.parameters.iter().all(|p| p.determined),
+            "{:#?}",
+            c.parameters
+        );
         assert!(e.imu_rotation.angle_to(&t.imu_rotation).to_degrees() < 0.5);
-        assert!((e.gyro_bias - t.gyro_bias).amax() < 1e-3, "{:?}", e.gyro_bias);
-        assert!((e.gyro_scale - t.gyro_scale).amax() < 0.01, "{:?}", e.gyro_scale);
+        assert!(
+            (e.gyro_bias - t.gyro_bias).amax() < 1e-3,
+            "{:?}",
+            e.gyro_bias
+        );
+        assert!(
+            (e.gyro_scale - t.gyro_scale).amax() < 0.01,
+            "{:?}",
+            e.gyro_scale
+        );
         assert!((e.gyro_time_offset_s - t.gyro_time_offset_s).abs() < 0.002);
         assert!((e.camera_time_offset_s - t.camera_time_offset_s).abs() < 0.002);
-        assert!((e.focal_length_factor - t.focal_length_factor).abs() < 0.01 * t.focal_length_factor);
+        assert!(
+            (e.focal_length_factor - t.focal_length_factor).abs() < 0.01 * t.focal_length_factor
+        );
         assert!((e.camera_roll_rad - t.camera_roll_rad).abs().to_degrees() < 0.5);
         assert!(c.gyro_residual_after < 0.3 * c.gyro_residual_before);
         assert!(c.slip_residual_after < 0.3 * c.slip_residual_before);
@@ -656,7 +756,11 @@ mod tests {
         let c = calibrate(&robot, &rec, &Options::default()).unwrap();
         check(&c, &t);
         assert_eq!(c.excluded.len(), 1);
-        assert!(c.excluded_samples.0 >= 100 && c.notes[0].contains("faulty"), "{:?}", c.notes);
+        assert!(
+            c.excluded_samples.0 >= 100 && c.notes[0].contains("faulty"),
+            "{:?}",
+            c.notes
+        );
     }
 
     #[test]
@@ -686,7 +790,11 @@ mod tests {
             s.rate = ImageRate::new(0.3 * rng.normal(), 0.3 * rng.normal());
         }
         let c = calibrate(&robot, &rec, &Options::default()).unwrap();
-        assert!(c.parameters.iter().all(|p| !p.determined), "{:#?}", c.parameters);
+        assert!(
+            c.parameters.iter().all(|p| !p.determined),
+            "{:#?}",
+            c.parameters
+        );
         assert!(c.gyro_explained < MIN_EXPLAINED && c.slip_explained < MIN_EXPLAINED);
     }
 }

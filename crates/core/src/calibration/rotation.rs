@@ -116,7 +116,11 @@ mod tests {
             .map(|y| y + Vector3::new(rng.normal(), rng.normal(), rng.normal()) * 1e-3)
             .collect();
         let fit = wahba(&a, &r).unwrap();
-        assert!(fit.std_rad.z > 1e3 * fit.std_rad.x.max(fit.std_rad.y), "{:?}", fit.std_rad);
+        assert!(
+            fit.std_rad.z > 1e3 * fit.std_rad.x.max(fit.std_rad.y),
+            "{:?}",
+            fit.std_rad
+        );
         assert!(!fit.information.is_well_conditioned());
     }
 }

@@ -319,7 +319,11 @@ impl RunLog {
     pub fn gyro_csv(&self) -> String {
         let mut s = String::from("t_s,gyro_x,gyro_y,gyro_z\n");
         for g in &self.gyro_samples {
-            let _ = writeln!(s, "{:.6},{:.9},{:.9},{:.9}", g.t, g.omega.x, g.omega.y, g.omega.z);
+            let _ = writeln!(
+                s,
+                "{:.6},{:.9},{:.9},{:.9}",
+                g.t, g.omega.x, g.omega.y, g.omega.z
+            );
         }
         s
     }

@@ -192,12 +192,20 @@ where
         backend.drain_gyro(&mut gyro);
         for g in gyro.drain(..) {
             log.gyro_samples.push(g);
-            ctl.push_gyro(if correction.is_identity() { g } else { correction.gyro(g) });
+            ctl.push_gyro(if correction.is_identity() {
+                g
+            } else {
+                correction.gyro(g)
+            });
         }
         backend.drain_slip(&mut slip);
         for s in slip.drain(..) {
             log.slip_samples.push(s);
-            ctl.push_slip(if correction.is_identity() { s } else { correction.slip(s) });
+            ctl.push_slip(if correction.is_identity() {
+                s
+            } else {
+                correction.slip(s)
+            });
         }
         cmd.copy_from_slice(ctl.step(t));
         log.push_tick(backend.true_q(), &cmd, ctl.diagnostics());

@@ -322,7 +322,10 @@ impl Checker<'_> {
         let Some(p) = path else { return Ok(None) };
         let file = self.resolve(p);
         let text = std::fs::read_to_string(&file).map_err(|e| {
-            self.err("self_motion", format!("{}: cannot read: {e}", file.display()))
+            self.err(
+                "self_motion",
+                format!("{}: cannot read: {e}", file.display()),
+            )
         })?;
         let motion = gazestab_core::calibration::motion::Motion::from_csv(&text)
             .map_err(|e| self.err("self_motion", format!("{}: {e}", file.display())))?;
