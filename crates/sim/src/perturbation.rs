@@ -291,7 +291,7 @@ impl Spline {
         if n == 0 {
             return (0.0, 0.0);
         }
-        if !(t > ts[0]) {
+        if t.is_nan() || t <= ts[0] {
             return (vs[0], 0.0);
         }
         if t >= ts[n - 1] {

@@ -93,7 +93,7 @@ pub fn calibration_motion(
     q0: &[f64],
     duration_s: f64,
 ) -> Result<Motion, MotionError> {
-    if !(duration_s.is_finite() && duration_s >= 4.0 * FADE_S && duration_s <= 600.0) {
+    if !(4.0 * FADE_S..=600.0).contains(&duration_s) {
         return Err(MotionError(format!(
             "duration {duration_s} s: a calibration motion lasts {} to 600 s",
             4.0 * FADE_S
