@@ -107,14 +107,14 @@ mod tests {
     use crate::rng::Rng;
     use nalgebra::UnitQuaternion;
 
-    type Data = (Vec<Vector3<f64>>, Vec<Vector3<f64>>, Vector3<f64>, Vector3<f64>);
+    type Data = (
+        Vec<Vector3<f64>>,
+        Vec<Vector3<f64>>,
+        Vector3<f64>,
+        Vector3<f64>,
+    );
 
-    fn data(
-        rng: &mut Rng,
-        n: usize,
-        axes: Vector3<f64>,
-        sigma: f64,
-    ) -> Data {
+    fn data(rng: &mut Rng, n: usize, axes: Vector3<f64>, sigma: f64) -> Data {
         let rot = UnitQuaternion::from_euler_angles(0.1, 0.05, -0.08);
         let s = Vector3::new(1.04, 0.97, 1.01);
         let b = Vector3::new(0.01, -0.004, 0.002);
