@@ -83,6 +83,10 @@ pub struct Options {
     pub fault_margin_s: f64,
     /// Precision required of each parameter.
     pub tolerances: Tolerances,
+    /// Fit the time offsets blind to the directions in which the head configuration's
+    /// unmeasured rotational joint (`unknown_perturbation`, e.g. the platform) moves the gyro
+    /// and the image, which the reafference cannot explain.
+    pub project_unknown: bool,
 }
 
 impl Default for Options {
@@ -92,6 +96,7 @@ impl Default for Options {
             step_s: 0.001,
             fault_margin_s: 0.3,
             tolerances: Tolerances::default(),
+            project_unknown: true,
         }
     }
 }
@@ -183,12 +188,24 @@ struct Predicted {
     t: Vec<f64>,
     gyro: Vec<Vector3<f64>>,
     slip: Vec<Vector3<f64>>,
+    /// Axis of the first unmeasured rotational joint in the IMU link frame (zeros: none).
+    unknown_imu: Vec<Vector3<f64>>,
+    /// Image direction `(−c_y, c_x, 0)` of a rotation about it (camera frame, unit or zero).
+    unknown_image: Vec<Vector3<f64>>,
     max_gap: f64,
 }
 
 impl Predicted {
     fn gyro_at(&self, t: f64) -> Option<Vector3<f64>> {
         time_offset::interpolate(&self.t, &self.gyro, t, self.max_gap)
+    }
+
+    fn unknown_imu_at(&self, t: f64) -> Vector3<f64> {
+        time_offset::interpolate(&self.t, &self.unknown_imu, t, self.max_gap).unwrap_or_default()
+    }
+
+    fn unknown_image_at(&self, t: f64) -> Vector3<f64> {
+        time_offset::interpolate(&self.t, &self.unknown_image, t, self.max_gap).unwrap_or_default()
     }
 
     /// The slip predicted over a frame interval: the mean of 5 points in it.
@@ -236,8 +253,16 @@ fn predict(
         t: Vec::new(),
         gyro: Vec::new(),
         slip: Vec::new(),
+        unknown_imu: Vec::new(),
+        unknown_image: Vec::new(),
         max_gap,
     };
+    let unknown = (0..nq).find(|&qi| {
+        robot.joints[qi].role == crate::robot::Role::UnknownPerturbation
+            && robot.model.joints[robot.model.q_joints[qi]]
+                .kind
+                .is_rotational()
+    });
     let mut qd = vec![0.0; nq];
     let z = if rec.depth_m.is_finite() && rec.depth_m > 0.05 {
         rec.depth_m
@@ -261,9 +286,28 @@ fn predict(
             continue;
         }
         if let Some(r) = fm.predict(robot, q, &qd, z) {
+            let (mut ui, mut uc) = (Vector3::zeros(), Vector3::zeros());
+            if let Some(qi) = unknown {
+                let d = fm.data();
+                let axis = d.joint_axis[robot.model.q_joints[qi]];
+                ui = d.link_pose[robot.imu_link]
+                    .rotation
+                    .inverse_transform_vector(&axis);
+                let c = d.link_pose[robot.camera_link]
+                    .rotation
+                    .inverse_transform_vector(&axis);
+                uc = Vector3::new(-c.y, c.x, 0.0);
+                uc = if uc.norm() > 0.1 {
+                    uc.normalize()
+                } else {
+                    Vector3::zeros()
+                };
+            }
             out.t.push(t);
             out.gyro.push(r.gyro);
             out.slip.push(Vector3::new(r.slip.u, r.slip.v, 0.0));
+            out.unknown_imu.push(ui);
+            out.unknown_image.push(uc);
         }
     }
     if out.t.len() < 10 {
@@ -310,6 +354,19 @@ pub fn calibrate(
                 && s.confidence > 0.0
                 && !inside(&excluded, s.t_prev, s.t_next)
         })
+        .collect();
+    // Only samples the prediction covers at every offset scanned: the fits of the scan then
+    // see the same samples, and their residuals compare.
+    let covered = |t0: f64, t1: f64| {
+        (0..=20).all(|i| {
+            let d = -opt.scan_s + 2.0 * opt.scan_s * i as f64 / 20.0;
+            pred.gyro_at(t0 - d).is_some() && pred.gyro_at(t1 - d).is_some()
+        })
+    };
+    let gyro: Vec<GyroSample> = gyro.into_iter().filter(|g| covered(g.t, g.t)).collect();
+    let slip: Vec<SlipSample> = slip
+        .into_iter()
+        .filter(|s| covered(s.t_prev, s.t_next))
         .collect();
     let excluded_samples = (rec.gyro.len() - gyro.len(), rec.slip.len() - slip.len());
     if !excluded.is_empty() {
@@ -365,11 +422,38 @@ pub fn calibrate(
     let (a0, r0) = gyro_pairs(0.0);
     let gyro_residual_before = rms_diff(&a0, &r0);
     let sst = variance_total(&a0);
+    // The scan leaves out the direction an unmeasured joint (the platform) moves the gyro
+    // in: its motion is not in the reafference and would pull the offset towards whatever
+    // lag best matches it (a sensor-frame direction from a first fit at zero offset).
+    let m0 = if opt.project_unknown && pred.unknown_imu.iter().any(|u| u.norm() > 0.5) {
+        bias_scale::fit_affine(&a0, &r0).map(|f| f.matrix)
+    } else {
+        None
+    };
+    if m0.is_some() {
+        notes.push(
+            "time offsets fitted blind to the directions in which the unmeasured joint moves the gyro and the image (its motion is not in the reafference)".into(),
+        );
+    }
     let gscan = time_offset::scan(
-        |d| {
-            let (a, r) = gyro_pairs(d);
-            let f = bias_scale::fit_affine(&a, &r)?;
-            Some((f.residual_rms.map(|x| x * x).sum() * f.n as f64, 3 * f.n))
+        |d| match m0 {
+            Some(m0) => {
+                let (mut a, mut r, mut w) = (Vec::new(), Vec::new(), Vec::new());
+                for g in &gyro {
+                    if let Some(p) = pred.gyro_at(g.t - d) {
+                        let u = m0 * pred.unknown_imu_at(g.t - d);
+                        a.push(g.omega);
+                        r.push(p);
+                        w.push(if u.norm() > 1e-9 { u.normalize() } else { u });
+                    }
+                }
+                bias_scale::projected_ssr(&a, &r, &w)
+            }
+            None => {
+                let (a, r) = gyro_pairs(d);
+                let f = bias_scale::fit_affine(&a, &r)?;
+                Some((f.residual_rms.map(|x| x * x).sum() * f.n as f64, 3 * f.n))
+            }
         },
         -opt.scan_s,
         opt.scan_s,
@@ -381,11 +465,12 @@ pub fn calibrate(
     let mut rotation_condition = f64::INFINITY;
     let mut gyro_after = gyro_residual_before;
     if let Some(gs) = gscan {
-        gyro_explained = if sst > 0.0 {
-            1.0 - gs.ssr_min / sst
-        } else {
-            0.0
-        };
+        // Explained by the full (not the scan's projected) fit at the offset found.
+        let at = gyro_pairs(gs.offset.value);
+        let ssr = bias_scale::fit_affine(&at.0, &at.1).map_or(f64::INFINITY, |f| {
+            f.residual_rms.map(|x| x * x).sum() * f.n as f64
+        });
+        gyro_explained = if sst > 0.0 { 1.0 - ssr / sst } else { 0.0 };
         let gate_owned = (gyro_explained < MIN_EXPLAINED).then(|| {
             format!(
                 "the gyro fit explains only {:.0} % of the gyro's variance (< {:.0} %): the motion did not excite the gyro, or the data are noise",
@@ -480,19 +565,46 @@ pub fn calibrate(
         }
         (m, p)
     };
-    let (m0, p0) = slip_pairs(0.0);
-    let slip_residual_before = rms_rate_diff(&m0, &p0);
+    let (m0s, p0) = slip_pairs(0.0);
+    let slip_residual_before = rms_rate_diff(&m0s, &p0);
     let slip_sst: f64 = {
-        let v: Vec<Vector3<f64>> = m0.iter().map(|r| Vector3::new(r.u, r.v, 0.0)).collect();
+        let v: Vec<Vector3<f64>> = m0s.iter().map(|r| Vector3::new(r.u, r.v, 0.0)).collect();
         variance_total(&v)
     };
     let mut slip_explained = 0.0;
     let mut slip_after = slip_residual_before;
+    let a0 = if m0.is_some() {
+        camera::fit_similarity(&m0s, &p0)
+    } else {
+        None
+    };
     let cscan = time_offset::scan(
-        |d| {
-            let (m, p) = slip_pairs(d);
-            let f = camera::fit_similarity(&m, &p)?;
-            Some((f.residual_rms * f.residual_rms * (2 * f.n) as f64, 2 * f.n))
+        |d| match a0 {
+            Some(f0) => {
+                let k = f0.focal_length_factor.value;
+                let rho = f0.roll_rad.value;
+                let (mut m, mut p, mut w) = (Vec::new(), Vec::new(), Vec::new());
+                for s in &slip {
+                    if let Some(x) = pred.slip_over(s.t_prev - d, s.t_next - d) {
+                        let u = pred.unknown_image_at(0.5 * (s.t_prev + s.t_next) - d);
+                        let r = super::rotate_rate(ImageRate::new(u.x, u.y), -rho);
+                        let n = (r.u * r.u + r.v * r.v).sqrt() * k;
+                        m.push(s.rate);
+                        p.push(x);
+                        w.push(if n > 1e-9 {
+                            ImageRate::new(k * r.u / n, k * r.v / n)
+                        } else {
+                            ImageRate::new(0.0, 0.0)
+                        });
+                    }
+                }
+                camera::projected_ssr(&m, &p, &w)
+            }
+            None => {
+                let (m, p) = slip_pairs(d);
+                let f = camera::fit_similarity(&m, &p)?;
+                Some((f.residual_rms * f.residual_rms * (2 * f.n) as f64, 2 * f.n))
+            }
         },
         -opt.scan_s,
         opt.scan_s,
@@ -500,8 +612,12 @@ pub fn calibrate(
         2,
     );
     if let Some(cs) = cscan {
+        let (m, p) = slip_pairs(cs.offset.value);
+        let ssr = camera::fit_similarity(&m, &p).map_or(f64::INFINITY, |f| {
+            f.residual_rms * f.residual_rms * (2 * f.n) as f64
+        });
         slip_explained = if slip_sst > 0.0 {
-            1.0 - cs.ssr_min / slip_sst
+            1.0 - ssr / slip_sst
         } else {
             0.0
         };
@@ -795,6 +911,11 @@ mod tests {
             "{:#?}",
             c.parameters
         );
-        assert!(c.gyro_explained < MIN_EXPLAINED && c.slip_explained < MIN_EXPLAINED);
+        assert!(
+            c.gyro_explained < MIN_EXPLAINED && c.slip_explained < MIN_EXPLAINED,
+            "{} {}",
+            c.gyro_explained,
+            c.slip_explained
+        );
     }
 }
