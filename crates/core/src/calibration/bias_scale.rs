@@ -101,6 +101,58 @@ pub fn fit_affine(a: &[Vector3<f64>], r: &[Vector3<f64>]) -> Option<AffineFit> {
     })
 }
 
+/// The residual sum of squares of the affine fit `a ≈ M·r + b` with each residual's
+/// component along the unit vector `w_k` left out (`P_k = I − w_k w_kᵀ`; a zero `w_k`
+/// leaves the sample whole): the fit blind to a motion the encoders cannot see whose
+/// direction is known, e.g. the sensor-frame axis of an unmeasured platform joint. Returns
+/// `(ssr, observations)`; `None` with fewer than five finite samples.
+pub fn projected_ssr(
+    a: &[Vector3<f64>],
+    r: &[Vector3<f64>],
+    w: &[Vector3<f64>],
+) -> Option<(f64, usize)> {
+    use nalgebra::{SMatrix, SVector};
+    let mut n = SMatrix::<f64, 12, 12>::zeros();
+    let mut rhs = SVector::<f64, 12>::zeros();
+    let mut aa = 0.0;
+    let mut count = 0usize;
+    let mut dims = 0usize;
+    for ((x, y), wk) in a.iter().zip(r).zip(w) {
+        if !x
+            .iter()
+            .chain(y.iter())
+            .chain(wk.iter())
+            .all(|v| v.is_finite())
+        {
+            continue;
+        }
+        let p = Matrix3::identity() - wk * wk.transpose();
+        // Design D (3×12): row i has r at columns 3i..3i+3 and 1 at column 9+i.
+        let mut d = SMatrix::<f64, 3, 12>::zeros();
+        for i in 0..3 {
+            for j in 0..3 {
+                d[(i, 3 * i + j)] = y[j];
+            }
+            d[(i, 9 + i)] = 1.0;
+        }
+        let pd = p * d;
+        n += d.transpose() * pd;
+        let px = p * x;
+        rhs += d.transpose() * px;
+        aa += x.dot(&px);
+        count += 1;
+        dims += if wk.norm_squared() > 0.5 { 2 } else { 3 };
+    }
+    if count < 5 {
+        return None;
+    }
+    let svd = n.svd(true, true);
+    let max = svd.singular_values.max();
+    let theta = svd.solve(&rhs, 1e-12 * max).ok()?;
+    let ssr = (aa - theta.dot(&rhs)).max(0.0);
+    Some((ssr, dims))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -185,58 +237,6 @@ mod tests {
         }
         assert!(fit_affine(&a[..3], &r[..3]).is_none());
     }
-}
-
-/// The residual sum of squares of the affine fit `a ≈ M·r + b` with each residual's
-/// component along the unit vector `w_k` left out (`P_k = I − w_k w_kᵀ`; a zero `w_k`
-/// leaves the sample whole): the fit blind to a motion the encoders cannot see whose
-/// direction is known, e.g. the sensor-frame axis of an unmeasured platform joint. Returns
-/// `(ssr, observations)`; `None` with fewer than five finite samples.
-pub fn projected_ssr(
-    a: &[Vector3<f64>],
-    r: &[Vector3<f64>],
-    w: &[Vector3<f64>],
-) -> Option<(f64, usize)> {
-    use nalgebra::{SMatrix, SVector};
-    let mut n = SMatrix::<f64, 12, 12>::zeros();
-    let mut rhs = SVector::<f64, 12>::zeros();
-    let mut aa = 0.0;
-    let mut count = 0usize;
-    let mut dims = 0usize;
-    for ((x, y), wk) in a.iter().zip(r).zip(w) {
-        if !x
-            .iter()
-            .chain(y.iter())
-            .chain(wk.iter())
-            .all(|v| v.is_finite())
-        {
-            continue;
-        }
-        let p = Matrix3::identity() - wk * wk.transpose();
-        // Design D (3×12): row i has r at columns 3i..3i+3 and 1 at column 9+i.
-        let mut d = SMatrix::<f64, 3, 12>::zeros();
-        for i in 0..3 {
-            for j in 0..3 {
-                d[(i, 3 * i + j)] = y[j];
-            }
-            d[(i, 9 + i)] = 1.0;
-        }
-        let pd = p * d;
-        n += d.transpose() * pd;
-        let px = p * x;
-        rhs += d.transpose() * px;
-        aa += x.dot(&px);
-        count += 1;
-        dims += if wk.norm_squared() > 0.5 { 2 } else { 3 };
-    }
-    if count < 5 {
-        return None;
-    }
-    let svd = n.svd(true, true);
-    let max = svd.singular_values.max();
-    let theta = svd.solve(&rhs, 1e-12 * max).ok()?;
-    let ssr = (aa - theta.dot(&rhs)).max(0.0);
-    Some((ssr, dims))
 }
 
 #[cfg(test)]

@@ -65,6 +65,36 @@ pub fn fit_similarity(m: &[ImageRate], p: &[ImageRate]) -> Option<CameraFit> {
     })
 }
 
+/// The residual sum of squares of [`fit_similarity`] with each residual's component along
+/// the unit image direction `d_k` left out (a zero `d_k` leaves the sample whole): blind to
+/// the image motion of an unmeasured joint whose image direction is known. Returns
+/// `(ssr, observations)`.
+pub fn projected_ssr(m: &[ImageRate], p: &[ImageRate], d: &[ImageRate]) -> Option<(f64, usize)> {
+    use nalgebra::{Matrix2, Vector2};
+    let (mut n, mut rhs, mut mm, mut count, mut dims) =
+        (Matrix2::zeros(), Vector2::zeros(), 0.0, 0usize, 0usize);
+    for ((x, y), dk) in m.iter().zip(p).zip(d) {
+        if !(x.is_finite() && y.is_finite() && dk.is_finite()) {
+            continue;
+        }
+        let dv = Vector2::new(dk.u, dk.v);
+        let proj = Matrix2::identity() - dv * dv.transpose();
+        // m ≈ α·p + β·(−p_v, p_u).
+        let g = Matrix2::new(y.u, -y.v, y.v, y.u);
+        let xv = Vector2::new(x.u, x.v);
+        n += g.transpose() * proj * g;
+        rhs += g.transpose() * proj * xv;
+        mm += xv.dot(&(proj * xv));
+        count += 1;
+        dims += if dv.norm_squared() > 0.5 { 1 } else { 2 };
+    }
+    if count < 3 {
+        return None;
+    }
+    let theta = n.try_inverse()? * rhs;
+    Some(((mm - theta.dot(&rhs)).max(0.0), dims))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -112,34 +142,4 @@ mod tests {
         let fit = fit_similarity(&m, &p).unwrap();
         assert!(!fit.focal_length_factor.is_confident(0.01), "{fit:?}");
     }
-}
-
-/// The residual sum of squares of [`fit_similarity`] with each residual's component along
-/// the unit image direction `d_k` left out (a zero `d_k` leaves the sample whole): blind to
-/// the image motion of an unmeasured joint whose image direction is known. Returns
-/// `(ssr, observations)`.
-pub fn projected_ssr(m: &[ImageRate], p: &[ImageRate], d: &[ImageRate]) -> Option<(f64, usize)> {
-    use nalgebra::{Matrix2, Vector2};
-    let (mut n, mut rhs, mut mm, mut count, mut dims) =
-        (Matrix2::zeros(), Vector2::zeros(), 0.0, 0usize, 0usize);
-    for ((x, y), dk) in m.iter().zip(p).zip(d) {
-        if !(x.is_finite() && y.is_finite() && dk.is_finite()) {
-            continue;
-        }
-        let dv = Vector2::new(dk.u, dk.v);
-        let proj = Matrix2::identity() - dv * dv.transpose();
-        // m ≈ α·p + β·(−p_v, p_u).
-        let g = Matrix2::new(y.u, -y.v, y.v, y.u);
-        let xv = Vector2::new(x.u, x.v);
-        n += g.transpose() * proj * g;
-        rhs += g.transpose() * proj * xv;
-        mm += xv.dot(&(proj * xv));
-        count += 1;
-        dims += if dv.norm_squared() > 0.5 { 1 } else { 2 };
-    }
-    if count < 3 {
-        return None;
-    }
-    let theta = n.try_inverse()? * rhs;
-    Some(((mm - theta.dot(&rhs)).max(0.0), dims))
 }
