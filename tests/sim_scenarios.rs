@@ -54,7 +54,8 @@ fn every_builtin_runs_headless_to_the_end() {
             "external-robot",
             "external-target",
             "gaze-shift",
-            "combined"
+            "combined",
+            "miscalibrated"
         ]
     );
     for name in names {
@@ -76,8 +77,10 @@ fn every_builtin_runs_headless_to_the_end() {
         assert!(w.q().iter().chain(w.qd()).all(|v| v.is_finite()), "{name}");
         assert!(gyro.iter().all(|g| g.omega.iter().all(|v| v.is_finite())));
         assert!(slip.iter().all(|x| x.rate.is_finite()));
+        // A gyro stamped late ([miscalibration]) is delivered that much later too.
+        let late = (s.miscalibration.gyro_time_offset_s.max(0.0) * 100.0).ceil() as u64;
         assert!(
-            gyro.len() as u64 >= ticks - 1,
+            gyro.len() as u64 + late >= ticks - 1,
             "{name}: {} gyro",
             gyro.len()
         );
