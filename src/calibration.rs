@@ -137,7 +137,9 @@ pub fn read_recording(dir: &Path, robot: &Robot) -> Result<(Recording, Recording
         .iter()
         .map(|&f| if f.is_finite() { f as u32 } else { u32::MAX })
         .collect();
-    let (faulty, faulty_ticks) = faulty_stretches(&t, &flags);
+    let (faulty, faulty_ticks) = faulty_stretches(&t, &flags, FaultMask::Any);
+    let faulty_gyro = faulty_stretches(&t, &flags, FaultMask::Gyro).0;
+    let faulty_slip = faulty_stretches(&t, &flags, FaultMask::Slip).0;
     let gp = dir.join("gyro.csv");
     let (gn, gc) = parse_csv(&gp)?;
     let (gt, gx, gy, gz) = (
@@ -188,21 +190,55 @@ pub fn read_recording(dir: &Path, robot: &Robot) -> Result<(Recording, Recording
             gyro,
             slip,
             faulty,
+            faulty_gyro,
+            faulty_slip,
             depth_m,
         },
         info,
     ))
 }
 
-/// Runs of ticks flagged with a fault other than information (`Faults::INFORMATION`):
-/// `[first flagged tick, first clear tick]` each, and the number of flagged ticks.
-pub fn faulty_stretches(t: &[f64], flags: &[u32]) -> (Vec<(f64, f64)>, usize) {
-    let info = Faults::INFORMATION.0;
+/// Which faults a stretch is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FaultMask {
+    /// The gyro's (stale, invalid, frozen, spikes).
+    Gyro,
+    /// The slip's (stale, invalid, low confidence, late).
+    Slip,
+    /// Every other sensor fault (the encoders', time running backwards, recovering): every
+    /// sensor's samples are suspect.
+    Any,
+}
+
+impl FaultMask {
+    /// The fault bits.
+    pub fn bits(self) -> u32 {
+        let gyro = Faults::GYRO_STALE.0
+            | Faults::GYRO_INVALID.0
+            | Faults::GYRO_FROZEN.0
+            | Faults::GYRO_SPIKE.0;
+        let slip = Faults::SLIP_STALE.0
+            | Faults::SLIP_INVALID.0
+            | Faults::SLIP_LOW_CONFIDENCE.0
+            | Faults::SLIP_LATE.0;
+        let control = Faults::IK_FAILED.0 | Faults::EYES_SINGULAR.0;
+        match self {
+            FaultMask::Gyro => gyro,
+            FaultMask::Slip => slip,
+            FaultMask::Any => !(gyro | slip | control | Faults::INFORMATION.0),
+        }
+    }
+}
+
+/// Runs of ticks flagged with a fault of `mask`: `[first flagged tick, first clear tick]`
+/// each, and the number of flagged ticks.
+pub fn faulty_stretches(t: &[f64], flags: &[u32], mask: FaultMask) -> (Vec<(f64, f64)>, usize) {
+    let bits = mask.bits();
     let mut faulty = Vec::new();
     let mut start: Option<f64> = None;
     let mut n = 0;
     for (k, &f) in flags.iter().enumerate() {
-        let bad = f & !info != 0;
+        let bad = f & bits != 0;
         n += bad as usize;
         match (bad, start) {
             (true, None) => start = Some(t[k]),
@@ -248,7 +284,9 @@ pub fn recording_from_log(log: &RunLog, robot: &Robot) -> Recording {
     let t: Vec<f64> = log.ticks.iter().map(|r| r.t).collect();
     let flags: Vec<u32> = log.ticks.iter().map(|r| r.faults).collect();
     Recording {
-        faulty: faulty_stretches(&t, &flags).0,
+        faulty: faulty_stretches(&t, &flags, FaultMask::Any).0,
+        faulty_gyro: faulty_stretches(&t, &flags, FaultMask::Gyro).0,
+        faulty_slip: faulty_stretches(&t, &flags, FaultMask::Slip).0,
         depth_m: fixation_depth(robot, &log.parameters, log.encoder_q.first()),
         encoder_t: t,
         encoder_q: log.encoder_q.clone(),

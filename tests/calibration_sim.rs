@@ -109,15 +109,15 @@ fn a_faulty_stretch_is_left_out_and_said() {
     let robot = Robot::load("armar3").unwrap();
     let s = scenario("[[fault]]\nkind = \"gyro_spikes\"\nstart_s = 5.0\nduration_s = 1.0\n");
     let c = record(&robot, &s, Some(12.0));
-    assert!(!c.excluded.is_empty(), "{:?}", c.notes);
+    assert!(!c.excluded_gyro.is_empty(), "{:?}", c.notes);
     // (The controller also flags its first ticks, before the first samples arrive.)
+    let gyro = &c.excluded_gyro;
+    assert!(gyro.iter().any(|&(a, b)| a <= 5.0 && b >= 6.0), "{gyro:?}");
+    // A gyro fault leaves the slip's samples there in.
+    let slip = &c.excluded_slip;
+    assert!(!slip.iter().any(|&(a, b)| a <= 5.5 && b >= 5.5), "{slip:?}");
     assert!(
-        c.excluded.iter().any(|&(a, b)| a <= 5.0 && b >= 6.0),
-        "{:?}",
-        c.excluded
-    );
-    assert!(
-        c.notes.iter().any(|n| n.contains("faulty stretch")),
+        c.notes.iter().any(|n| n.contains("gyro: left out")),
         "{:?}",
         c.notes
     );

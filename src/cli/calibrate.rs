@@ -87,7 +87,7 @@ pub fn report(c: &Calibration) -> String {
         .filter(|p| !p.determined)
         .map(|p| p.name.as_str())
         .collect();
-    if not.is_empty() {
+    if !not.is_empty() {
         let _ = writeln!(
             s,
             "Not excited by this motion (left nominal, not guessed): {}.",

@@ -35,8 +35,13 @@ pub struct Recording {
     pub gyro: Vec<GyroSample>,
     /// Slip samples with their frame times.
     pub slip: Vec<SlipSample>,
-    /// Stretches `[t0, t1]` (s) in which the controller flagged a sensor fault.
+    /// Stretches `[t0, t1]` (s) in which the controller flagged a fault of the encoders (or
+    /// of no particular sensor): every sensor's samples are left out there.
     pub faulty: Vec<(f64, f64)>,
+    /// Stretches flagged with a gyro fault: the gyro's samples are left out there.
+    pub faulty_gyro: Vec<(f64, f64)>,
+    /// Stretches flagged with a slip fault: the slip's samples are left out there.
+    pub faulty_slip: Vec<(f64, f64)>,
     /// Depth (m) of the fixation point from the camera, for the slip's translation term.
     pub depth_m: f64,
 }
@@ -139,8 +144,12 @@ pub struct Calibration {
     pub gyro_condition: f64,
     /// Condition number of the rotation's information.
     pub rotation_condition: f64,
-    /// The faulty stretches left out (with the margin), s.
+    /// The faulty stretches left out for every sensor (with the margin), s.
     pub excluded: Vec<(f64, f64)>,
+    /// …for the gyro (its own faults and those of every sensor).
+    pub excluded_gyro: Vec<(f64, f64)>,
+    /// …for the slip.
+    pub excluded_slip: Vec<(f64, f64)>,
     /// Gyro samples, slip samples left out (faulty stretches or non-finite).
     pub excluded_samples: (usize, usize),
     /// Gyro and slip samples used.
@@ -332,6 +341,13 @@ pub fn calibrate(
 ) -> Result<Calibration, CalibrationError> {
     let tol = opt.tolerances;
     let excluded = widen(&rec.faulty, opt.fault_margin_s);
+    let union = |extra: &[(f64, f64)]| {
+        let mut v = rec.faulty.clone();
+        v.extend_from_slice(extra);
+        widen(&v, opt.fault_margin_s)
+    };
+    let excluded_gyro = union(&rec.faulty_gyro);
+    let excluded_slip = union(&rec.faulty_slip);
     let pred = predict(robot, rec, &excluded)?;
     let mut notes = Vec::new();
     // Gyro samples outside the faulty stretches.
@@ -340,7 +356,9 @@ pub fn calibrate(
         .iter()
         .copied()
         .filter(|g| {
-            g.t.is_finite() && g.omega.iter().all(|v| v.is_finite()) && !inside(&excluded, g.t, g.t)
+            g.t.is_finite()
+                && g.omega.iter().all(|v| v.is_finite())
+                && !inside(&excluded_gyro, g.t, g.t)
         })
         .collect();
     let slip: Vec<SlipSample> = rec
@@ -352,7 +370,7 @@ pub fn calibrate(
                 && s.t_next > s.t_prev
                 && s.rate.is_finite()
                 && s.confidence > 0.0
-                && !inside(&excluded, s.t_prev, s.t_next)
+                && !inside(&excluded_slip, s.t_prev, s.t_next)
         })
         .collect();
     // Only samples the prediction covers at every offset scanned: the fits of the scan then
@@ -369,19 +387,24 @@ pub fn calibrate(
         .filter(|s| covered(s.t_prev, s.t_next))
         .collect();
     let excluded_samples = (rec.gyro.len() - gyro.len(), rec.slip.len() - slip.len());
-    if !excluded.is_empty() {
-        notes.push(format!(
-            "left out {} faulty stretch(es) flagged by the controller (±{:.2} s margin): {}; {} gyro and {} slip samples",
-            excluded.len(),
-            opt.fault_margin_s,
-            excluded
-                .iter()
-                .map(|(a, b)| format!("[{a:.2}, {b:.2}] s"))
-                .collect::<Vec<_>>()
-                .join(", "),
-            excluded_samples.0,
-            excluded_samples.1
-        ));
+    let list = |v: &[(f64, f64)]| {
+        v.iter()
+            .map(|(a, b)| format!("[{a:.2}, {b:.2}] s"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    for (what, v, n) in [
+        ("gyro", &excluded_gyro, excluded_samples.0),
+        ("slip", &excluded_slip, excluded_samples.1),
+    ] {
+        if !v.is_empty() {
+            notes.push(format!(
+                "{what}: left out {} faulty stretch(es) flagged by the controller (±{:.2} s margin): {}; {n} samples",
+                v.len(),
+                opt.fault_margin_s,
+                list(v)
+            ));
+        }
     }
     let gyro_pairs = |delta: f64| -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
         let mut a = Vec::with_capacity(gyro.len());
@@ -683,6 +706,8 @@ pub fn calibrate(
         gyro_condition,
         rotation_condition,
         excluded,
+        excluded_gyro,
+        excluded_slip,
         excluded_samples,
         used_samples: (gyro.len(), slip.len()),
         notes,
@@ -873,7 +898,7 @@ mod tests {
         check(&c, &t);
         assert_eq!(c.excluded.len(), 1);
         assert!(
-            c.excluded_samples.0 >= 100 && c.notes[0].contains("faulty"),
+            c.excluded_samples.0 >= 100 && c.notes[0].contains("gyro: left out"),
             "{:?}",
             c.notes
         );
