@@ -205,8 +205,8 @@ pub enum FaultMask {
     Gyro,
     /// The slip's (stale, invalid, low confidence, late).
     Slip,
-    /// Every other sensor fault (the encoders', time running backwards, recovering): every
-    /// sensor's samples are suspect.
+    /// Every other sensor fault (the encoders', time running backwards): every sensor's
+    /// samples are suspect.
     Any,
 }
 
@@ -231,14 +231,21 @@ impl FaultMask {
 }
 
 /// Runs of ticks flagged with a fault of `mask`: `[first flagged tick, first clear tick]`
-/// each, and the number of flagged ticks.
+/// each, and the number of flagged ticks. A tick flagged `recovering` (a pathway healthy
+/// again, not yet trusted) belongs to the sensor whose fault preceded it.
 pub fn faulty_stretches(t: &[f64], flags: &[u32], mask: FaultMask) -> (Vec<(f64, f64)>, usize) {
-    let bits = mask.bits();
+    let bits = mask.bits() & !Faults::RECOVERING.0;
+    let ignore = Faults::RECOVERING.0 | Faults::INFORMATION.0;
     let mut faulty = Vec::new();
     let mut start: Option<f64> = None;
     let mut n = 0;
+    let mut last_fault = 0u32;
     for (k, &f) in flags.iter().enumerate() {
-        let bad = f & bits != 0;
+        if f & !ignore != 0 {
+            last_fault = f & !ignore;
+        }
+        let recovering = f & Faults::RECOVERING.0 != 0 && last_fault & bits != 0;
+        let bad = f & bits != 0 || recovering;
         n += bad as usize;
         match (bad, start) {
             (true, None) => start = Some(t[k]),
@@ -803,4 +810,32 @@ pub fn head_differences(world: &Robot, head: &Robot) -> Result<Vec<String>, Stri
     };
     diff("[calibration]", cal(world), cal(head));
     Ok(d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recovering_belongs_to_the_sensor_whose_fault_preceded_it() {
+        let t: Vec<f64> = (0..8).map(|k| k as f64).collect();
+        let (s, r, g) = (
+            Faults::SLIP_LOW_CONFIDENCE.0,
+            Faults::RECOVERING.0,
+            Faults::GYRO_SPIKE.0,
+        );
+        let flags = [0, s, r, 0, g, r, 0, Faults::ENCODER_JUMP.0];
+        assert_eq!(
+            faulty_stretches(&t, &flags, FaultMask::Slip).0,
+            vec![(1.0, 3.0)]
+        );
+        assert_eq!(
+            faulty_stretches(&t, &flags, FaultMask::Gyro).0,
+            vec![(4.0, 6.0)]
+        );
+        assert_eq!(
+            faulty_stretches(&t, &flags, FaultMask::Any).0,
+            vec![(7.0, 7.0)]
+        );
+    }
 }
