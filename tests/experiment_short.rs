@@ -103,10 +103,17 @@ fn run_command_writes_csv_and_json() {
         "gyro_exafference_z",
         "slip_reafference_u",
         "phi_rmse_deg_s",
+        "cal_status",
+        "cal_gyro_bias_x",
+        "cal_camera_time_offset_s",
     ] {
         assert!(header.contains(col), "CSV lacks {col}");
     }
     assert!(csv.lines().count() > 190);
+    let n = header.split(',').count();
+    for (i, line) in csv.lines().enumerate() {
+        assert_eq!(line.split(',').count(), n, "line {} of timeseries.csv", i + 1);
+    }
     let bad = std::process::Command::new(env!("CARGO_BIN_EXE_gazestab"))
         .args(["run", "--scenario", "self-robot", "--duration=-1"])
         .output()

@@ -3,7 +3,8 @@
 
 use crate::scenario::Scenario;
 use gazestab_core::control::{
-    ControllerConfig, Diagnostics, GyroSample, ImageRate, Method, SlipSample,
+    CalibrationEstimate, CalibrationStatus, ControllerConfig, Diagnostics, GyroSample, ImageRate,
+    Method, SlipSample,
 };
 use gazestab_core::robot::Robot;
 use nalgebra::Vector3;
@@ -25,6 +26,9 @@ pub struct TickRow {
     pub slip: Split<ImageRate>,
     /// Fault flags.
     pub faults: u32,
+    /// The controller's online calibration after the tick (status `off` for methods that
+    /// do not calibrate online).
+    pub calibration: CalibrationEstimate,
 }
 
 /// A sensor signal split by the reafference principle: the afference (what the sensor
@@ -207,6 +211,7 @@ impl RunLog {
                 exafference: d.slip.exafference,
             },
             faults: d.faults.0,
+            calibration: d.calibration,
         });
     }
 
@@ -273,6 +278,10 @@ impl RunLog {
         for n in &self.joint_names {
             let _ = write!(s, ",enc_q_{n}");
         }
+        s.push_str(
+            ",cal_status,cal_gyro_bias_x,cal_gyro_bias_y,cal_gyro_bias_z,\
+             cal_gyro_time_offset_s,cal_camera_time_offset_s",
+        );
         s.push('\n');
         let mut f = 0;
         let mut phi: Option<f64> = None;
@@ -309,6 +318,24 @@ impl RunLog {
                     }
                 }
                 None => s.push_str(&",".repeat(self.joint_names.len())),
+            }
+            let c = &r.calibration;
+            // A number like every column (0 off, 1 frozen, 2 exafference, 3 learning).
+            let status = match c.status {
+                CalibrationStatus::Off => 0,
+                CalibrationStatus::Frozen => 1,
+                CalibrationStatus::Exafference => 2,
+                CalibrationStatus::Learning => 3,
+            };
+            let _ = write!(s, ",{status}");
+            for v in [
+                c.gyro_bias.x,
+                c.gyro_bias.y,
+                c.gyro_bias.z,
+                c.gyro_time_offset,
+                c.camera_time_offset,
+            ] {
+                let _ = write!(s, ",{v:.7}");
             }
             s.push('\n');
         }
