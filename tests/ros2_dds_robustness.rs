@@ -73,6 +73,7 @@ fn node_survives_stopping_restarting_stale_and_garbage_publishers() {
                 &RunOptions {
                     duration_s: Some(30.0),
                     stats_every_s: None,
+                    ..RunOptions::default()
                 },
                 stop,
             )

@@ -6,6 +6,7 @@ mod flow;
 mod init_head;
 mod inspect;
 mod paper;
+mod replay;
 mod ros2;
 mod run;
 mod sim;
@@ -39,6 +40,10 @@ pub enum Command {
     Ros2(ros2::Ros2Args),
     /// The simulator as a ROS 2 robot, in real time (`--ros2`); prints the stabilization index.
     Sim(sim::SimArgs),
+    /// Run the controller offline on an MCAP recording (`ros2 --record`, `ros2 bag record -s
+    /// mcap`): the commands it would have given, afferences, reafferences, exafferences,
+    /// faults and eq. 9 on the recorded images, written as `run` writes them.
+    Replay(replay::ReplayArgs),
 }
 
 /// Runs one parsed command line. Errors are returned as text, printed once by `main`.
@@ -52,5 +57,6 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Flow(args) => flow::run(args),
         Command::Ros2(a) => ros2::run(a),
         Command::Sim(a) => sim::run(a),
+        Command::Replay(a) => replay::run(a),
     }
 }

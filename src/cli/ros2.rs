@@ -3,6 +3,7 @@
 use super::args::{positive_seconds, MethodArg, NodeConfigArgs, RobotArg};
 use gazestab::control::Method;
 use gazestab::ros2::node::{self, RunOptions};
+use gazestab::ros2::record::RecordOptions;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -29,6 +30,11 @@ pub struct Ros2Args {
     /// Write the latency statistics as JSON here at the end.
     #[arg(long)]
     pub stats_json: Option<PathBuf>,
+    /// Record every message the node receives and publishes to this MCAP file (ROS 2 CDR
+    /// with the message definitions, as `ros2 bag record -s mcap`; `gazestab replay` runs
+    /// the controller on it offline, Foxglove opens it).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub record: Option<PathBuf>,
 }
 
 /// Runs `gazestab ros2`.
@@ -36,9 +42,21 @@ pub fn run(args: Ros2Args) -> Result<(), String> {
     let MethodArg(method) = args.method;
     let robot = args.robot.load()?;
     let config = args.node.load()?;
+    let record = match &args.record {
+        Some(path) => Some(RecordOptions {
+            path: path.clone(),
+            config_toml: match &args.node.config {
+                Some(c) => std::fs::read_to_string(c)
+                    .map_err(|e| format!("{}: cannot read: {e}", c.display()))?,
+                None => String::new(),
+            },
+        }),
+        None => None,
+    };
     let options = RunOptions {
         duration_s: args.duration,
         stats_every_s: args.stats.then_some(5.0),
+        record,
     };
     eprintln!(
         "gazestab ros2: robot {}, method {method}, domain {}, command {} [{}]",

@@ -2,7 +2,7 @@
 //! and a JSON summary.
 
 use gazestab::control::Method;
-use gazestab::experiment::{self, GeometricCamera, RenderedCamera};
+use gazestab::experiment::{self, FrameRecorder, GeometricCamera, RenderedCamera};
 use gazestab::paper::CameraKind;
 
 use super::args::{CameraArg, EvaluationRobotArgs, MethodArg, ScenarioArgs};
@@ -24,6 +24,25 @@ pub struct RunArgs {
     /// Output folder for `timeseries.csv` and `summary.json`.
     #[arg(long, default_value = "out/run")]
     pub out: PathBuf,
+    /// Also write the run as MCAP (ROS 2 CDR on the node's topics, simulated clock from 0):
+    /// joint states, IMU, commands, diagnostics, faults and, with the rendered camera, the
+    /// images (see --mcap-image-every, --mcap-image-downscale), for Foxglove.
+    #[arg(long, value_name = "FILE")]
+    pub mcap: Option<PathBuf>,
+    /// With --mcap: keep one rendered frame in this many (1: every frame).
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..))]
+    pub mcap_image_every: u64,
+    /// With --mcap: downscale the kept frames by this factor (1, 2 or 4).
+    #[arg(long, default_value_t = 2, value_parser = downscale)]
+    pub mcap_image_downscale: usize,
+}
+
+/// `--mcap-image-downscale`: 1, 2 or 4.
+fn downscale(text: &str) -> Result<usize, String> {
+    match text.trim().parse::<usize>() {
+        Ok(k @ (1 | 2 | 4)) => Ok(k),
+        _ => Err("must be 1, 2 or 4".into()),
+    }
 }
 
 /// Runs `gazestab run`.
@@ -41,6 +60,7 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     );
     bar.set_message(format!("{} / {}", scenario.name, method));
     let progress = |t: f64, d: f64| bar.set_position((1000.0 * t / d) as u64);
+    let mut frames = Vec::new();
     let log = match CameraKind::from(args.camera) {
         CameraKind::Geometric => experiment::run(
             &robot,
@@ -52,17 +72,27 @@ pub fn run(args: RunArgs) -> Result<(), String> {
         )
         .map_err(|e| e.to_string())?,
         CameraKind::Rendered => {
-            let camera = RenderedCamera::new(robot.intrinsics, robot.camera_rate_hz)
+            let mut camera = RenderedCamera::new(robot.intrinsics, robot.camera_rate_hz)
                 .map_err(|e| e.to_string())?;
-            experiment::run(
+            if args.mcap.is_some() {
+                camera.recorder = Some(FrameRecorder {
+                    every: args.mcap_image_every,
+                    until_s: f64::INFINITY,
+                    downscale: args.mcap_image_downscale,
+                    frames: Vec::new(),
+                });
+            }
+            let log = experiment::run(
                 &robot,
                 &scenario,
                 method,
                 scenario.controller,
-                camera,
+                &mut camera,
                 progress,
             )
-            .map_err(|e| e.to_string())?
+            .map_err(|e| e.to_string())?;
+            frames = camera.recorder.take().map(|r| r.frames).unwrap_or_default();
+            log
         }
     };
     bar.finish_and_clear();
@@ -85,5 +115,22 @@ pub fn run(args: RunArgs) -> Result<(), String> {
         csv.display(),
         json.display()
     );
+    if let Some(path) = &args.mcap {
+        let topics = gazestab::ros2::NodeConfig::default().topics;
+        let s = gazestab::ros2::record::simrun::write_run(path, &robot, &log, &frames, &topics)
+            .map_err(|e| e.to_string())?;
+        let images = match CameraKind::from(args.camera) {
+            CameraKind::Rendered => format!(
+                "{} images (one frame in {}, downscaled {}×, mono8)",
+                s.images, args.mcap_image_every, args.mcap_image_downscale
+            ),
+            CameraKind::Geometric => "no images (the geometric camera renders none)".into(),
+        };
+        println!(
+            "wrote {}: {} messages, {images}",
+            path.display(),
+            s.messages
+        );
+    }
     Ok(())
 }

@@ -239,6 +239,8 @@ pub enum NodeError {
     Dds(DdsError),
     /// The receive thread's socket polling failed, or the thread panicked.
     Receive(String),
+    /// The MCAP recording (`--record`) could not be created or finished.
+    Record(String),
 }
 
 impl fmt::Display for NodeError {
@@ -258,6 +260,7 @@ impl fmt::Display for NodeError {
             NodeError::Slip(e) => write!(f, "slip: {e}"),
             NodeError::Dds(e) => e.fmt(f),
             NodeError::Receive(m) => write!(f, "receive thread: {m}"),
+            NodeError::Record(m) => write!(f, "--record: {m}"),
         }
     }
 }
@@ -269,7 +272,7 @@ impl std::error::Error for NodeError {
             NodeError::Controller(e) => Some(e),
             NodeError::Slip(e) => Some(e),
             NodeError::Dds(e) => Some(e),
-            NodeError::CommandJoint { .. } | NodeError::Receive(_) => None,
+            NodeError::CommandJoint { .. } | NodeError::Receive(_) | NodeError::Record(_) => None,
         }
     }
 }

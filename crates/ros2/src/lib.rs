@@ -11,6 +11,7 @@ pub mod dds;
 pub mod error;
 pub mod msg;
 pub mod node;
+pub mod record;
 pub mod ros_diagnostics;
 pub mod sim;
 pub mod stats;

@@ -17,6 +17,7 @@ use super::dds;
 use super::msg::{
     CameraInfo, DiagnosticArray, Float64MultiArray, Image, Imu, JointState, Point, StringMsg,
 };
+use super::record::{tap, RecordOptions};
 use super::stats::{LatencyStats, Sensor};
 use crate::error::NodeError;
 use gazestab_core::control::Method;
@@ -36,6 +37,8 @@ pub struct RunOptions {
     pub duration_s: Option<f64>,
     /// Print the latency statistics every this many seconds (and at the end).
     pub stats_every_s: Option<f64>,
+    /// Record every message received and published to this MCAP file (`--record`).
+    pub record: Option<RecordOptions>,
 }
 
 /// Seconds since the Unix epoch, now.
@@ -130,6 +133,14 @@ pub fn run(
         &ros_diag_qos,
     )?;
 
+    let recorder = match &options.record {
+        Some(r) => Some(
+            r.start(&robot.name, method, origin_sec, &command_names)
+                .map_err(|e| NodeError::Record(e.to_string()))?,
+        ),
+        None => None,
+    };
+    let rec = recorder.as_ref().map(|r| r.handle());
     let shared = Arc::new(Mutex::new(Shared {
         core,
         stats: LatencyStats::default(),
@@ -147,6 +158,7 @@ pub fn run(
             let shared = shared.clone();
             let pending = pending_image.clone();
             let stop = stop.clone();
+            let (rec, topics) = (rec.clone(), t.clone());
             move || -> Result<(), String> {
                 let (mut sub_js, mut sub_imu, mut sub_img) = (sub_js, sub_imu, sub_img);
                 let (mut sub_method, mut sub_target) = (sub_method, sub_target);
@@ -183,6 +195,7 @@ pub fn run(
                             let mut g = lock(&shared);
                             match r {
                                 Some(m) => {
+                                    tap(&rec, &topics.joint_states, &m);
                                     if g.core.on_joint_state(&m) {
                                         g.stats.received(Sensor::JointStates, m.header.stamp);
                                         g.joint_state_rx = Some(Instant::now());
@@ -195,6 +208,7 @@ pub fn run(
                             let mut g = lock(&shared);
                             match r {
                                 Some(m) => {
+                                    tap(&rec, &topics.imu, &m);
                                     if g.core.on_imu(&m) {
                                         g.stats.received(Sensor::Imu, m.header.stamp);
                                     }
@@ -206,6 +220,7 @@ pub fn run(
                             let mut g = lock(&shared);
                             match r {
                                 Some(m) => {
+                                    tap(&rec, &topics.camera_info, &m);
                                     match g.core.on_camera_info(&m) {
                                         Ok(_) => said_err.clear(),
                                         Err(e) if e != said_err => {
@@ -225,6 +240,7 @@ pub fn run(
                             let rx = Instant::now();
                             let frame = match r {
                                 Some(m) => {
+                                    tap(&rec, &topics.image, &m);
                                     let mut g = lock(&shared);
                                     let f = g.core.on_image(&m);
                                     say_camera(g.core.camera_info(), &mut said, info_topic);
@@ -244,10 +260,13 @@ pub fn run(
                         while let Some(r) = take(&sub_method, &mut any) {
                             let mut g = lock(&shared);
                             match r {
-                                Some(m) => match g.core.on_method(&m.data) {
-                                    Ok(m) => eprintln!("gazestab ros2: method {m}"),
-                                    Err(e) => eprintln!("gazestab ros2: {e}"),
-                                },
+                                Some(m) => {
+                                    tap(&rec, &topics.method, &m);
+                                    match g.core.on_method(&m.data) {
+                                        Ok(m) => eprintln!("gazestab ros2: method {m}"),
+                                        Err(e) => eprintln!("gazestab ros2: {e}"),
+                                    }
+                                }
                                 None => g.core.on_undecodable(),
                             }
                         }
@@ -255,6 +274,7 @@ pub fn run(
                             let mut g = lock(&shared);
                             match r {
                                 Some(p) => {
+                                    tap(&rec, &topics.target, &p);
                                     if g.core.on_target(&p) {
                                         eprintln!(
                                             "gazestab ros2: target ({:.3}, {:.3}, {:.3}) m at {:.3}",
@@ -357,13 +377,19 @@ pub fn run(
                 let cmd = Float64MultiArray::vector(&command_labels, out.command.clone());
                 (out, cmd, ros_diag)
             };
+            tap(&rec, &config.topics.command, &cmd);
             if pub_cmd.publish(cmd).is_err() {
                 lock(&shared).stats.publish_failed += 1;
             }
             lock(&shared).stats.command_sent(Instant::now(), unix_now());
-            let _ = pub_diag.publish(Float64MultiArray::vector(&labels_diag, out.diagnostics));
-            let _ = pub_faults.publish(StringMsg { data: out.faults });
+            let diag = Float64MultiArray::vector(&labels_diag, out.diagnostics);
+            tap(&rec, &config.topics.diagnostics, &diag);
+            let _ = pub_diag.publish(diag);
+            let faults = StringMsg { data: out.faults };
+            tap(&rec, &config.topics.faults, &faults);
+            let _ = pub_faults.publish(faults);
             if let Some(a) = ros_diag {
+                tap(&rec, &config.topics.ros_diagnostics, &a);
                 let _ = pub_ros_diag.publish(a);
             }
             if let Some(ns) = next_stats {
@@ -383,6 +409,7 @@ pub fn run(
         let mut sent = 0;
         for _ in 0..STOP_TICKS {
             let rest = Float64MultiArray::vector(&command_labels, vec![0.0; n_command]);
+            tap(&rec, &config.topics.command, &rest);
             if pub_cmd.publish(rest).is_ok() {
                 sent += 1;
             } else {
@@ -406,6 +433,21 @@ pub fn run(
         failure.map_or(Ok(()), |m| Err(NodeError::Receive(m)))
     })?;
     drop(node);
+    drop(rec);
+    if let Some(r) = recorder {
+        let path = r.path().display().to_string();
+        let s = r.finish().map_err(|e| NodeError::Record(e.to_string()))?;
+        eprintln!(
+            "gazestab ros2: recorded {} messages to {path}, {} dropped{}",
+            s.written,
+            s.dropped,
+            if s.dropped > 0 {
+                " (the writer fell behind: the recording has gaps)"
+            } else {
+                ""
+            }
+        );
+    }
     let g = lock(&shared);
     let mut stats = g.stats.clone();
     stats.counters = g.core.counters();
