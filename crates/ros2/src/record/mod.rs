@@ -24,6 +24,8 @@ pub mod writer;
 
 pub use reader::{Recorded, Recording, SkippedTopic};
 
+/// The `mcap` crate (its reader and writer), for callers that need the container itself.
+pub use mcap;
 pub use replay::{replay, ReplayLog, ReplayOptions, ReplayTick, NODE_METADATA};
 pub use writer::{McapFile, RecordHandle, RecordSummary, Recorder};
 

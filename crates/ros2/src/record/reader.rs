@@ -138,6 +138,7 @@ impl Recording {
             allow_truncated,
             damage: None,
             done: false,
+            complete: self.data.len() > 2 * mcap::MAGIC.len() && self.data.ends_with(mcap::MAGIC),
         })
     }
 
@@ -162,6 +163,8 @@ pub struct Messages<'a> {
     allow_truncated: bool,
     damage: Option<String>,
     done: bool,
+    /// The file ends with the MCAP magic.
+    complete: bool,
 }
 
 impl Messages<'_> {
@@ -201,6 +204,12 @@ impl Iterator for Messages<'_> {
             let m = match self.stream.next() {
                 None => {
                     self.done = true;
+                    if !self.complete {
+                        self.damage = Some(format!(
+                            "no MCAP end magic: the file ends after {} messages",
+                            self.read
+                        ));
+                    }
                     return None;
                 }
                 Some(Err(e)) => {

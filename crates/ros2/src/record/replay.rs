@@ -125,7 +125,7 @@ pub struct ReplayLog {
 
 /// What the event queue holds, in log-time order.
 enum Event {
-    Message(String, Result<AnyMessage, String>),
+    Message(String, Box<Result<AnyMessage, String>>),
     Tick(f64, Vec<f64>),
 }
 
@@ -324,7 +324,7 @@ pub fn replay(
                     }
                     heap.push(Reverse(Queued {
                         key: (m.log_time_ns, 0, seq),
-                        event: Event::Message(m.topic, m.message),
+                        event: Event::Message(m.topic, Box::new(m.message)),
                     }));
                 }
             }
@@ -358,25 +358,25 @@ pub fn replay(
                 tick(c, t, &q, Some(recorded), &mut log);
                 tick_ns.push(key);
             }
-            Event::Message(topic, Err(_)) => {
-                if is_input(&topics, &topic) {
-                    c.on_undecodable();
+            Event::Message(topic, m) => match *m {
+                Err(_) => {
+                    if is_input(&topics, &topic) {
+                        c.on_undecodable();
+                    }
+                    log.undecodable += 1;
                 }
-                log.undecodable += 1;
-            }
-            Event::Message(topic, Ok(m)) => match m {
-                AnyMessage::JointState(js) if topic == topics.joint_states => {
+                Ok(AnyMessage::JointState(js)) if topic == topics.joint_states => {
                     if c.on_joint_state(&js) {
                         copy_positions(&js, &joint_names, &mut q);
                     }
                 }
-                AnyMessage::Imu(imu) if topic == topics.imu => {
+                Ok(AnyMessage::Imu(imu)) if topic == topics.imu => {
                     c.on_imu(&imu);
                 }
-                AnyMessage::CameraInfo(ci) if topic == topics.camera_info => {
+                Ok(AnyMessage::CameraInfo(ci)) if topic == topics.camera_info => {
                     let _ = c.on_camera_info(&ci);
                 }
-                AnyMessage::Image(img) if topic == topics.image => {
+                Ok(AnyMessage::Image(img)) if topic == topics.image => {
                     if let Some(frame) = c.on_image(&img) {
                         let fx = frame.camera.map_or(
                             robot.intrinsics.fx * frame.width as f64
@@ -395,22 +395,22 @@ pub fn replay(
                         }
                     }
                 }
-                AnyMessage::String(s) if topic == topics.method => {
+                Ok(AnyMessage::String(s)) if topic == topics.method => {
                     if options.method.is_none() {
                         if let Err(e) = c.on_method(&s.data) {
                             log.warnings.push(format!("{topic}: {e}"));
                         }
                     }
                 }
-                AnyMessage::Point(p) if topic == topics.target => {
+                Ok(AnyMessage::Point(p)) if topic == topics.target => {
                     c.on_target(&p);
                 }
-                AnyMessage::Float64MultiArray(a) if topic == topics.command => {
+                Ok(AnyMessage::Float64MultiArray(a)) if topic == topics.command => {
                     recorded_commands.push((key, a.data));
                 }
-                AnyMessage::Float64MultiArray(_) if topic == topics.diagnostics => {}
-                AnyMessage::String(_) if topic == topics.faults => {}
-                AnyMessage::DiagnosticArray(_) if topic == topics.ros_diagnostics => {}
+                Ok(AnyMessage::Float64MultiArray(_)) if topic == topics.diagnostics => {}
+                Ok(AnyMessage::String(_)) if topic == topics.faults => {}
+                Ok(AnyMessage::DiagnosticArray(_)) if topic == topics.ros_diagnostics => {}
                 _ => {
                     unused.insert(topic);
                 }

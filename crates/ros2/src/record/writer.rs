@@ -215,6 +215,7 @@ pub struct RecordSummary {
 
 #[derive(Debug, Default)]
 struct Counts {
+    limit: usize,
     queued_bytes: AtomicUsize,
     dropped: AtomicU64,
 }
@@ -237,7 +238,7 @@ impl RecordHandle {
         };
         let publish_time_ns = m.stamp().map_or(log_time_ns, time_ns);
         let n = data.len();
-        if self.counts.queued_bytes.fetch_add(n, Ordering::Relaxed) + n > QUEUE_BYTES {
+        if self.counts.queued_bytes.fetch_add(n, Ordering::Relaxed) + n > self.counts.limit {
             self.counts.queued_bytes.fetch_sub(n, Ordering::Relaxed);
             self.counts.dropped.fetch_add(1, Ordering::Relaxed);
             return false;
@@ -289,12 +290,26 @@ impl Recorder {
         path: &Path,
         metadata: Vec<(String, BTreeMap<String, String>)>,
     ) -> Result<Recorder, RecordError> {
+        Recorder::with_queue(path, metadata, QUEUE_MESSAGES, QUEUE_BYTES)
+    }
+
+    /// [`Recorder::start`] with a queue of at most `messages` messages and `bytes` bytes
+    /// (the node's: [`QUEUE_MESSAGES`], [`QUEUE_BYTES`]).
+    pub fn with_queue(
+        path: &Path,
+        metadata: Vec<(String, BTreeMap<String, String>)>,
+        messages: usize,
+        bytes: usize,
+    ) -> Result<Recorder, RecordError> {
         let mut file = McapFile::create(path)?;
         for (name, values) in metadata {
             file.metadata(&name, values)?;
         }
-        let (tx, rx) = sync_channel(QUEUE_MESSAGES);
-        let counts = Arc::new(Counts::default());
+        let (tx, rx) = sync_channel(messages.max(1));
+        let counts = Arc::new(Counts {
+            limit: bytes,
+            ..Counts::default()
+        });
         let thread = std::thread::Builder::new()
             .name("mcap-writer".into())
             .spawn({
