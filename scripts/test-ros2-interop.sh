@@ -2,6 +2,10 @@
 # Interoperability of gazestab's ROS 2 node (RustDDS via ros2-client) with a foreign DDS
 # implementation: a Python Eclipse Cyclone DDS peer (PyPI `cyclonedds`, installed into a
 # temporary virtualenv) publishes JointState and Imu and receives the velocity command.
+# MCAP: the node records the session (`--record`); the Python reference readers (PyPI `mcap`
+# 1.6.0 and `mcap-ros2-support` 0.6.0, the ROS 2 decoder) decode every message of it, which
+# proves gazestab's schemas and CDR; `gazestab replay` replays it; and a recording written by
+# the Python writer (scripts/mcap_interop.py) is replayed by `gazestab replay`.
 # Runs in a fresh network namespace with only loopback when permitted (else plain loopback
 # on a private DDS domain); every step is bounded in time. Prints one final line
 #   ros2-interop: PASS | FAIL (<reason>) | SKIP (<reason>)
@@ -24,10 +28,10 @@ result() {
 }
 
 command -v python3 >/dev/null || result "SKIP (no python3)"
-if ! timeout 300 bash -c "python3 -m venv '$WORK/venv' && '$WORK/venv/bin/pip' install -q 'cyclonedds>=0.10'" \
+if ! timeout 300 bash -c "python3 -m venv '$WORK/venv' && '$WORK/venv/bin/pip' install -q 'cyclonedds>=0.10' 'mcap==1.6.0' 'mcap-ros2-support==0.6.0'" \
     >"$WORK/pip.log" 2>&1; then
   tail -5 "$WORK/pip.log"
-  result "SKIP (could not install cyclonedds from PyPI)"
+  result "SKIP (could not install cyclonedds, mcap, mcap-ros2-support from PyPI)"
 fi
 (cd "$ROOT" && timeout 900 cargo build --release --quiet) || result "FAIL (cargo build)"
 BIN="${CARGO_TARGET_DIR:-$ROOT/target}/release/gazestab"
@@ -38,7 +42,7 @@ NAMES="$("$BIN" inspect --robot armar3 --json | "$WORK/venv/bin/python" -c \
 NCMD="$("$BIN" inspect --robot armar3 --json | "$WORK/venv/bin/python" -c \
   'import json,sys; print(sum(1 for j in json.load(sys.stdin)["joints"] if j["controlled"]))')"
 DOMAIN=$((100 + $$ % 100))
-RUN="'$BIN' ros2 --domain-id $DOMAIN --duration 12 > '$WORK/node.log' 2>&1 &
+RUN="'$BIN' ros2 --domain-id $DOMAIN --duration 12 --record '$WORK/node.mcap' > '$WORK/node.log' 2>&1 &
 NODE=\$!
 sleep 0.5
 timeout 30 '$WORK/venv/bin/python' '$ROOT/scripts/ros2_interop_peer.py' $DOMAIN '$NAMES' $NCMD 6
@@ -55,5 +59,19 @@ else
 fi
 RC=$?
 echo "--- node log"; tail -5 "$WORK/node.log"
-[ $RC -eq 0 ] && result "PASS"
-result "FAIL (peer exit $RC)"
+[ $RC -eq 0 ] || result "FAIL (peer exit $RC)"
+
+echo "--- MCAP"
+PY="$WORK/venv/bin/python"
+MI="$ROOT/scripts/mcap_interop.py"
+[ -s "$WORK/node.mcap" ] || result "FAIL (the node wrote no MCAP recording)"
+timeout 120 "$PY" "$MI" read "$WORK/node.mcap" "$NCMD" \
+  || result "FAIL (the Python mcap-ros2 decoder could not read the node's recording)"
+timeout 120 "$BIN" replay "$WORK/node.mcap" --out "$WORK/replay-node" \
+  || result "FAIL (gazestab replay of the node's recording)"
+timeout 120 "$PY" "$MI" write "$WORK/py.mcap" "$NAMES" || result "FAIL (the Python mcap writer)"
+timeout 120 "$BIN" replay "$WORK/py.mcap" --out "$WORK/replay-py" \
+  || result "FAIL (gazestab replay of the Python-written recording)"
+timeout 30 "$PY" "$MI" check-replay "$WORK/replay-py/summary.json" \
+  || result "FAIL (the replay of the Python-written recording)"
+result "PASS"
