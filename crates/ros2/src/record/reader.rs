@@ -115,6 +115,20 @@ impl Recording {
             .next_back()
     }
 
+    /// Messages per topic from the file's summary (statistics and channels), if it has one
+    /// (a truncated file has none).
+    pub fn message_counts(&self) -> Option<BTreeMap<String, u64>> {
+        let summary = mcap::Summary::read(&self.data).ok()??;
+        let stats = summary.stats.as_ref()?;
+        let mut out = BTreeMap::new();
+        for (id, n) in &stats.channel_message_counts {
+            if let Some(ch) = summary.channels.get(id) {
+                *out.entry(ch.topic.clone()).or_insert(0) += n;
+            }
+        }
+        Some(out)
+    }
+
     /// The messages in file order. With `allow_truncated` the stream ends quietly at damage
     /// (see [`Messages::damage`]); without, the damage is the last item, an error.
     pub fn messages(&self, allow_truncated: bool) -> Result<Messages<'_>, RecordError> {

@@ -249,7 +249,11 @@ pub fn replay(
     }
     let topics = config.topics.clone();
     // The node's own recording: tick at its recorded tick times.
-    let recorded_ticks = origin.is_some();
+    // (Unless its summary says it has no diagnostics arrays, e.g. all dropped: then uniform.)
+    let has_ticks = recording
+        .message_counts()
+        .is_none_or(|c| c.get(&topics.diagnostics).is_some_and(|&n| n > 0));
+    let recorded_ticks = origin.is_some() && has_ticks;
     let period_ns = (1e9 / config.control_rate_hz).round() as u64;
     let window_ns = (REORDER_WINDOW_S * 1e9) as u64;
 
