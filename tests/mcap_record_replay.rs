@@ -405,8 +405,10 @@ fn a_recording_made_as_the_node_records_replays_to_the_same_commands_and_diagnos
                 step: w as u32,
                 data: frame(w, h, 4.0 * (0.7 * t).sin() * 10.0),
             };
-            assert!(rec.record(&topics.image, &img, ns(t - 0.001)));
-            if let Some(f) = core.on_image(&img) {
+            let frame = core.on_image(&img);
+            // As the node does: the image moved to the writer thread after its handler.
+            assert!(rec.record_owned(&topics.image, img, ns(t - 0.001)));
+            if let Some(f) = frame {
                 match tracker.process(f) {
                     Ok(Some(s)) => core.push_slip(s),
                     Ok(None) => {}

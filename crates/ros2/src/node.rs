@@ -17,7 +17,7 @@ use super::dds;
 use super::msg::{
     CameraInfo, DiagnosticArray, Float64MultiArray, Image, Imu, JointState, Point, StringMsg,
 };
-use super::record::{tap, RecordOptions};
+use super::record::{now_ns, tap, tap_owned, RecordOptions};
 use super::stats::{LatencyStats, Sensor};
 use crate::error::NodeError;
 use gazestab_core::control::Method;
@@ -240,10 +240,13 @@ pub fn run(
                             let rx = Instant::now();
                             let frame = match r {
                                 Some(m) => {
-                                    tap(&rec, &topics.image, &m);
+                                    let at = now_ns();
                                     let mut g = lock(&shared);
                                     let f = g.core.on_image(&m);
                                     say_camera(g.core.camera_info(), &mut said, info_topic);
+                                    drop(g);
+                                    // Encoded on the writer thread (1.4 ms for 640×480 rgb8).
+                                    tap_owned(&rec, &topics.image, m, at);
                                     f
                                 }
                                 None => {

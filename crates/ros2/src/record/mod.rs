@@ -45,6 +45,10 @@ pub trait Recordable: Serialize {
     fn stamp(&self) -> Option<Time> {
         None
     }
+    /// About how many bytes its CDR takes (for the recorder's queue limit before encoding).
+    fn approx_len(&self) -> usize {
+        256
+    }
 }
 
 macro_rules! recordable {
@@ -64,10 +68,19 @@ macro_rules! recordable {
     };
 }
 
+impl Recordable for Image {
+    const TYPE: TypeName = <Image>::TYPE;
+    fn stamp(&self) -> Option<Time> {
+        Some(self.header.stamp)
+    }
+    fn approx_len(&self) -> usize {
+        64 + self.header.frame_id.len() + self.encoding.len() + self.data.len()
+    }
+}
+
 recordable!(
     JointState: header,
     Imu: header,
-    Image: header,
     CameraInfo: header,
     DiagnosticArray: header,
     Float64MultiArray: none,
@@ -220,6 +233,19 @@ impl RecordOptions {
 pub fn tap<M: Recordable>(recorder: &Option<RecordHandle>, topic: &str, m: &M) {
     if let Some(r) = recorder {
         r.record(topic, m, now_ns());
+    }
+}
+
+/// Hands `m`, received on `topic` at `log_time_ns`, to the recorder, if there is one, to be
+/// encoded on the writer thread (for images: see [`RecordHandle::record_owned`]).
+pub fn tap_owned<M: Recordable + Send + 'static>(
+    recorder: &Option<RecordHandle>,
+    topic: &str,
+    m: M,
+    log_time_ns: u64,
+) {
+    if let Some(r) = recorder {
+        r.record_owned(topic, m, log_time_ns);
     }
 }
 

@@ -201,6 +201,15 @@ enum Item {
         log_time_ns: u64,
         publish_time_ns: u64,
     },
+    /// A message encoded by the writer thread; `bytes` counted in the queue meanwhile.
+    Owned {
+        topic: String,
+        ty: TypeName,
+        encode: Box<dyn FnOnce() -> Result<Vec<u8>, String> + Send>,
+        bytes: usize,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+    },
     Stop,
 }
 
@@ -247,6 +256,40 @@ impl RecordHandle {
             topic: topic.to_string(),
             ty: M::TYPE,
             data,
+            log_time_ns,
+            publish_time_ns,
+        };
+        match self.tx.try_send(item) {
+            Ok(()) => true,
+            Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) => {
+                self.counts.queued_bytes.fetch_sub(n, Ordering::Relaxed);
+                self.counts.dropped.fetch_add(1, Ordering::Relaxed);
+                false
+            }
+        }
+    }
+
+    /// [`RecordHandle::record`] for a message the caller no longer needs: it is moved to the
+    /// writer thread and encoded there (a 640×480 rgb8 image takes 1.4 ms to encode, which
+    /// would otherwise delay the node's receive thread). Never blocks; false if dropped.
+    pub fn record_owned<M: Recordable + Send + 'static>(
+        &self,
+        topic: &str,
+        m: M,
+        log_time_ns: u64,
+    ) -> bool {
+        let publish_time_ns = m.stamp().map_or(log_time_ns, time_ns);
+        let n = m.approx_len();
+        if self.counts.queued_bytes.fetch_add(n, Ordering::Relaxed) + n > self.counts.limit {
+            self.counts.queued_bytes.fetch_sub(n, Ordering::Relaxed);
+            self.counts.dropped.fetch_add(1, Ordering::Relaxed);
+            return false;
+        }
+        let item = Item::Owned {
+            topic: topic.to_string(),
+            ty: M::TYPE,
+            encode: Box::new(move || cdr::encode(&m)),
+            bytes: n,
             log_time_ns,
             publish_time_ns,
         };
@@ -392,8 +435,8 @@ fn write_loop(
             said_dropped = dropped;
             last_said = Instant::now();
         }
-        match item {
-            None => {}
+        let (topic, ty, data, log_time_ns, publish_time_ns) = match item {
+            None => continue,
             Some(Item::Stop) => break,
             Some(Item::Message {
                 topic,
@@ -403,16 +446,33 @@ fn write_loop(
                 publish_time_ns,
             }) => {
                 counts.queued_bytes.fetch_sub(data.len(), Ordering::Relaxed);
-                if failure.is_none() {
-                    if let Err(e) = file.write_cdr(&topic, ty, &data, log_time_ns, publish_time_ns)
-                    {
-                        eprintln!("gazestab record: {e}; recording stopped");
-                        failure = Some(e);
+                (topic, ty, data, log_time_ns, publish_time_ns)
+            }
+            Some(Item::Owned {
+                topic,
+                ty,
+                encode,
+                bytes,
+                log_time_ns,
+                publish_time_ns,
+            }) => {
+                counts.queued_bytes.fetch_sub(bytes, Ordering::Relaxed);
+                match encode() {
+                    Ok(data) => (topic, ty, data, log_time_ns, publish_time_ns),
+                    Err(_) => {
+                        counts.dropped.fetch_add(1, Ordering::Relaxed);
+                        continue;
                     }
-                } else {
-                    counts.dropped.fetch_add(1, Ordering::Relaxed);
                 }
             }
+        };
+        if failure.is_none() {
+            if let Err(e) = file.write_cdr(&topic, ty, &data, log_time_ns, publish_time_ns) {
+                eprintln!("gazestab record: {e}; recording stopped");
+                failure = Some(e);
+            }
+        } else {
+            counts.dropped.fetch_add(1, Ordering::Relaxed);
         }
     }
     if let Some(e) = failure {
