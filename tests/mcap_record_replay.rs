@@ -10,7 +10,8 @@ use gazestab::ros2::msg::{
 };
 use gazestab::ros2::record::mcap;
 use gazestab::ros2::record::{
-    self, replay, AnyMessage, McapFile, RecordOptions, Recording, ReplayOptions, MESSAGE_TYPES,
+    self, replay, AnyMessage, McapFile, RecordOptions, Recording, ReplayOptions, SlipEvent,
+    MESSAGE_TYPES,
 };
 use gazestab::ros2::{NodeConfig, NodeCore, SlipTracker, DIAGNOSTICS_LAYOUT};
 use std::path::PathBuf;
@@ -333,8 +334,8 @@ fn frame(w: usize, h: usize, shift: f64) -> Vec<u8> {
 #[test]
 fn a_recording_made_as_the_node_records_replays_to_the_same_commands_and_diagnostics() {
     // The node's loop without DDS: its handlers fed and its recorder tapped as node.rs does,
-    // the slip computed when the image arrives (what the replay does; the live node's slip
-    // thread stores it a few milliseconds later), ticks at 100 Hz.
+    // the slip stored after the image with a recorded slip event (as the node's slip thread
+    // does), ticks at 100 Hz.
     let robot = Robot::load("armar3").unwrap();
     let config = NodeConfig::default();
     let method = "reafference-full".parse().unwrap();
@@ -408,8 +409,13 @@ fn a_recording_made_as_the_node_records_replays_to_the_same_commands_and_diagnos
             let frame = core.on_image(&img);
             // As the node does: the image moved to the writer thread after its handler.
             assert!(rec.record_owned(&topics.image, img, ns(t - 0.001)));
-            if let Some(f) = frame {
-                match tracker.process(f) {
+            // The slip thread, busy, skips one frame in four; it stores the others' slips
+            // some time later, at a slip event.
+            if let Some(f) = frame.filter(|_| k % 12 != 9) {
+                let t_frame = f.t;
+                let r = tracker.process(f);
+                SlipEvent::of(t_frame, &r).record(&Some(rec.clone()), ns(t - 0.0007));
+                match r {
                     Ok(Some(s)) => core.push_slip(s),
                     Ok(None) => {}
                     Err(_) => core.on_flow_failed(),
@@ -442,9 +448,12 @@ fn a_recording_made_as_the_node_records_replays_to_the_same_commands_and_diagnos
     let recording = Recording::open(&path).unwrap();
     let log = replay(&recording, &robot, &ReplayOptions::default()).unwrap();
     assert_eq!(log.tick_times, "recorded");
+    assert!(log.slip_at_events);
+    assert_eq!((log.slip_events_unmatched, log.slip_results_differ), (0, 0));
+    assert!(log.unused.is_empty(), "{:?}", log.unused);
     assert_eq!(log.method, method);
     assert_eq!(log.ticks.len(), ticks);
-    assert!(log.counters.slips > 40, "{:?}", log.counters);
+    assert!(log.counters.slips > 30, "{:?}", log.counters);
     let c = log.comparison();
     // Same handlers, same inputs bit for bit (CDR keeps every f64), same order, same tick
     // times: the same numbers exactly. A tolerance of 1e-12 only allows for nothing.

@@ -17,7 +17,7 @@ use super::dds;
 use super::msg::{
     CameraInfo, DiagnosticArray, Float64MultiArray, Image, Imu, JointState, Point, StringMsg,
 };
-use super::record::{now_ns, tap, tap_owned, RecordOptions};
+use super::record::{now_ns, tap, tap_owned, RecordOptions, SlipEvent};
 use super::stats::{LatencyStats, Sensor};
 use crate::error::NodeError;
 use gazestab_core::control::Method;
@@ -302,6 +302,7 @@ pub fn run(
             let shared = shared.clone();
             let pending = pending_image.clone();
             let stop = stop.clone();
+            let rec = rec.clone();
             move || {
                 let (m, cv) = &*pending;
                 while !stop.load(Ordering::Relaxed) {
@@ -318,7 +319,9 @@ pub fn run(
                     drop(g);
                     let stamp_s = frame.t;
                     let result = tracker.process(frame);
+                    let at = now_ns();
                     let mut sh = lock(&shared);
+                    let slip = SlipEvent::of(stamp_s, &result);
                     match result {
                         Ok(Some(sample)) => {
                             sh.core.push_slip(sample);
@@ -329,6 +332,8 @@ pub fn run(
                         Ok(None) => {}
                         Err(_) => sh.core.on_flow_failed(),
                     }
+                    drop(sh);
+                    slip.record(&rec, at);
                 }
             }
         });

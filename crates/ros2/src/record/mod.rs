@@ -249,6 +249,57 @@ pub fn tap_owned<M: Recordable + Send + 'static>(
     }
 }
 
+/// The topic of the node's slip events in a recording (not published on DDS): when the slip
+/// thread stored the slip of a frame in the core, so that a replay stores it at the same
+/// moment (the slip thread lags the images by its flow and skips frames when busy).
+pub const SLIP_TOPIC: &str = "/gazestab/record/slip";
+
+/// One frame processed by the node's slip thread: a `Float64MultiArray` on [`SLIP_TOPIC`],
+/// `[t_frame_s, result]` (the frame's capture time on the node clock; result 0: a slip was
+/// stored, 1: none (first frame, size change), 2: the flow failed).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SlipEvent {
+    /// The frame's capture time (s, node clock).
+    pub t_frame: f64,
+    /// 0 slip stored, 1 none, 2 flow failed.
+    pub result: u8,
+}
+
+impl SlipEvent {
+    /// The event of a frame at `t_frame` whose tracker result is `r`.
+    pub fn of<T, E>(t_frame: f64, r: &Result<Option<T>, E>) -> SlipEvent {
+        let result = match r {
+            Ok(Some(_)) => 0,
+            Ok(None) => 1,
+            Err(_) => 2,
+        };
+        SlipEvent { t_frame, result }
+    }
+
+    /// The message.
+    pub fn message(&self) -> Float64MultiArray {
+        Float64MultiArray::vector("t_frame_s,result", vec![self.t_frame, self.result as f64])
+    }
+
+    /// From the message, if it is one.
+    pub fn from_message(m: &Float64MultiArray) -> Option<SlipEvent> {
+        match m.data.as_slice() {
+            [t, r] if t.is_finite() && (0.0..=2.0).contains(r) => Some(SlipEvent {
+                t_frame: *t,
+                result: *r as u8,
+            }),
+            _ => None,
+        }
+    }
+
+    /// Records it (log time `at`) if there is a recorder.
+    pub fn record(&self, recorder: &Option<RecordHandle>, at: u64) {
+        if let Some(r) = recorder {
+            r.record(SLIP_TOPIC, &self.message(), at);
+        }
+    }
+}
+
 /// A failure to write or read a recording, naming the file.
 #[derive(Debug)]
 pub enum RecordError {

@@ -24,7 +24,7 @@
 
 use super::reader::{Recording, SkippedTopic};
 use super::writer::RECORD_METADATA;
-use super::{AnyMessage, RecordError};
+use super::{AnyMessage, RecordError, SlipEvent, SLIP_TOPIC};
 use crate::config::NodeConfig;
 use crate::core::{NodeCore, NodeCounters, SlipTracker, DIAGNOSTICS_LAYOUT};
 use crate::error::NodeError;
@@ -121,6 +121,13 @@ pub struct ReplayLog {
     pub damage: Option<String>,
     /// Warnings (e.g. the recorded method name unknown).
     pub warnings: Vec<String>,
+    /// True if the slips were stored at the node's recorded slip events ([`SLIP_TOPIC`]),
+    /// false if at each image's arrival.
+    pub slip_at_events: bool,
+    /// Slip events whose frame was not in the recording (e.g. the image was dropped).
+    pub slip_events_unmatched: u64,
+    /// Slip events whose result (slip, none, flow failed) the replay did not reproduce.
+    pub slip_results_differ: u64,
 }
 
 /// What the event queue holds, in log-time order.
@@ -254,6 +261,11 @@ pub fn replay(
         .message_counts()
         .is_none_or(|c| c.get(&topics.diagnostics).is_some_and(|&n| n > 0));
     let recorded_ticks = origin.is_some() && has_ticks;
+    // The node's slip events: store each slip when the node's slip thread did.
+    let slip_events = recording.message_counts().map_or(node_meta.is_some(), |c| {
+        c.get(SLIP_TOPIC).is_some_and(|&n| n > 0)
+    });
+    let mut frames: std::collections::VecDeque<crate::core::GrayFrame> = Default::default();
     let period_ns = (1e9 / config.control_rate_hz).round() as u64;
     let window_ns = (REORDER_WINDOW_S * 1e9) as u64;
 
@@ -291,6 +303,9 @@ pub fn replay(
             .unwrap_or_default(),
         damage: None,
         warnings,
+        slip_at_events: slip_events,
+        slip_events_unmatched: 0,
+        slip_results_differ: 0,
     };
     let mut recorded_commands: Vec<(u64, Vec<f64>)> = Vec::new();
     let mut tick_ns: Vec<u64> = Vec::new();
@@ -392,11 +407,32 @@ pub fn replay(
                         {
                             log.frames.push((frame.t, phi));
                         }
-                        match tracker.process(frame) {
-                            Ok(Some(s)) => c.push_slip(s),
-                            Ok(None) => {}
-                            Err(_) => c.on_flow_failed(),
+                        if slip_events {
+                            frames.push_back(frame);
+                            if frames.len() > 64 {
+                                frames.pop_front();
+                            }
+                        } else {
+                            let r = tracker.process(frame);
+                            apply_slip(c, r);
                         }
+                    }
+                }
+                Ok(AnyMessage::Float64MultiArray(a)) if topic == SLIP_TOPIC => {
+                    let ev = SlipEvent::from_message(&a);
+                    let at = ev.and_then(|e| frames.iter().position(|f| f.t == e.t_frame));
+                    match (ev, at) {
+                        (Some(e), Some(i)) => {
+                            frames.drain(..i);
+                            if let Some(f) = frames.pop_front() {
+                                let r = tracker.process(f);
+                                if SlipEvent::of(e.t_frame, &r).result != e.result {
+                                    log.slip_results_differ += 1;
+                                }
+                                apply_slip(c, r);
+                            }
+                        }
+                        _ => log.slip_events_unmatched += 1,
                     }
                 }
                 Ok(AnyMessage::String(s)) if topic == topics.method => {
@@ -455,6 +491,14 @@ fn is_input(t: &crate::config::Topics, topic: &str) -> bool {
     ]
     .iter()
     .any(|n| n.as_str() == topic)
+}
+
+fn apply_slip(c: &mut NodeCore, r: Result<Option<gazestab_core::control::SlipSample>, String>) {
+    match r {
+        Ok(Some(s)) => c.push_slip(s),
+        Ok(None) => {}
+        Err(_) => c.on_flow_failed(),
+    }
 }
 
 fn copy_positions(js: &JointState, names: &[String], q: &mut [f64]) {
@@ -661,6 +705,9 @@ impl ReplayLog {
             "undecodable": self.undecodable,
             "recorder": self.recorder,
             "truncated": self.damage,
+            "slip_stored_at": if self.slip_at_events { "the node's recorded slip events" } else { "each image's arrival" },
+            "slip_events_unmatched": self.slip_events_unmatched,
+            "slip_results_differ": self.slip_results_differ,
             "warnings": self.warnings,
             "fault_events": self.fault_events.iter().map(|e| json!({
                 "t_s": e.t,
