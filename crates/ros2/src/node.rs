@@ -8,6 +8,9 @@
 //! * control: a timer at the control rate (100 Hz) runs [`NodeCore::tick`] and publishes the
 //!   command, the diagnostics and the fault names.
 //!
+//! With [`RunOptions::record`] each thread also hands what it receives, stores or publishes to
+//! a [`crate::record::Recorder`] (never waiting on it; see [`crate::record`]).
+//!
 //! The node clock is the system clock (stamps must be too), counted from a whole second
 //! `origin_sec` at start so that f64 times keep nanosecond precision.
 
