@@ -9,7 +9,7 @@
 //!   drops the message, counts it and says so);
 //! * [`reader`]: [`Recording`] reads a file back, skipping (and listing) topics of unknown
 //!   types, with clear errors for a file that is not MCAP or is truncated;
-//! * [`replay`]: runs the node's logic ([`crate::NodeCore`], the [`crate::SlipTracker`] on the
+//! * [`mod@replay`]: runs the node's logic ([`crate::NodeCore`], the [`crate::SlipTracker`] on the
 //!   recorded images, eq. 9 on them) offline over a recording (`gazestab replay`);
 //! * [`simrun`]: writes a simulated run (`gazestab run --mcap`) for Foxglove.
 //!

@@ -1,7 +1,7 @@
 //! Reading MCAP recordings: ROS 2 bags (`ros2 bag record -s mcap`), the node's own
 //! (`gazestab ros2 --record`), `gazestab run --mcap`'s, or any writer's with `ros2msg`
 //! schemas and `cdr` messages. Topics whose type the node does not know are skipped and
-//! listed ([`Recording::skipped`]).
+//! listed ([`Messages::skipped`]).
 
 use super::cdr::MESSAGE_ENCODING;
 use super::schemas::{parse_schema_name, SCHEMA_ENCODING};
