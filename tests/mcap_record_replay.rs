@@ -347,7 +347,13 @@ fn a_recording_made_as_the_node_records_replays_to_the_same_commands_and_diagnos
         path: path.clone(),
         config_toml: String::new(),
     }
-    .start(&robot.name, method, origin, &core.command_joint_names())
+    .start(
+        &robot.name,
+        method,
+        origin,
+        &core.command_joint_names(),
+        false,
+    )
     .unwrap();
     let rec = recorder.handle();
     let ns = |t: f64| record::replay::node_time_ns(origin, t);

@@ -6,6 +6,7 @@
 //! domain_id = 0                 # ROS_DOMAIN_ID
 //! control_rate_hz = 100.0
 //! diagnostics_rate_hz = 1.0     # /diagnostics, 1 to 10 Hz
+//! use_sim_time = false          # true: follow /clock (stamps, timer and timeouts on it)
 //! # command_joints = ["Neck_1_Pitch", "Neck_2_Roll", "Neck_3_Yaw", "Cameras", "Eye_Left", "Eye_Right"]
 //! [topics]
 //! joint_states = "/joint_states"
@@ -18,6 +19,7 @@
 //! diagnostics = "/gazestab/diagnostics"
 //! faults = "/gazestab/faults"
 //! ros_diagnostics = "/diagnostics"  # diagnostic_msgs/DiagnosticArray, diagnostics_rate_hz
+//! clock = "/clock"              # rosgraph_msgs/Clock in, with use_sim_time
 //! [qos]
 //! sensors = "best_effort"       # joint_states, imu, image, camera_info
 //! commands = "reliable"         # command, method, target, diagnostics, faults
@@ -33,6 +35,11 @@
 //! k_okr = 0.8
 //! [slip]
 //! downscale = 2                 # Farnebäck working resolution: full / downscale
+//! [point_head]                  # the control_msgs/action/PointHead server
+//! action = "/head_controller/point_head_action"
+//! tolerance_rad = 0.01          # success: pointing error within this
+//! timeout_s = 10.0              # abort when not within it this long after min_duration
+//! service_mapping = "enhanced"  # RPC over DDS as the clients' RMW: enhanced (Fast DDS), cyclone, basic
 //! ```
 
 use crate::error::ConfigError;
@@ -77,6 +84,9 @@ pub struct Topics {
     /// diagnostic_msgs/DiagnosticArray out: one status per pathway at
     /// `diagnostics_rate_hz` (see [`crate::ros_diagnostics`]).
     pub ros_diagnostics: String,
+    /// rosgraph_msgs/Clock in (best effort), read only with `use_sim_time`: the simulated
+    /// time that the control timer, the timeouts and the stamps run on.
+    pub clock: String,
 }
 
 impl Default for Topics {
@@ -92,6 +102,7 @@ impl Default for Topics {
             diagnostics: "/gazestab/diagnostics".into(),
             faults: "/gazestab/faults".into(),
             ros_diagnostics: "/diagnostics".into(),
+            clock: "/clock".into(),
         }
     }
 }
@@ -168,6 +179,56 @@ impl Default for SlipSection {
     }
 }
 
+/// `[point_head]`: the `control_msgs/action/PointHead` server ([`crate::point_head`]).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PointHeadSection {
+    /// The action's name. Default `/head_controller/point_head_action` (TIAGo's).
+    pub action: String,
+    /// A goal succeeds when the angle between the optical axis and the direction to the
+    /// target is within this (rad), after its `min_duration`. Default 0.01 (0.57°).
+    pub tolerance_rad: f64,
+    /// A goal not within the tolerance this long (s, node time) after its `min_duration`
+    /// is aborted. Default 10.
+    pub timeout_s: f64,
+    /// How the action's services map onto DDS, which must be the clients' RMW's: ROS 2's
+    /// default `rmw_fastrtps_cpp` (Humble, Jazzy) uses `enhanced` (default), `rmw_cyclonedds_cpp`
+    /// uses `cyclone`, RTI Connext's basic mapping `basic`.
+    pub service_mapping: ServiceMappingKey,
+}
+
+/// `[point_head] service_mapping`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ServiceMappingKey {
+    /// RPC over DDS "Enhanced": the request id in the sample identity (Fast DDS).
+    Enhanced,
+    /// rmw_cyclonedds_cpp's: the request id in the payload.
+    Cyclone,
+    /// RPC over DDS "Basic".
+    Basic,
+}
+
+impl Default for PointHeadSection {
+    fn default() -> Self {
+        PointHeadSection {
+            action: "/head_controller/point_head_action".into(),
+            tolerance_rad: 0.01,
+            timeout_s: 10.0,
+            service_mapping: ServiceMappingKey::Enhanced,
+        }
+    }
+}
+
+impl PointHeadSection {
+    /// A goal whose best reachable pointing error ([`crate::point_head::Aim::best_error`])
+    /// is above this (rad) is unreachable: five tolerances, at least 0.02 rad (the search
+    /// is not exact).
+    pub fn reach_rad(&self) -> f64 {
+        (5.0 * self.tolerance_rad).max(0.02)
+    }
+}
+
 /// The whole `node.toml`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -178,6 +239,10 @@ pub struct NodeConfig {
     pub control_rate_hz: f64,
     /// Rate of `/diagnostics` (Hz), 1 to 10. Default 1.
     pub diagnostics_rate_hz: f64,
+    /// Follow the simulated time on `/clock` (`topics.clock`) instead of the system clock:
+    /// a control tick each time it passes the next period, stamps and timeouts on it (see
+    /// [`crate::clock`]). Default false.
+    pub use_sim_time: bool,
     /// Joint order of the command array; default the robot's controlled joints.
     pub command_joints: Option<Vec<String>>,
     /// Topic names.
@@ -192,6 +257,8 @@ pub struct NodeConfig {
     pub controller: ControllerConfig,
     /// Slip estimator.
     pub slip: SlipSection,
+    /// The PointHead action server.
+    pub point_head: PointHeadSection,
 }
 
 impl Default for NodeConfig {
@@ -200,6 +267,7 @@ impl Default for NodeConfig {
             domain_id: 0,
             control_rate_hz: 100.0,
             diagnostics_rate_hz: 1.0,
+            use_sim_time: false,
             command_joints: None,
             topics: Topics::default(),
             qos: Qos::default(),
@@ -207,6 +275,7 @@ impl Default for NodeConfig {
             timing: Timing::default(),
             controller: ControllerConfig::default(),
             slip: SlipSection::default(),
+            point_head: PointHeadSection::default(),
         }
     }
 }
@@ -308,6 +377,25 @@ impl NodeConfig {
                 format!("= {}: must be 1, 2 or 4", self.slip.downscale),
             ));
         }
+        let ph = &self.point_head;
+        if !(ph.tolerance_rad.is_finite() && ph.tolerance_rad > 0.0 && ph.tolerance_rad < 1.0) {
+            return Err(ConfigError::invalid(
+                "point_head.tolerance_rad",
+                format!(
+                    "= {}: must be a number of radians > 0 and < 1",
+                    ph.tolerance_rad
+                ),
+            ));
+        }
+        if !(ph.timeout_s.is_finite() && ph.timeout_s > 0.0) {
+            return Err(ConfigError::invalid(
+                "point_head.timeout_s",
+                format!("= {}: must be a finite number of seconds > 0", ph.timeout_s),
+            ));
+        }
+        split_topic(&ph.action).map_err(|e| {
+            ConfigError::invalid("point_head.action", format!("= {:?}: {e}", ph.action))
+        })?;
         let t = &self.topics;
         for (k, v) in [
             ("topics.joint_states", &t.joint_states),
@@ -320,6 +408,7 @@ impl NodeConfig {
             ("topics.diagnostics", &t.diagnostics),
             ("topics.faults", &t.faults),
             ("topics.ros_diagnostics", &t.ros_diagnostics),
+            ("topics.clock", &t.clock),
         ] {
             split_topic(v).map_err(|e| ConfigError::invalid(k, format!("= {v:?}: {e}")))?;
         }
@@ -371,6 +460,32 @@ mod tests {
             NodeConfig::parse("[timeouts]\nimu_s = 0.08\n[qos]\nsensors = \"reliable\"").unwrap();
         assert_eq!(c.controller_config().gyro_timeout, 0.08);
         assert_eq!(c.qos.sensors, Reliability::Reliable);
+        assert!(!c.use_sim_time);
+        assert_eq!(c.topics.clock, "/clock");
+        let c = NodeConfig::parse("use_sim_time = true\n[topics]\nclock = \"/sim/clock\"").unwrap();
+        assert!(c.use_sim_time);
+        assert_eq!(c.topics.clock, "/sim/clock");
+        assert_eq!(c.point_head.action, "/head_controller/point_head_action");
+        assert_eq!(c.point_head.tolerance_rad, 0.01);
+        assert_eq!(c.point_head.service_mapping, ServiceMappingKey::Enhanced);
+        let c = NodeConfig::parse("[point_head]\nservice_mapping = \"cyclone\"").unwrap();
+        assert_eq!(c.point_head.service_mapping, ServiceMappingKey::Cyclone);
+        let e = NodeConfig::parse("[point_head]\nservice_mapping = \"fast\"")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("fast"), "{e}");
+        let e = NodeConfig::parse("[point_head]\ntolerance_rad = 0.0")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("point_head.tolerance_rad"), "{e}");
+        let e = NodeConfig::parse("[point_head]\naction = \"point\"")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("point_head.action"), "{e}");
+        let e = NodeConfig::parse("use_sim_time = 1")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("use_sim_time"), "{e}");
     }
 
     #[test]

@@ -5,12 +5,15 @@
 //! The node's logic is transport-free ([`core::NodeCore`]) so it can be tested by feeding
 //! its message handlers directly; [`node::run`] wires it to DDS.
 
+pub mod clock;
 pub mod config;
 pub mod core;
 pub mod dds;
 pub mod error;
 pub mod msg;
 pub mod node;
+pub mod point_head;
+pub mod point_head_action;
 pub mod record;
 pub mod ros_diagnostics;
 pub mod sim;

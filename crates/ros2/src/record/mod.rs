@@ -221,9 +221,11 @@ impl RecordOptions {
         method: gazestab_core::control::Method,
         origin_sec: i64,
         command_joints: &[String],
+        use_sim_time: bool,
     ) -> Result<Recorder, RecordError> {
-        let meta =
+        let mut meta =
             replay::node_metadata(robot, method, origin_sec, &self.config_toml, command_joints);
+        meta.insert("use_sim_time".into(), use_sim_time.to_string());
         Recorder::start(&self.path, vec![(NODE_METADATA.to_string(), meta)])
     }
 }

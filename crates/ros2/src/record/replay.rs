@@ -261,6 +261,9 @@ pub fn replay(
         .message_counts()
         .is_none_or(|c| c.get(&topics.diagnostics).is_some_and(|&n| n > 0));
     let recorded_ticks = origin.is_some() && has_ticks;
+    let sim_time = node_meta
+        .as_ref()
+        .is_some_and(|m| m.get("use_sim_time").is_some_and(|v| v == "true"));
     // The node's slip events: store each slip when the node's slip thread did.
     let slip_events = recording.message_counts().map_or(node_meta.is_some(), |c| {
         c.get(SLIP_TOPIC).is_some_and(|&n| n > 0)
@@ -332,7 +335,13 @@ pub fn replay(
                     if recorded_ticks && m.topic == topics.diagnostics {
                         if let Ok(AnyMessage::Float64MultiArray(a)) = &m.message {
                             if let Some(&t) = a.data.first().filter(|t| t.is_finite()) {
-                                let key = origin_ns(origin_sec, t);
+                                // On simulated time the ticks are not on the log times'
+                                // (system) clock: the tick is placed at its publication.
+                                let key = if sim_time {
+                                    m.log_time_ns
+                                } else {
+                                    origin_ns(origin_sec, t)
+                                };
                                 heap.push(Reverse(Queued {
                                     key: (key, 1, seq),
                                     event: Event::Tick(t, a.data.clone()),
