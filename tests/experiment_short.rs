@@ -112,7 +112,12 @@ fn run_command_writes_csv_and_json() {
     assert!(csv.lines().count() > 190);
     let n = header.split(',').count();
     for (i, line) in csv.lines().enumerate() {
-        assert_eq!(line.split(',').count(), n, "line {} of timeseries.csv", i + 1);
+        assert_eq!(
+            line.split(',').count(),
+            n,
+            "line {} of timeseries.csv",
+            i + 1
+        );
     }
     let bad = std::process::Command::new(env!("CARGO_BIN_EXE_gazestab"))
         .args(["run", "--scenario", "self-robot", "--duration=-1"])

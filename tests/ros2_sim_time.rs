@@ -278,6 +278,7 @@ fn a_silent_clock_stops_the_ticks_and_is_reported_and_a_backwards_one_resets() {
             let options = RunOptions {
                 duration_s: Some(20.0),
                 stats_every_s: None,
+                ..RunOptions::default()
             };
             node::run(&robot, Method::Vor, &config, &options, stop).map(|s| s.commands)
         }

@@ -8,6 +8,7 @@ mod flow;
 mod init_head;
 mod inspect;
 mod paper;
+mod replay;
 mod ros2;
 mod run;
 mod sim;
@@ -48,6 +49,10 @@ pub enum Command {
     CalibrationMotion(calibration_motion::CalibrationMotionArgs),
     /// What each sensor error of a scenario's [miscalibration] costs the index.
     MiscalibrationCost(calibrate::CostArgs),
+    /// Run the controller offline on an MCAP recording (`ros2 --record`, `ros2 bag record -s
+    /// mcap`): the commands it would have given, afferences, reafferences, exafferences,
+    /// faults and eq. 9 on the recorded images, written as `run` writes them.
+    Replay(replay::ReplayArgs),
 }
 
 /// Runs one parsed command line. Errors are returned as text, printed once by `main`.
@@ -64,5 +69,6 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Calibrate(a) => calibrate::run(a),
         Command::CalibrationMotion(a) => calibration_motion::run(a),
         Command::MiscalibrationCost(a) => calibrate::run_cost(a),
+        Command::Replay(a) => replay::run(a),
     }
 }

@@ -246,6 +246,8 @@ pub enum NodeError {
     Dds(DdsError),
     /// The receive thread's socket polling failed, or the thread panicked.
     Receive(String),
+    /// The MCAP recording (`--record`) could not be created or finished.
+    Record(String),
 }
 
 impl fmt::Display for NodeError {
@@ -265,6 +267,7 @@ impl fmt::Display for NodeError {
             NodeError::Slip(e) => write!(f, "slip: {e}"),
             NodeError::Dds(e) => e.fmt(f),
             NodeError::Receive(m) => write!(f, "receive thread: {m}"),
+            NodeError::Record(m) => write!(f, "--record: {m}"),
         }
     }
 }
@@ -276,7 +279,7 @@ impl std::error::Error for NodeError {
             NodeError::Controller(e) => Some(e),
             NodeError::Slip(e) => Some(e),
             NodeError::Dds(e) => Some(e),
-            NodeError::CommandJoint { .. } | NodeError::Receive(_) => None,
+            NodeError::CommandJoint { .. } | NodeError::Receive(_) | NodeError::Record(_) => None,
         }
     }
 }

@@ -14,6 +14,7 @@ pub mod msg;
 pub mod node;
 pub mod point_head;
 pub mod point_head_action;
+pub mod record;
 pub mod ros_diagnostics;
 pub mod sim;
 pub mod stats;

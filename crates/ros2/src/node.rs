@@ -8,6 +8,9 @@
 //! * control: a timer at the control rate (100 Hz) runs [`NodeCore::tick`] and publishes the
 //!   command, the diagnostics and the fault names.
 //!
+//! With [`RunOptions::record`] each thread also hands what it receives, stores or publishes to
+//! a [`crate::record::Recorder`] (never waiting on it; see [`crate::record`]).
+//!
 //! The node clock is the system clock (stamps must be too), counted from a whole second
 //! `origin_sec` at start so that f64 times keep nanosecond precision. With `use_sim_time`
 //! it is the simulated time of `/clock` (origin 0) and the control thread follows it
@@ -21,6 +24,7 @@ use super::msg::{
     CameraInfo, Clock, DiagnosticArray, Float64MultiArray, Image, Imu, JointState, Point, StringMsg,
 };
 use super::point_head_action::PointHeadAction;
+use super::record::{now_ns, tap, tap_owned, RecordOptions, SlipEvent};
 use super::stats::{LatencyStats, Sensor};
 use crate::error::NodeError;
 use gazestab_core::control::Method;
@@ -40,6 +44,8 @@ pub struct RunOptions {
     pub duration_s: Option<f64>,
     /// Print the latency statistics every this many seconds (and at the end).
     pub stats_every_s: Option<f64>,
+    /// Record every message received and published to this MCAP file (`--record`).
+    pub record: Option<RecordOptions>,
 }
 
 /// Seconds since the Unix epoch, now.
@@ -138,6 +144,21 @@ pub fn run(
         &ros_diag_qos,
     )?;
 
+    let recorder = match &options.record {
+        Some(r) => Some(
+            r.start(
+                &robot.name,
+                method,
+                origin_sec,
+                &command_names,
+                config.use_sim_time,
+            )
+            .map_err(|e| NodeError::Record(e.to_string()))?,
+        ),
+        None => None,
+    };
+    let rec = recorder.as_ref().map(|r| r.handle());
+
     // `/clock` as ROS publishes it: best effort, keep last.
     let mut clock_follower = match config.use_sim_time {
         true => Some(
@@ -171,6 +192,7 @@ pub fn run(
             let shared = shared.clone();
             let pending = pending_image.clone();
             let stop = stop.clone();
+            let (rec, topics) = (rec.clone(), t.clone());
             move || -> Result<(), String> {
                 let (mut sub_js, mut sub_imu, mut sub_img) = (sub_js, sub_imu, sub_img);
                 let (mut sub_method, mut sub_target) = (sub_method, sub_target);
@@ -207,6 +229,7 @@ pub fn run(
                             let mut g = lock(&shared);
                             match r {
                                 Some(m) => {
+                                    tap(&rec, &topics.joint_states, &m);
                                     if g.core.on_joint_state(&m) {
                                         g.stats.received(Sensor::JointStates, m.header.stamp);
                                         g.joint_state_rx = Some(Instant::now());
@@ -219,6 +242,7 @@ pub fn run(
                             let mut g = lock(&shared);
                             match r {
                                 Some(m) => {
+                                    tap(&rec, &topics.imu, &m);
                                     if g.core.on_imu(&m) {
                                         g.stats.received(Sensor::Imu, m.header.stamp);
                                     }
@@ -230,6 +254,7 @@ pub fn run(
                             let mut g = lock(&shared);
                             match r {
                                 Some(m) => {
+                                    tap(&rec, &topics.camera_info, &m);
                                     match g.core.on_camera_info(&m) {
                                         Ok(_) => said_err.clear(),
                                         Err(e) if e != said_err => {
@@ -249,9 +274,13 @@ pub fn run(
                             let rx = Instant::now();
                             let frame = match r {
                                 Some(m) => {
+                                    let at = now_ns();
                                     let mut g = lock(&shared);
                                     let f = g.core.on_image(&m);
                                     say_camera(g.core.camera_info(), &mut said, info_topic);
+                                    drop(g);
+                                    // Encoded on the writer thread (1.4 ms for 640×480 rgb8).
+                                    tap_owned(&rec, &topics.image, m, at);
                                     f
                                 }
                                 None => {
@@ -268,10 +297,13 @@ pub fn run(
                         while let Some(r) = take(&sub_method, &mut any) {
                             let mut g = lock(&shared);
                             match r {
-                                Some(m) => match g.core.on_method(&m.data) {
-                                    Ok(m) => eprintln!("gazestab ros2: method {m}"),
-                                    Err(e) => eprintln!("gazestab ros2: {e}"),
-                                },
+                                Some(m) => {
+                                    tap(&rec, &topics.method, &m);
+                                    match g.core.on_method(&m.data) {
+                                        Ok(m) => eprintln!("gazestab ros2: method {m}"),
+                                        Err(e) => eprintln!("gazestab ros2: {e}"),
+                                    }
+                                }
                                 None => g.core.on_undecodable(),
                             }
                         }
@@ -279,6 +311,7 @@ pub fn run(
                             let mut g = lock(&shared);
                             match r {
                                 Some(p) => {
+                                    tap(&rec, &topics.target, &p);
                                     if g.core.on_target(&p) {
                                         eprintln!(
                                             "gazestab ros2: target ({:.3}, {:.3}, {:.3}) m at {:.3}",
@@ -303,6 +336,7 @@ pub fn run(
             let shared = shared.clone();
             let pending = pending_image.clone();
             let stop = stop.clone();
+            let rec = rec.clone();
             move || {
                 let (m, cv) = &*pending;
                 while !stop.load(Ordering::Relaxed) {
@@ -319,7 +353,9 @@ pub fn run(
                     drop(g);
                     let stamp_s = frame.t;
                     let result = tracker.process(frame);
+                    let at = now_ns();
                     let mut sh = lock(&shared);
+                    let slip = SlipEvent::of(stamp_s, &result);
                     match result {
                         Ok(Some(sample)) => {
                             sh.core.push_slip(sample);
@@ -330,6 +366,8 @@ pub fn run(
                         Ok(None) => {}
                         Err(_) => sh.core.on_flow_failed(),
                     }
+                    drop(sh);
+                    slip.record(&rec, at);
                 }
             }
         });
@@ -370,15 +408,21 @@ pub fn run(
                 let cmd = Float64MultiArray::vector(&command_labels, out.command.clone());
                 (out, cmd, ros_diag)
             };
+            tap(&rec, &config.topics.command, &cmd);
             if pub_cmd.publish(cmd).is_err() {
                 lock(&shared).stats.publish_failed += 1;
             }
             // Stamp → command on the node clock: simulated seconds with use_sim_time.
             let now_stamp = if sim_time { t } else { unix_now() };
             lock(&shared).stats.command_sent(Instant::now(), now_stamp);
-            let _ = pub_diag.publish(Float64MultiArray::vector(&labels_diag, out.diagnostics));
-            let _ = pub_faults.publish(StringMsg { data: out.faults });
+            let diag = Float64MultiArray::vector(&labels_diag, out.diagnostics);
+            tap(&rec, &config.topics.diagnostics, &diag);
+            let _ = pub_diag.publish(diag);
+            let faults = StringMsg { data: out.faults };
+            tap(&rec, &config.topics.faults, &faults);
+            let _ = pub_faults.publish(faults);
             if let Some(a) = ros_diag {
+                tap(&rec, &config.topics.ros_diagnostics, &a);
                 let _ = pub_ros_diag.publish(a);
             }
             if let Some(ns) = next_stats {
@@ -479,6 +523,7 @@ pub fn run(
         let mut sent = 0;
         for _ in 0..STOP_TICKS {
             let rest = Float64MultiArray::vector(&command_labels, vec![0.0; n_command]);
+            tap(&rec, &config.topics.command, &rest);
             if pub_cmd.publish(rest).is_ok() {
                 sent += 1;
             } else {
@@ -502,6 +547,21 @@ pub fn run(
         failure.map_or(Ok(()), |m| Err(NodeError::Receive(m)))
     })?;
     drop(node);
+    drop(rec);
+    if let Some(r) = recorder {
+        let path = r.path().display().to_string();
+        let s = r.finish().map_err(|e| NodeError::Record(e.to_string()))?;
+        eprintln!(
+            "gazestab ros2: recorded {} messages to {path}, {} dropped{}",
+            s.written,
+            s.dropped,
+            if s.dropped > 0 {
+                " (the writer fell behind: the recording has gaps)"
+            } else {
+                ""
+            }
+        );
+    }
     let g = lock(&shared);
     let mut stats = g.stats.clone();
     stats.counters = g.core.counters();
