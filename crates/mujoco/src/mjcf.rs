@@ -99,6 +99,10 @@ pub struct WorldMjcf {
     pub qd0: Vec<f64>,
     /// The TV plane (world).
     pub tv: TvPlane,
+    /// The initial fixation point (world, m).
+    pub fixation: nalgebra::Point3<f64>,
+    /// Pose of the world in the built-in renderer's scene frame (`None` = identity).
+    pub scene_from_world: Option<Isometry3<f64>>,
 }
 
 /// Writes the MJCF world of `scenario` for `robot` (its initial state is the built-in
@@ -241,6 +245,8 @@ pub fn world_mjcf(robot: &Robot, scenario: &Scenario) -> Result<WorldMjcf, Scena
         q0,
         qd0,
         tv: *world.tv(),
+        fixation: world.fixation_point(),
+        scene_from_world: world.layout().world_from_scene.map(|w| w.inverse()),
     })
 }
 
@@ -364,7 +370,10 @@ fn write_assets(x: &mut String, scene: &Scene) {
             // 2 × 2 tiles of 15 cm per texture repeat.
             ("checker", 1.0 / 0.30)
         } else {
-            ("flat\" mark=\"random\" random=\"0.5", TEXELS_PER_M / TEXTURE_SIZE as f64)
+            (
+                "flat\" mark=\"random\" random=\"0.5",
+                TEXELS_PER_M / TEXTURE_SIZE as f64,
+            )
         };
         let _ = writeln!(
             x,
@@ -464,7 +473,10 @@ mod tests {
         let w = world_mjcf(&robot, &s).unwrap();
         for (j, a) in w.names.joints.iter().zip(&w.names.actuators) {
             assert!(w.xml.contains(&format!("<joint name=\"{j}\"")), "{j}");
-            assert!(w.xml.contains(&format!("name=\"{a}\" joint=\"{j}\"")), "{a}");
+            assert!(
+                w.xml.contains(&format!("name=\"{a}\" joint=\"{j}\"")),
+                "{a}"
+            );
         }
         assert!(w.xml.contains("<gyro name=\"gs_gyro\" site=\"gs_imu\"/>"));
         assert_eq!(w.xml.matches("<site name=\"gs_imu\"/>").count(), 1);

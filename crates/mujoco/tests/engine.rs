@@ -1,0 +1,98 @@
+//! The MuJoCo engine against our own kinematics and the built-in backend (only with the
+//! `engine` feature and libmujoco: `cargo test --release -p gazestab-mujoco --features engine`).
+#![cfg(feature = "engine")]
+
+use gazestab_core::control::Method;
+use gazestab_core::kinematics::{forward_velocities, Data};
+use gazestab_core::robot::Robot;
+use gazestab_mujoco::backend::{load, site_pose, MujocoBackend};
+use gazestab_sim::experiment::{run, run_backend, GeometricCamera};
+use gazestab_sim::faults::Faulty;
+use gazestab_sim::Scenario;
+use mujoco_rs::prelude::*;
+use nalgebra::Vector3;
+
+/// A deterministic pseudo-random stream in [−1, 1).
+fn stream(seed: u64) -> impl FnMut() -> f64 {
+    let mut s = seed;
+    move || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+}
+
+#[test]
+fn mujoco_poses_and_gyro_match_our_kinematics_at_random_states() {
+    let robot = Robot::load("armar3").unwrap();
+    let scenario = Scenario::load("self-robot").unwrap();
+    let l = load(&robot, &scenario).unwrap();
+    let mut data = MjData::new(l.model.clone());
+    let mut ours = Data::new(&robot.model);
+    let mut r = stream(19);
+    for _ in 0..20 {
+        let q: Vec<f64> = (0..robot.nq()).map(|_| 0.5 * r()).collect();
+        let qd: Vec<f64> = (0..robot.nq()).map(|_| 2.0 * r()).collect();
+        for qi in 0..robot.nq() {
+            data.qpos_mut()[l.qpos[qi]] = q[qi];
+            data.qvel_mut()[l.dof[qi]] = qd[qi];
+        }
+        data.forward();
+        forward_velocities(&robot.model, &mut ours, &q, &qd).unwrap();
+        let eye = site_pose(&data, l.eye_site);
+        let want = ours.link_pose[robot.camera_link];
+        assert!((eye.translation.vector - want.translation.vector).norm() < 1e-9);
+        assert!(eye.rotation.angle_to(&want.rotation) < 1e-9);
+        let imu = site_pose(&data, l.imu_site);
+        let il = robot.imu_link;
+        assert!((imu.translation.vector - ours.link_pose[il].translation.vector).norm() < 1e-9);
+        // MuJoCo's gyro sensor (IMU site frame) against R_imuᵀ·ω_imu of our kinematics.
+        let s = data.sensordata();
+        let gyro = Vector3::new(s[l.gyro], s[l.gyro + 1], s[l.gyro + 2]);
+        let want = ours.link_pose[il]
+            .rotation
+            .inverse_transform_vector(&ours.link_angular_velocity[il]);
+        assert!((gyro - want).norm() < 1e-9, "{gyro} vs {want}");
+    }
+}
+
+#[test]
+fn closed_loop_on_mujoco_stabilizes_like_the_builtin_world() {
+    let robot = Robot::load("armar3").unwrap();
+    let mut scenario = Scenario::load("self-robot").unwrap();
+    scenario.duration_s = 3.0;
+    let index = |method: Method| -> (f64, f64) {
+        let cam = GeometricCamera::new(robot.intrinsics);
+        let b = MujocoBackend::new(&robot, &scenario, cam).unwrap();
+        let b = Faulty::new(b, &scenario.faults, robot.eye_pan);
+        let mj = run_backend(&robot, &scenario, method, scenario.controller, b, |_, _| {})
+            .unwrap()
+            .summary
+            .stabilization_index_deg_s;
+        let cam = GeometricCamera::new(robot.intrinsics);
+        let builtin = run(
+            &robot,
+            &scenario,
+            method,
+            scenario.controller,
+            cam,
+            |_, _| {},
+        )
+        .unwrap()
+        .summary
+        .stabilization_index_deg_s;
+        (mj, builtin)
+    };
+    let (none_mj, none_b) = index(Method::None);
+    let (ik_mj, ik_b) = index(Method::Ik);
+    eprintln!("self-robot 3 s geometric: none {none_mj:.3} (builtin {none_b:.3}), ik {ik_mj:.3} (builtin {ik_b:.3})");
+    // The hip's perturbation reaches the eye through MuJoCo's position loop: without
+    // stabilization the image moves as much as in the built-in world (the loop tracks at
+    // 20 Hz bandwidth), and the IK removes most of it in both.
+    assert!(
+        (none_mj - none_b).abs() < 0.1 * none_b,
+        "{none_mj} vs {none_b}"
+    );
+    assert!(ik_mj < 0.3 * none_mj, "{ik_mj} vs {none_mj}");
+}
