@@ -352,13 +352,13 @@ impl<S: SlipSource> MujocoBackend<S> {
     /// One MuJoCo step (1 ms) under `commands` (validated by the caller).
     fn world_step(&mut self, commands: &[f64]) {
         let t_next = Self::time_of(self.step + 1);
-        for qi in 0..self.q.len() {
+        for (qi, &c) in commands.iter().enumerate() {
             let a = self.loaded.actuator[qi];
             self.data.ctrl_mut()[a] = match &self.driven[qi] {
                 Some(s) => s.value(t_next),
                 None => {
                     let v = self.velocity_limit[qi];
-                    commands[qi].clamp(-v, v)
+                    c.clamp(-v, v)
                 }
             };
         }
