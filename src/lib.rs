@@ -16,6 +16,7 @@ pub use gazestab_ros2 as ros2;
 pub use gazestab_sim as sim;
 pub use gazestab_sim::experiment;
 
+pub mod backend;
 pub mod fault_matrix;
 pub mod paper;
 pub mod report;

@@ -2,7 +2,7 @@
 //! scenarios beyond it, run in parallel, then the report.
 
 use crate::control::Method;
-use crate::experiment::{self, FrameRecorder, GeometricCamera, RenderedCamera, RunLog};
+use crate::experiment::{FrameRecorder, GeometricCamera, RenderedCamera, RunLog};
 use crate::robot::Robot;
 use crate::sim::Scenario;
 use rayon::prelude::*;
@@ -29,6 +29,8 @@ pub struct PaperOptions {
     pub duration_s: Option<f64>,
     /// The evaluation camera.
     pub camera: CameraKind,
+    /// The simulator (built-in world or MuJoCo).
+    pub backend: crate::backend::BackendKind,
 }
 
 /// Every run of the experiment.
@@ -99,7 +101,15 @@ pub fn run_all(
             let out = match options.camera {
                 CameraKind::Geometric => {
                     let camera = GeometricCamera::new(robot.intrinsics);
-                    let log = experiment::run(robot, sc, *m, sc.controller, camera, |_, _| {});
+                    let log = crate::backend::run(
+                        options.backend,
+                        robot,
+                        sc,
+                        *m,
+                        sc.controller,
+                        camera,
+                        |_, _| {},
+                    );
                     (log.map_err(|e| name(&e))?, None)
                 }
                 CameraKind::Rendered => {
@@ -116,7 +126,15 @@ pub fn run_all(
                             frames: Vec::new(),
                         });
                     }
-                    let log = experiment::run(robot, sc, *m, sc.controller, &mut camera, |_, _| {});
+                    let log = crate::backend::run(
+                        options.backend,
+                        robot,
+                        sc,
+                        *m,
+                        sc.controller,
+                        &mut camera,
+                        |_, _| {},
+                    );
                     let log = log.map_err(|e| name(&e))?;
                     let rec = camera.recorder.take().map(|r| (sc.name.clone(), *m, r));
                     (log, rec)

@@ -5,6 +5,7 @@ mod faults;
 mod flow;
 mod init_head;
 mod inspect;
+mod mujoco;
 mod paper;
 mod ros2;
 mod run;
@@ -39,6 +40,8 @@ pub enum Command {
     Ros2(ros2::Ros2Args),
     /// The simulator as a ROS 2 robot, in real time (`--ros2`); prints the stabilization index.
     Sim(sim::SimArgs),
+    /// Write a scenario's world as a MuJoCo MJCF model (robot, kitchen, TV, actuators, gyro).
+    ExportMjcf(mujoco::ExportMjcfArgs),
 }
 
 /// Runs one parsed command line. Errors are returned as text, printed once by `main`.
@@ -52,5 +55,6 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Flow(args) => flow::run(args),
         Command::Ros2(a) => ros2::run(a),
         Command::Sim(a) => sim::run(a),
+        Command::ExportMjcf(a) => mujoco::export(a),
     }
 }

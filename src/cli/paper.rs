@@ -24,6 +24,9 @@ pub struct PaperArgs {
     /// Simulated seconds per run (default: each scenario's, 30 s for the paper's; 6 with --quick).
     #[arg(long, value_parser = positive_seconds)]
     pub duration: Option<f64>,
+    /// The simulator: the built-in world or MuJoCo (a build with `--features mujoco`).
+    #[arg(long, value_enum, default_value_t = super::mujoco::BackendArg::Builtin)]
+    pub backend: super::mujoco::BackendArg,
     // The experiment on another head, or on ARMAR-III with other sensors.
     #[command(flatten)]
     pub robot: EvaluationRobotArgs,
@@ -38,6 +41,9 @@ impl PaperArgs {
         }
         if let Some(cam) = self.camera {
             c.push_str(&format!(" --camera {cam}"));
+        }
+        if self.backend != super::mujoco::BackendArg::Builtin {
+            c.push_str(&format!(" --backend {}", self.backend));
         }
         if let Some(d) = self.duration {
             c.push_str(&format!(" --duration {d}"));
@@ -68,7 +74,9 @@ pub fn run(args: PaperArgs) -> Result<(), String> {
     let options = PaperOptions {
         duration_s: args.duration.or(args.quick.then_some(QUICK_DURATION_S)),
         camera,
+        backend: args.backend.into(),
     };
+    options.backend.check_available()?;
     if camera == CameraKind::Rendered {
         eprintln!("rendering every frame and computing Farnebäck flow: this takes minutes (--quick or --camera geometric for seconds)");
     }

@@ -2,7 +2,7 @@
 //! and a JSON summary.
 
 use gazestab::control::Method;
-use gazestab::experiment::{self, GeometricCamera, RenderedCamera};
+use gazestab::experiment::{GeometricCamera, RenderedCamera};
 use gazestab::paper::CameraKind;
 
 use super::args::{CameraArg, EvaluationRobotArgs, MethodArg, ScenarioArgs};
@@ -21,6 +21,9 @@ pub struct RunArgs {
     /// The evaluation camera.
     #[arg(long, value_enum, default_value_t = CameraArg::Rendered)]
     pub camera: CameraArg,
+    /// The simulator: the built-in world or MuJoCo (a build with `--features mujoco`).
+    #[arg(long, value_enum, default_value_t = super::mujoco::BackendArg::Builtin)]
+    pub backend: super::mujoco::BackendArg,
     /// Output folder for `timeseries.csv` and `summary.json`.
     #[arg(long, default_value = "out/run")]
     pub out: PathBuf,
@@ -29,6 +32,8 @@ pub struct RunArgs {
 /// Runs `gazestab run`.
 pub fn run(args: RunArgs) -> Result<(), String> {
     let MethodArg(method) = args.method;
+    let backend = gazestab::backend::BackendKind::from(args.backend);
+    backend.check_available()?;
     let scenario = args.scenario.load()?;
     let robot = args.robot.load_for(&[&scenario])?;
     super::args::warn_about_layout(&robot, &scenario);
@@ -42,27 +47,27 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     bar.set_message(format!("{} / {}", scenario.name, method));
     let progress = |t: f64, d: f64| bar.set_position((1000.0 * t / d) as u64);
     let log = match CameraKind::from(args.camera) {
-        CameraKind::Geometric => experiment::run(
+        CameraKind::Geometric => gazestab::backend::run(
+            backend,
             &robot,
             &scenario,
             method,
             scenario.controller,
             GeometricCamera::new(robot.intrinsics),
             progress,
-        )
-        .map_err(|e| e.to_string())?,
+        )?,
         CameraKind::Rendered => {
             let camera = RenderedCamera::new(robot.intrinsics, robot.camera_rate_hz)
                 .map_err(|e| e.to_string())?;
-            experiment::run(
+            gazestab::backend::run(
+                backend,
                 &robot,
                 &scenario,
                 method,
                 scenario.controller,
                 camera,
                 progress,
-            )
-            .map_err(|e| e.to_string())?
+            )?
         }
     };
     bar.finish_and_clear();

@@ -483,3 +483,46 @@ fn whole_steps(world_rate_hz: f64, rate_hz: f64) -> Option<u64> {
         None
     }
 }
+
+/// What the report says of this backend (`parameters.backend` of each run).
+pub fn description() -> serde_json::Value {
+    serde_json::json!({
+        "name": "mujoco",
+        "engine": format!("MuJoCo {} (mujoco-rs 7.0.0)", mujoco_version()),
+        "timestep_s": crate::mjcf::TIMESTEP_S,
+        "integrator": "implicitfast",
+        "perturbation_drive": format!(
+            "position loops, {} Hz bandwidth, damping ratio {}",
+            crate::mjcf::POSITION_BANDWIDTH_HZ,
+            crate::mjcf::POSITION_DAMPING_RATIO
+        ),
+        "head_drive": "velocity loops, kv = M_ii / servo_tau_s, torque-limited",
+    })
+}
+
+/// The version of the loaded libmujoco, e.g. "3.17.0".
+pub fn mujoco_version() -> String {
+    // SAFETY: mj_versionString returns a static NUL-terminated string.
+    unsafe { std::ffi::CStr::from_ptr(mujoco_rs::mujoco_c::mj_versionString()) }
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// [`gazestab_sim::experiment::run`] on MuJoCo: `method` in `scenario` on `robot`, seen through
+/// `camera`, under the scenario's faults; the log's `parameters.backend` says so.
+pub fn run<C: gazestab_sim::experiment::EvaluationCamera>(
+    robot: &Robot,
+    scenario: &Scenario,
+    method: gazestab_core::control::Method,
+    config: gazestab_core::control::ControllerConfig,
+    camera: C,
+    on_tick: impl FnMut(f64, f64),
+) -> Result<gazestab_sim::experiment::RunLog, String> {
+    let b = MujocoBackend::new(robot, scenario, camera).map_err(|e| e.to_string())?;
+    let b = gazestab_sim::faults::Faulty::new(b, &scenario.faults, robot.eye_pan);
+    let mut log =
+        gazestab_sim::experiment::run_backend(robot, scenario, method, config, b, on_tick)
+            .map_err(|e| e.to_string())?;
+    log.parameters["backend"] = description();
+    Ok(log)
+}

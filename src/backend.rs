@@ -1,0 +1,76 @@
+//! Which simulator a run uses: the built-in kinematic world (`builtin`, the default) or MuJoCo
+//! (`mujoco`, with the cargo feature `mujoco`; docs/mujoco.md). The closed loop, the sensor
+//! models and the evaluation cameras are the same for both: only the world differs.
+
+use crate::control::{ControllerConfig, Method};
+use crate::experiment::{self, EvaluationCamera, RunLog};
+use crate::robot::Robot;
+use crate::sim::Scenario;
+
+/// A simulator backend.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum BackendKind {
+    /// The built-in deterministic world: first-order servos, kinematics at 1 kHz.
+    #[default]
+    Builtin,
+    /// MuJoCo 3.17: rigid-body dynamics, position loops on the perturbations, velocity loops
+    /// with torque limits on the head.
+    Mujoco,
+}
+
+impl BackendKind {
+    /// Its name on the command line and in the report.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            BackendKind::Builtin => "builtin",
+            BackendKind::Mujoco => "mujoco",
+        }
+    }
+
+    /// `Err` with what to do when this build cannot run the backend.
+    pub fn check_available(self) -> Result<(), String> {
+        match self {
+            BackendKind::Builtin => Ok(()),
+            BackendKind::Mujoco if cfg!(feature = "mujoco") => Ok(()),
+            BackendKind::Mujoco => Err(
+                "--backend mujoco: this gazestab was built without MuJoCo; run scripts/setup-mujoco.sh, export what it prints, and build with `cargo build --release --features mujoco`".into(),
+            ),
+        }
+    }
+}
+
+impl std::fmt::Display for BackendKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// [`experiment::run`] on `backend`: `method` in `scenario` on `robot`, through `camera`,
+/// under the scenario's faults. The log's `parameters.backend` names the backend.
+pub fn run<C: EvaluationCamera>(
+    backend: BackendKind,
+    robot: &Robot,
+    scenario: &Scenario,
+    method: Method,
+    config: ControllerConfig,
+    camera: C,
+    on_tick: impl FnMut(f64, f64),
+) -> Result<RunLog, String> {
+    match backend {
+        BackendKind::Builtin => {
+            let mut log = experiment::run(robot, scenario, method, config, camera, on_tick)
+                .map_err(|e| e.to_string())?;
+            log.parameters["backend"] = serde_json::json!({ "name": "builtin" });
+            Ok(log)
+        }
+        #[cfg(feature = "mujoco")]
+        BackendKind::Mujoco => {
+            gazestab_mujoco::backend::run(robot, scenario, method, config, camera, on_tick)
+        }
+        #[cfg(not(feature = "mujoco"))]
+        BackendKind::Mujoco => {
+            let _ = (robot, scenario, method, config, camera, on_tick);
+            Err(BackendKind::Mujoco.check_available().unwrap_err())
+        }
+    }
+}
