@@ -272,8 +272,8 @@ pub fn write(r: &PaperResults, dir: &Path, command: &str) -> Result<String, Stri
         );
         let _ = writeln!(
             md,
-            "Camera: `{}`. Robot: `{}`. Version {}.\n",
-            p["camera"], p["robot"], p["version"]
+            "Camera: `{}`. Robot: `{}`. Simulator backend: `{}`. Version {}.\n",
+            p["camera"], p["robot"], p["backend"], p["version"]
         );
     }
     for sc in PAPER_SCENARIOS.iter().chain(EXTRA_SCENARIOS.iter()) {
