@@ -216,7 +216,7 @@ impl<S: SlipSource> MujocoBackend<S> {
             data.qpos_mut()[loaded.qpos[qi]] = q[qi];
             data.qvel_mut()[loaded.dof[qi]] = qd[qi];
         }
-        let board = board_pose(&loaded.world.tv, loaded.world.tv.centre);
+        let board = board_pose(&loaded.world.board_plane, loaded.world.tv.centre);
         set_mocap(&mut data, loaded.board, &board);
         data.step1();
         let mut b = MujocoBackend {
@@ -366,7 +366,7 @@ impl<S: SlipSource> MujocoBackend<S> {
             let tv = &self.loaded.world.tv;
             tv.point(tv.offset_for_angles(self.target_at(t_next)))
         };
-        let pose = board_pose(&self.loaded.world.tv, board);
+        let pose = board_pose(&self.loaded.world.board_plane, board);
         set_mocap(&mut self.data, self.loaded.board, &pose);
         self.q_prev.copy_from_slice(&self.q);
         self.data.step2();

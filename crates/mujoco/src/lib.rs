@@ -18,5 +18,7 @@ pub mod mjcf;
 
 #[cfg(feature = "engine")]
 pub mod backend;
+#[cfg(feature = "engine")]
+pub mod camera;
 
 pub use mjcf::{world_mjcf, Drive, Names, WorldMjcf};

@@ -35,8 +35,18 @@ pub const EYE_FORCE_LIMIT_NM: f64 = 5.0;
 pub const TEXELS_PER_M: f64 = 400.0;
 /// Side of the procedural textures (texels).
 pub const TEXTURE_SIZE: u32 = 512;
+/// The built-in renderer's ambient term, as every kitchen material's emission (MuJoCo's
+/// light ambient would also reach the TV's picture).
+pub const AMBIENT: f64 = 0.55;
+/// The built-in renderer's diffuse term: the directional light's diffuse.
+pub const LIGHT_DIFFUSE: f64 = 0.45;
+/// MuJoCo's uniform texture mapping spreads a 2D texture over twice a box face's half size per
+/// `texrepeat` (the rendered test frame's 8 cm squares): repeats per metre = texrepeat / 2.
+pub const TEXREPEAT_PER_M: f64 = 2.0;
 /// Thickness of the room's walls (m; outside the room's inner faces).
 pub const WALL_M: f64 = 0.05;
+/// Half thickness of a face of the kitchen's boxes (m): each face is a thin box.
+pub const FACE_M: f64 = 0.0005;
 /// Gap between the chessboard and the TV's screen face (m), towards the robot.
 pub const BOARD_GAP_M: f64 = 0.002;
 
@@ -99,6 +109,9 @@ pub struct WorldMjcf {
     pub qd0: Vec<f64>,
     /// The TV plane (world).
     pub tv: TvPlane,
+    /// The plane the chessboard moves in: the TV plane's centre, oriented as the kitchen's
+    /// screen face (whose normal is −x of the scene frame), so the board lies on the screen.
+    pub board_plane: TvPlane,
     /// The initial fixation point (world, m).
     pub fixation: nalgebra::Point3<f64>,
     /// Pose of the world in the built-in renderer's scene frame (`None` = identity).
@@ -182,7 +195,7 @@ pub fn world_mjcf(robot: &Robot, scenario: &Scenario) -> Result<WorldMjcf, Scena
     let l = Vector3::new(-0.35, 0.25, 1.0).normalize();
     let _ = writeln!(
         x,
-        "    <light name=\"gs_sun\" directional=\"true\" castshadow=\"false\" dir=\"{}\" ambient=\"0.55 0.55 0.55\" diffuse=\"0.45 0.45 0.45\" specular=\"0 0 0\"/>",
+        "    <light name=\"gs_sun\" directional=\"true\" castshadow=\"false\" dir=\"{}\" ambient=\"0 0 0\" diffuse=\"{LIGHT_DIFFUSE} {LIGHT_DIFFUSE} {LIGHT_DIFFUSE}\" specular=\"0 0 0\"/>",
         v3(&(-l))
     );
     write_robot_children(&mut x, robot, 0, 2, fovy);
@@ -192,10 +205,11 @@ pub fn world_mjcf(robot: &Robot, scenario: &Scenario) -> Result<WorldMjcf, Scena
         .world_from_scene
         .unwrap_or_else(Isometry3::identity);
     write_kitchen(&mut x, &scene, &world_from_scene);
-    let board = board_pose(world.tv(), world.target_centre());
+    let board_plane = screen_plane(world.tv(), &world_from_scene);
+    let board = board_pose(&board_plane, world.target_centre());
     let _ = writeln!(
         x,
-        "    <body name=\"{}\" mocap=\"true\" pos=\"{}\" quat=\"{}\">\n      <geom type=\"box\" size=\"0.0005 {} {}\" material=\"gs_chessboard\" contype=\"0\" conaffinity=\"0\"/>\n    </body>",
+        "    <body name=\"{}\" mocap=\"true\" pos=\"{}\" quat=\"{}\">\n      <geom type=\"box\" size=\"{} {} 0.0005\" material=\"gs_chessboard\" contype=\"0\" conaffinity=\"0\"/>\n    </body>",
         names.board,
         v3(&board.translation.vector),
         quat(&board.rotation),
@@ -245,9 +259,22 @@ pub fn world_mjcf(robot: &Robot, scenario: &Scenario) -> Result<WorldMjcf, Scena
         q0,
         qd0,
         tv: *world.tv(),
+        board_plane,
         fixation: world.fixation_point(),
         scene_from_world: world.layout().world_from_scene.map(|w| w.inverse()),
     })
+}
+
+/// `tv` turned to face along the kitchen screen's normal (−x of the scene frame).
+fn screen_plane(tv: &TvPlane, world_from_scene: &Isometry3<f64>) -> TvPlane {
+    let mut n = world_from_scene.rotation * -Vector3::x();
+    n.z = 0.0;
+    let normal = n.normalize();
+    TvPlane {
+        normal,
+        right: (-normal).cross(&tv.up),
+        ..*tv
+    }
 }
 
 /// The vertical field of view of the robot's camera (deg), MuJoCo's `fovy`.
@@ -256,10 +283,11 @@ pub fn fovy_deg(robot: &Robot) -> f64 {
     (2.0 * (k.height as f64 / 2.0 / k.fy).atan()).to_degrees()
 }
 
-/// The chessboard's pose: centred on `centre` plus the gap towards the robot, local x along
-/// the TV's normal, y to the right, z up (the box's thin axis is x).
+/// The chessboard's pose: centred on `centre` plus the gap towards the robot, local x to the
+/// right, y up, z along the TV's normal towards the robot (the box's thin axis, so that
+/// MuJoCo's 2D texture lies on its face).
 pub fn board_pose(tv: &TvPlane, centre: nalgebra::Point3<f64>) -> Isometry3<f64> {
-    let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[tv.normal, tv.right, tv.up]));
+    let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[tv.right, tv.up, tv.normal]));
     Isometry3::from_parts(
         (centre.coords + tv.normal * BOARD_GAP_M).into(),
         UnitQuaternion::from_rotation_matrix(&r),
@@ -368,7 +396,7 @@ fn write_assets(x: &mut String, scene: &Scene) {
         let hi = (m.mean + m.contrast / 2.0).clamp(0.0, 1.0);
         let (builtin, repeat) = if m.texture == TextureKind::Tiles {
             // 2 × 2 tiles of 15 cm per texture repeat.
-            ("checker", 1.0 / 0.30)
+            ("checker", TEXREPEAT_PER_M / 0.30)
         } else {
             (
                 "flat\" mark=\"random\" random=\"0.5",
@@ -377,15 +405,20 @@ fn write_assets(x: &mut String, scene: &Scene) {
         };
         let _ = writeln!(
             x,
-            "    <texture name=\"{name}\" type=\"2d\" builtin=\"{builtin}\" rgb1=\"{lo} {lo} {lo}\" rgb2=\"{hi} {hi} {hi}\" markrgb=\"{hi} {hi} {hi}\" width=\"{TEXTURE_SIZE}\" height=\"{TEXTURE_SIZE}\"/>\n    <material name=\"{name}\" texture=\"{name}\" texuniform=\"true\" texrepeat=\"{repeat} {repeat}\" specular=\"0\" shininess=\"0\"/>"
+            "    <texture name=\"{name}\" type=\"2d\" builtin=\"{builtin}\" rgb1=\"{lo} {lo} {lo}\" rgb2=\"{hi} {hi} {hi}\" markrgb=\"{hi} {hi} {hi}\" width=\"{TEXTURE_SIZE}\" height=\"{TEXTURE_SIZE}\"/>\n    <material name=\"{name}\" texture=\"{name}\" texuniform=\"true\" texrepeat=\"{repeat} {repeat}\" emission=\"{AMBIENT}\" specular=\"0\" shininess=\"0\"/>"
         );
         seen.push(name);
     }
     let [white, black, _] = scene.tv.levels;
-    let repeat = 1.0 / (2.0 * scene.tv.square_m);
+    let repeat = TEXREPEAT_PER_M / (2.0 * scene.tv.square_m);
+    // The TV's picture is emitted, not lit: emission 1, and its colour scaled down by the
+    // diffuse light its face (normal −x of the scene) still receives.
+    let l = Vector3::<f64>::new(-0.35, 0.25, 1.0).normalize();
+    let lit = 1.0 + LIGHT_DIFFUSE * (-l.x).max(0.0);
+    let c = 1.0 / lit;
     let _ = writeln!(
         x,
-        "    <texture name=\"gs_chessboard\" type=\"2d\" builtin=\"checker\" rgb1=\"{white} {white} {white}\" rgb2=\"{black} {black} {black}\" width=\"{TEXTURE_SIZE}\" height=\"{TEXTURE_SIZE}\"/>\n    <material name=\"gs_chessboard\" texture=\"gs_chessboard\" texuniform=\"true\" texrepeat=\"{repeat} {repeat}\" specular=\"0\" shininess=\"0\"/>"
+        "    <texture name=\"gs_chessboard\" type=\"2d\" builtin=\"checker\" rgb1=\"{white} {white} {white}\" rgb2=\"{black} {black} {black}\" width=\"{TEXTURE_SIZE}\" height=\"{TEXTURE_SIZE}\"/>\n    <material name=\"gs_chessboard\" texture=\"gs_chessboard\" texuniform=\"true\" texrepeat=\"{repeat} {repeat}\" emission=\"1\" rgba=\"{c} {c} {c} 1\" specular=\"0\" shininess=\"0\"/>"
     );
     x.push_str("  </asset>\n");
 }
@@ -399,49 +432,102 @@ fn write_kitchen(x: &mut String, scene: &Scene, world_from_scene: &Isometry3<f64
         v3(&world_from_scene.translation.vector),
         quat(&world_from_scene.rotation)
     );
-    let geom = |x: &mut String, name: &str, lo: [f64; 3], hi: [f64; 3], m: &Material| {
-        let c = Vector3::new(
+    // MuJoCo maps a 2D texture onto a geom's local x-y plane: every visible face is its own
+    // thin box whose local z is the face's outward normal, so the texture lies flat on it at
+    // `texrepeat` per metre.
+    let face = |x: &mut String,
+                name: &str,
+                lo: [f64; 3],
+                hi: [f64; 3],
+                k: usize,
+                out: bool,
+                m: &Material| {
+        let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+        let mut e = [Vector3::zeros(), Vector3::zeros(), Vector3::zeros()];
+        for (i, v) in e.iter_mut().enumerate() {
+            v[i] = 1.0;
+        }
+        let s = if out { 1.0 } else { -1.0 };
+        let r =
+            Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[e[a] * s, e[b], e[k] * s]));
+        let mut c = Vector3::new(
             (lo[0] + hi[0]) / 2.0,
             (lo[1] + hi[1]) / 2.0,
             (lo[2] + hi[2]) / 2.0,
         );
-        let h = Vector3::new(
-            (hi[0] - lo[0]) / 2.0,
-            (hi[1] - lo[1]) / 2.0,
-            (hi[2] - lo[2]) / 2.0,
-        );
+        c[k] = if out { hi[k] } else { lo[k] } - s * FACE_M;
         let _ = writeln!(
             x,
-            "      <geom name=\"gs_{name}\" type=\"box\" pos=\"{}\" size=\"{}\" material=\"{}\" contype=\"0\" conaffinity=\"0\"/>",
+            "      <geom name=\"gs_{name}_{}{}\" type=\"box\" pos=\"{}\" quat=\"{}\" size=\"{} {} {FACE_M}\" material=\"{}\" contype=\"0\" conaffinity=\"0\"/>",
+            ["x", "y", "z"][k],
+            if out { "p" } else { "n" },
             v3(&c),
-            v3(&h),
+            quat(&UnitQuaternion::from_rotation_matrix(&r)),
+            (hi[a] - lo[a]) / 2.0,
+            (hi[b] - lo[b]) / 2.0,
             material_name(m)
         );
     };
-    for b in &scene.boxes {
-        let (lo, hi) = (b.aabb.min, b.aabb.max);
-        geom(
-            x,
-            b.name,
-            [lo.x, lo.y, lo.z],
-            [hi.x, hi.y, hi.z],
-            &b.material,
-        );
+    for bx in &scene.boxes {
+        let (lo, hi) = (bx.aabb.min, bx.aabb.max);
+        for k in 0..3 {
+            for out in [false, true] {
+                face(
+                    x,
+                    bx.name,
+                    [lo.x, lo.y, lo.z],
+                    [hi.x, hi.y, hi.z],
+                    k,
+                    out,
+                    &bx.material,
+                );
+            }
+        }
     }
     let (lo, hi) = (scene.room.min, scene.room.max);
     let t = WALL_M;
     // Inward normals: 0 −x (front wall, x = max), 1 +x (back, x = min), 2 −y (left, y = max),
-    // 3 +y (right, y = min), 4 −z (ceiling), 5 +z (floor).
+    // 3 +y (right, y = min), 4 −z (ceiling), 5 +z (floor): each wall's inner face.
     let walls = [
-        ("wall_front", [hi.x, lo.y, lo.z], [hi.x + t, hi.y, hi.z]),
-        ("wall_back", [lo.x - t, lo.y, lo.z], [lo.x, hi.y, hi.z]),
-        ("wall_left", [lo.x, hi.y, lo.z], [hi.x, hi.y + t, hi.z]),
-        ("wall_right", [lo.x, lo.y - t, lo.z], [hi.x, lo.y, hi.z]),
-        ("ceiling", [lo.x, lo.y, hi.z], [hi.x, hi.y, hi.z + t]),
-        ("floor", [lo.x, lo.y, lo.z - t], [hi.x, hi.y, lo.z]),
+        (
+            "wall_front",
+            [hi.x, lo.y, lo.z],
+            [hi.x + t, hi.y, hi.z],
+            0,
+            false,
+        ),
+        (
+            "wall_back",
+            [lo.x - t, lo.y, lo.z],
+            [lo.x, hi.y, hi.z],
+            0,
+            true,
+        ),
+        (
+            "wall_left",
+            [lo.x, hi.y, lo.z],
+            [hi.x, hi.y + t, hi.z],
+            1,
+            false,
+        ),
+        (
+            "wall_right",
+            [lo.x, lo.y - t, lo.z],
+            [hi.x, lo.y, hi.z],
+            1,
+            true,
+        ),
+        (
+            "ceiling",
+            [lo.x, lo.y, hi.z],
+            [hi.x, hi.y, hi.z + t],
+            2,
+            false,
+        ),
+        ("floor", [lo.x, lo.y, lo.z - t], [hi.x, hi.y, lo.z], 2, true),
     ];
-    for (k, (name, a, b)) in walls.into_iter().enumerate() {
-        geom(x, name, a, b, &scene.room_materials[k]);
+    for (i, (name, a, b, k, out)) in walls.into_iter().enumerate() {
+        face(x, name, a, b, k, out, &scene.room_materials[i]);
     }
     x.push_str("    </body>\n");
 }
@@ -502,10 +588,10 @@ mod tests {
         let robot = Robot::load("armar3").unwrap();
         let s = Scenario::load("external-target").unwrap();
         let w = world_mjcf(&robot, &s).unwrap();
-        let p = board_pose(&w.tv, w.tv.centre);
-        // The board's local x (thin axis) is the TV's normal, towards the robot (−x world).
-        let n = p.rotation * Vector3::x();
-        assert!((n - w.tv.normal).norm() < 1e-12);
-        assert!(n.x < -0.99);
+        let p = board_pose(&w.board_plane, w.tv.centre);
+        // The board's local z (thin axis) is the screen's normal, towards the robot (−x).
+        let n = p.rotation * Vector3::z();
+        assert!((n + Vector3::x()).norm() < 1e-12, "{n}");
+        assert!((p.translation.vector - w.tv.centre.coords).norm() < 0.01);
     }
 }

@@ -96,3 +96,63 @@ fn closed_loop_on_mujoco_stabilizes_like_the_builtin_world() {
     );
     assert!(ik_mj < 0.3 * none_mj, "{ik_mj} vs {none_mj}");
 }
+
+/// Mean and standard deviation of a gray image.
+fn stats(img: &[u8]) -> (f64, f64) {
+    let n = img.len() as f64;
+    let mean = img.iter().map(|&p| p as f64).sum::<f64>() / n;
+    let var = img.iter().map(|&p| (p as f64 - mean).powi(2)).sum::<f64>() / n;
+    (mean, var.sqrt())
+}
+
+#[test]
+fn mujoco_renders_the_kitchen_and_the_chessboard_like_the_builtin_renderer() {
+    use gazestab_mujoco::camera::MujocoFrames;
+    use gazestab_render::{Renderer, Scene, SceneState};
+    use gazestab_sim::experiment::FrameSource;
+    use gazestab_sim::World;
+    let robot = Robot::load("armar3").unwrap();
+    let scenario = Scenario::load("external-target").unwrap();
+    let k = robot.intrinsics;
+    let mut world = World::new(&robot, &scenario).unwrap();
+    let view = world.view_at(0.0).unwrap();
+    let mut frames = match MujocoFrames::new(&robot, &scenario) {
+        Ok(f) => f,
+        Err(e) => panic!("MuJoCo's renderer (EGL: libegl1 libegl-mesa0 libgl1-mesa-dri): {e}"),
+    };
+    let mut mj = vec![0u8; k.width * k.height];
+    frames.render(&view, &mut mj).unwrap();
+    let mut ours = vec![0u8; k.width * k.height];
+    Renderer::new()
+        .render(
+            &Scene::kitchen(),
+            &SceneState::default(),
+            &k,
+            &view.scene_from_camera(),
+            &mut ours,
+        )
+        .unwrap();
+    if let Ok(dir) = std::env::var("GAZESTAB_MUJOCO_FRAME_DIR") {
+        let p = std::path::Path::new(&dir);
+        gazestab_render::png::save_gray_png(&p.join("mujoco.png"), k.width, k.height, &mj).unwrap();
+        gazestab_render::png::save_gray_png(&p.join("builtin.png"), k.width, k.height, &ours)
+            .unwrap();
+    }
+    // The central window (eq. 9's) is the chessboard in both: strong contrast around a mean
+    // between its squares' levels (0.92 and 0.08 of full scale).
+    let window = |img: &[u8]| -> Vec<u8> {
+        let (w, h) = (k.width, k.height);
+        (h / 4..3 * h / 4)
+            .flat_map(|y| img[y * w + w / 4..y * w + 3 * w / 4].to_vec())
+            .collect()
+    };
+    let (m_mj, s_mj) = stats(&window(&mj));
+    let (m_b, s_b) = stats(&window(&ours));
+    eprintln!(
+        "central window: MuJoCo mean {m_mj:.1} sd {s_mj:.1}; builtin mean {m_b:.1} sd {s_b:.1}"
+    );
+    assert!(s_mj > 40.0 && s_b > 40.0, "{s_mj} {s_b}");
+    assert!((m_mj - m_b).abs() < 0.25 * m_b, "{m_mj} vs {m_b}");
+    // The whole frame is textured (not one flat colour).
+    assert!(stats(&mj).1 > 20.0);
+}

@@ -37,8 +37,19 @@ fn kitchen() -> Arc<Scene> {
     KITCHEN.get_or_init(|| Arc::new(Scene::kitchen())).clone()
 }
 
+/// Another renderer than the built-in ray caster (e.g. MuJoCo's, in gazestab-mujoco): draws
+/// the gray frame of a view into `out` (width × height of the camera, row-major).
+pub trait FrameSource {
+    /// Draws `view`; an error skips the sub-frame (counted in [`RenderedCamera::errors`]).
+    fn render(&mut self, view: &CameraView, out: &mut [u8]) -> Result<(), String>;
+    /// What draws the frames, for the metric's name.
+    fn name(&self) -> String;
+}
+
 /// See the module documentation.
 pub struct RenderedCamera {
+    /// Draws the frames instead of the built-in renderer, if set.
+    frames: Option<Box<dyn FrameSource>>,
     scene: Arc<Scene>,
     renderer: Renderer,
     camera: PinholeCamera,
@@ -82,6 +93,7 @@ impl RenderedCamera {
         let tap = slip.tap_for(camera.width, camera.height)?;
         flow.set_level_tap(Some(tap))?;
         Ok(RenderedCamera {
+            frames: None,
             scene: kitchen(),
             renderer: Renderer::new(),
             camera,
@@ -101,6 +113,18 @@ impl RenderedCamera {
             errors: 0,
             times: StageTimes::default(),
         })
+    }
+
+    /// A camera like [`RenderedCamera::new`] whose frames `frames` draws (the flow, eq. 9 and
+    /// the slip unchanged).
+    pub fn with_frame_source(
+        intrinsics: Intrinsics,
+        rate_hz: f64,
+        frames: Box<dyn FrameSource>,
+    ) -> Result<RenderedCamera, CameraError> {
+        let mut c = RenderedCamera::new(intrinsics, rate_hz)?;
+        c.frames = Some(frames);
+        Ok(c)
     }
 
     /// The scene state seen in `view`: the simulator's target displacement is `+` to the
@@ -124,14 +148,21 @@ impl SlipSource for RenderedCamera {
         } else {
             &mut self.extra
         };
-        match self.renderer.render(
-            &self.scene,
-            &state,
-            &self.camera,
-            &view.scene_from_camera(),
-            target,
-        ) {
-            Ok(_) => {
+        let drawn = match self.frames.as_mut() {
+            Some(f) => f.render(view, target).is_ok(),
+            None => self
+                .renderer
+                .render(
+                    &self.scene,
+                    &state,
+                    &self.camera,
+                    &view.scene_from_camera(),
+                    target,
+                )
+                .is_ok(),
+        };
+        if drawn {
+            {
                 if self.subframes == 1 {
                     for ((a, &p), &q) in self.accum.iter_mut().zip(&self.sub).zip(&self.extra) {
                         *a = p as u32 + q as u32;
@@ -143,7 +174,8 @@ impl SlipSource for RenderedCamera {
                 }
                 self.subframes += 1;
             }
-            Err(_) => self.errors += 1,
+        } else {
+            self.errors += 1;
         }
         self.times.render_s += start.elapsed().as_secs_f64();
     }
@@ -231,8 +263,12 @@ impl EvaluationCamera for RenderedCamera {
     }
 
     fn metric_name(&self) -> String {
+        let by = self
+            .frames
+            .as_ref()
+            .map_or(String::new(), |f| format!(" ({})", f.name()));
         format!(
-            "eq. 9 on Farnebäck flow (OpenCV-exact) of rendered {}×{} frames",
+            "eq. 9 on Farnebäck flow (OpenCV-exact) of rendered {}×{} frames{by}",
             self.camera.width, self.camera.height
         )
     }
