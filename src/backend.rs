@@ -74,3 +74,25 @@ pub fn run<C: EvaluationCamera>(
         }
     }
 }
+
+/// The rendered evaluation camera of `backend`: our renderer for the built-in world, MuJoCo's
+/// offscreen renderer (EGL) of the MJCF kitchen for MuJoCo; Farnebäck flow on both.
+pub fn rendered_camera(
+    backend: BackendKind,
+    robot: &Robot,
+    scenario: &Scenario,
+) -> Result<experiment::RenderedCamera, String> {
+    match backend {
+        BackendKind::Builtin => {
+            experiment::RenderedCamera::new(robot.intrinsics, robot.camera_rate_hz)
+                .map_err(|e| e.to_string())
+        }
+        #[cfg(feature = "mujoco")]
+        BackendKind::Mujoco => gazestab_mujoco::camera::MujocoFrames::camera(robot, scenario),
+        #[cfg(not(feature = "mujoco"))]
+        BackendKind::Mujoco => {
+            let _ = scenario;
+            Err(BackendKind::Mujoco.check_available().unwrap_err())
+        }
+    }
+}

@@ -2,7 +2,7 @@
 //! scenarios beyond it, run in parallel, then the report.
 
 use crate::control::Method;
-use crate::experiment::{FrameRecorder, GeometricCamera, RenderedCamera, RunLog};
+use crate::experiment::{FrameRecorder, GeometricCamera, RunLog};
 use crate::robot::Robot;
 use crate::sim::Scenario;
 use rayon::prelude::*;
@@ -113,7 +113,7 @@ pub fn run_all(
                     (log.map_err(|e| name(&e))?, None)
                 }
                 CameraKind::Rendered => {
-                    let mut camera = RenderedCamera::new(robot.intrinsics, robot.camera_rate_hz)
+                    let mut camera = crate::backend::rendered_camera(options.backend, robot, sc)
                         .map_err(|e| name(&e))?;
                     // Every scenario's (the gaze shift's first 8 s show its first shift).
                     let animate = matches!(m, Method::None | Method::Reafference);

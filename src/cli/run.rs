@@ -2,7 +2,7 @@
 //! and a JSON summary.
 
 use gazestab::control::Method;
-use gazestab::experiment::{GeometricCamera, RenderedCamera};
+use gazestab::experiment::GeometricCamera;
 use gazestab::paper::CameraKind;
 
 use super::args::{CameraArg, EvaluationRobotArgs, MethodArg, ScenarioArgs};
@@ -57,8 +57,7 @@ pub fn run(args: RunArgs) -> Result<(), String> {
             progress,
         )?,
         CameraKind::Rendered => {
-            let camera = RenderedCamera::new(robot.intrinsics, robot.camera_rate_hz)
-                .map_err(|e| e.to_string())?;
+            let camera = gazestab::backend::rendered_camera(backend, &robot, &scenario)?;
             gazestab::backend::run(
                 backend,
                 &robot,
