@@ -15,6 +15,7 @@
 
 pub mod inertia;
 pub mod mjcf;
+pub mod mjcf_model;
 
 #[cfg(feature = "engine")]
 pub mod backend;

@@ -156,3 +156,84 @@ fn mujoco_renders_the_kitchen_and_the_chessboard_like_the_builtin_renderer() {
     // The whole frame is textured (not one flat colour).
     assert!(stats(&mj).1 > 20.0);
 }
+
+#[test]
+fn our_kinematics_from_mjcf_agree_with_mujoco_xpos_xquat_cvel() {
+    use gazestab_mujoco::mjcf_model::model_from_mjcf;
+    use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion};
+    let xml = include_str!("../../../tests/data/robots/mjhead/mjhead.xml");
+    let ours_model = model_from_mjcf(xml, "mjhead.xml").unwrap();
+    let model = std::sync::Arc::new(MjModel::from_xml_string(xml).unwrap());
+    let mut data = MjData::new(model.clone());
+    let mut ours = Data::new(&ours_model);
+    let id = |k: MjtObjBase, n: &str| model.name_to_id(k, n).unwrap();
+    let mut r = stream(7);
+    let mut worst = 0.0f64;
+    for _ in 0..25 {
+        let q: Vec<f64> = (0..ours_model.nq()).map(|_| 0.5 * r()).collect();
+        let qd: Vec<f64> = (0..ours_model.nq()).map(|_| 3.0 * r()).collect();
+        for (qi, name) in ours_model.q_names().enumerate() {
+            let j = id(MjtObjBase::mjOBJ_JOINT, name);
+            data.qpos_mut()[model.jnt_qposadr()[j] as usize] = q[qi];
+            data.qvel_mut()[model.jnt_dofadr()[j] as usize] = qd[qi];
+        }
+        data.forward();
+        forward_velocities(&ours_model, &mut ours, &q, &qd).unwrap();
+        for body in ["torso", "neck", "head", "eyes", "eye_left", "eye_right"] {
+            let b = id(MjtObjBase::mjOBJ_BODY, body);
+            let l = ours_model.link_index(body).unwrap();
+            let pose = ours.link_pose[l];
+            let p = data.xpos()[b];
+            let xq = data.xquat()[b];
+            let mq = UnitQuaternion::from_quaternion(Quaternion::new(xq[0], xq[1], xq[2], xq[3]));
+            let dp = (pose.translation.vector - Vector3::new(p[0], p[1], p[2])).norm();
+            let dr = pose.rotation.angle_to(&mq);
+            // cvel: [ω; v] at the subtree centre of mass of the body's root, world frame.
+            let cv = data.cvel()[b];
+            let w = Vector3::new(cv[0], cv[1], cv[2]);
+            let root = model.body_rootid()[b] as usize;
+            let c = data.subtree_com()[root];
+            let v_c = Vector3::new(cv[3], cv[4], cv[5]);
+            let v_origin =
+                v_c + w.cross(&(Vector3::new(p[0], p[1], p[2]) - Vector3::new(c[0], c[1], c[2])));
+            let dw = (ours.link_angular_velocity[l] - w).norm();
+            let dv = (ours.link_linear_velocity[l] - v_origin).norm();
+            worst = worst.max(dp).max(dr).max(dw).max(dv);
+            assert!(
+                dp < 1e-9 && dr < 1e-9 && dw < 1e-9 && dv < 1e-9,
+                "{body}: {dp} {dr} {dw} {dv}"
+            );
+        }
+        // The cameras: MuJoCo's camera frame, and our optical frame = it rotated π about x.
+        for cam in ["cam_left", "cam_right"] {
+            let c = id(MjtObjBase::mjOBJ_CAMERA, cam);
+            let m = data.cam_xmat()[c];
+            let rot = Rotation3::from_matrix_unchecked(Matrix3::new(
+                m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8],
+            ));
+            let ours_cam = ours.link_pose[ours_model.link_index(cam).unwrap()];
+            assert!(
+                ours_cam
+                    .rotation
+                    .angle_to(&UnitQuaternion::from_rotation_matrix(&rot))
+                    < 1e-9
+            );
+            let p = data.cam_xpos()[c];
+            assert!((ours_cam.translation.vector - Vector3::new(p[0], p[1], p[2])).norm() < 1e-9);
+            let optical = ours.link_pose[ours_model.link_index(&format!("{cam}_optical")).unwrap()];
+            // Optical z (forward) is MuJoCo's camera −z.
+            let fwd = optical.rotation * Vector3::z();
+            let mj_fwd = rot * -Vector3::z();
+            assert!((fwd - mj_fwd).norm() < 1e-12);
+        }
+        // The gyro at the IMU site against R_imuᵀ·ω_imu.
+        let g = model.sensor_adr()[id(MjtObjBase::mjOBJ_SENSOR, "head_gyro")] as usize;
+        let s = data.sensordata();
+        let imu = ours_model.link_index("imu").unwrap();
+        let want = ours.link_pose[imu]
+            .rotation
+            .inverse_transform_vector(&ours.link_angular_velocity[imu]);
+        assert!((Vector3::new(s[g], s[g + 1], s[g + 2]) - want).norm() < 1e-9);
+    }
+    eprintln!("largest difference over 25 random states: {worst:.2e}");
+}
