@@ -72,3 +72,31 @@ fn backend_flag_is_builtin_by_default_and_mujoco_needs_the_feature() {
         assert!(err.contains("--features mujoco"), "{err}");
     }
 }
+
+#[test]
+fn a_robot_described_only_in_mjcf_runs_from_the_command_line() {
+    let head = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/robots/mjhead/head.toml"
+    );
+    let out = std::env::temp_dir().join(format!("gazestab-mjhead-{}", std::process::id()));
+    let o = gazestab(&[
+        "run",
+        "--scenario",
+        "self-robot",
+        "--duration",
+        "2",
+        "--robot",
+        head,
+        "--method",
+        "ik",
+        "--camera",
+        "geometric",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(summary.contains("mjhead"), "{summary}");
+    let _ = std::fs::remove_dir_all(&out);
+}

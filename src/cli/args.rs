@@ -71,7 +71,13 @@ pub fn warn_about_layout(robot: &Robot, scenario: &Scenario) {
 
 /// Loads a robot and prints what loading found suspicious ([`Robot::warnings`]).
 fn load_warning_once(name_or_path: &str) -> Result<Robot, String> {
-    let robot = Robot::load(name_or_path).map_err(|e| e.to_string())?;
+    let path = std::path::Path::new(name_or_path);
+    let robot = if gazestab_mujoco::mjcf_model::is_mjcf_head(path) {
+        // A robot described only in MJCF (docs/mujoco.md).
+        gazestab_mujoco::mjcf_model::robot_from_mjcf_file(path)?
+    } else {
+        Robot::load(name_or_path).map_err(|e| e.to_string())?
+    };
     for w in &robot.warnings {
         eprintln!("warning: {w}");
     }

@@ -16,6 +16,7 @@
 //! with an error naming the element.
 
 use gazestab_core::model::{Joint, JointType, Link, Model};
+use gazestab_core::robot::{HeadFile, Robot};
 use nalgebra::{Isometry3, Quaternion, Translation3, Unit, UnitQuaternion, Vector3};
 use quick_xml::events::{BytesStart, Event};
 use quick_xml::Reader;
@@ -335,6 +336,40 @@ fn handle_start(
     Ok(())
 }
 
+/// A robot described only in MJCF: the head configuration TOML at `path` whose `urdf` key
+/// names an MJCF file (relative to it), its joints, IMU link (an MJCF site) and camera link (an
+/// MJCF camera's `<name>_optical` frame) named as [`model_from_mjcf`] makes them. Errors name
+/// the file and the key.
+pub fn robot_from_mjcf_file(path: &std::path::Path) -> Result<Robot, String> {
+    let head_source = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{head_source}: {e}"))?;
+    let file: HeadFile =
+        toml::from_str(&text).map_err(|e| format!("{head_source}: {}", e.message()))?;
+    let mjcf = path
+        .parent()
+        .unwrap_or_else(|| std::path::Path::new("."))
+        .join(&file.urdf);
+    let mjcf_source = mjcf.display().to_string();
+    let xml = std::fs::read_to_string(&mjcf)
+        .map_err(|e| format!("{head_source}: urdf: {mjcf_source}: {e}"))?;
+    let model = model_from_mjcf(&xml, &mjcf_source)?;
+    Robot::from_parts(file, &head_source, model, &mjcf_source).map_err(|e| e.to_string())
+}
+
+/// True if `path` is a head configuration TOML whose `urdf` key names an MJCF (`.xml`) file.
+pub fn is_mjcf_head(path: &std::path::Path) -> bool {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return false;
+    };
+    let Ok(table) = text.parse::<toml::Table>() else {
+        return false;
+    };
+    table
+        .get("urdf")
+        .and_then(|v| v.as_str())
+        .is_some_and(|f| f.to_ascii_lowercase().ends_with(".xml"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -391,6 +426,40 @@ mod tests {
         let e = model_from_mjcf("<mujoco><worldbody/></mujoco>", "x.xml").unwrap_err();
         assert!(e.contains("no <body>"), "{e}");
         assert!(model_from_mjcf("<mujoco><worldbody><body", "x.xml").is_err());
+    }
+
+    #[test]
+    fn a_robot_described_only_in_mjcf_is_stabilized_in_the_builtin_world() {
+        use gazestab_core::control::Method;
+        use gazestab_sim::experiment::{run, GeometricCamera};
+        use gazestab_sim::Scenario;
+        let dir = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../tests/data/robots/mjhead"
+        );
+        let head = std::path::Path::new(dir).join("head.toml");
+        assert!(is_mjcf_head(&head));
+        let robot = robot_from_mjcf_file(&head).unwrap();
+        assert_eq!(robot.nq(), 6);
+        let mut s = Scenario::load("self-robot").unwrap();
+        s.duration_s = 3.0;
+        let index = |m: Method| {
+            run(
+                &robot,
+                &s,
+                m,
+                s.controller,
+                GeometricCamera::new(robot.intrinsics),
+                |_, _| {},
+            )
+            .unwrap()
+            .summary
+            .stabilization_index_deg_s
+        };
+        let (none, ik) = (index(Method::None), index(Method::Ik));
+        // The torso's yaw moves the image; the IK on the MJCF head's model removes most of it.
+        assert!(none > 5.0, "{none}");
+        assert!(ik < 0.2 * none, "ik {ik} none {none}");
     }
 
     #[test]
