@@ -2,7 +2,7 @@
 //! Reafference, against the fault-free run and against None.
 
 use crate::control::{Method, Pathway};
-use crate::experiment::{self, GeometricCamera, RunLog};
+use crate::experiment::{GeometricCamera, RunLog};
 use crate::robot::Robot;
 use crate::sim::faults::{FaultKind, ScheduledFault};
 use crate::sim::Scenario;
@@ -54,8 +54,29 @@ fn pathway_of(kind: FaultKind) -> Pathway {
 }
 
 /// Runs the matrix: each scenario `duration_s` long, each fault from `start_s` for
-/// `fault_s`, with the renderer-free camera.
+/// `fault_s`, with the renderer-free camera, in the built-in world.
 pub fn run(
+    robot: &Robot,
+    scenarios: &[&str],
+    faults: &[FaultKind],
+    duration_s: f64,
+    start_s: f64,
+    fault_s: f64,
+) -> Result<Vec<FaultRow>, String> {
+    run_on(
+        crate::backend::BackendKind::Builtin,
+        robot,
+        scenarios,
+        faults,
+        duration_s,
+        start_s,
+        fault_s,
+    )
+}
+
+/// [`run`] on the simulator `backend` (the built-in world or MuJoCo).
+pub fn run_on(
+    backend: crate::backend::BackendKind,
     robot: &Robot,
     scenarios: &[&str],
     faults: &[FaultKind],
@@ -84,7 +105,7 @@ pub fn run(
             ..sc.controller
         };
         let camera = GeometricCamera::new(robot.intrinsics);
-        experiment::run(robot, &sc, method, config, camera, |_, _| {})
+        crate::backend::run(backend, robot, &sc, method, config, camera, |_, _| {})
             .map_err(|e| format!("{} / {method}: {e}", sc.name))
     };
     let run_one = |sc: &Scenario, method: Method, fault: Option<FaultKind>| {

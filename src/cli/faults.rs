@@ -17,6 +17,9 @@ pub struct FaultsArgs {
     /// Print the rows as one JSON array.
     #[arg(long)]
     pub json: bool,
+    /// The simulator: the built-in world or MuJoCo (a build with `--features mujoco`).
+    #[arg(long, value_enum, default_value_t = super::mujoco::BackendArg::Builtin)]
+    pub backend: super::mujoco::BackendArg,
 }
 
 /// One row of `--json`. The fields are in alphabetical order: the order of the keys that
@@ -74,7 +77,10 @@ pub fn run(args: FaultsArgs) -> Result<(), String> {
         .collect::<Result<Vec<_>, _>>()?;
     let robot: Robot =
         super::args::RobotArg { name: None }.load_for(&loaded.iter().collect::<Vec<_>>())?;
-    let rows = fault_matrix::run(
+    let backend = gazestab::backend::BackendKind::from(args.backend);
+    backend.check_available()?;
+    let rows = fault_matrix::run_on(
+        backend,
         &robot,
         &scenarios,
         &FaultKind::ALL,
