@@ -5,11 +5,15 @@
 //!   (`gazestab export-mjcf`).
 //! - [`inertia`]: the links' documented mass estimates and the joint inertias the actuator
 //!   gains follow from.
+//! - [`mjcf_model`]: our kinematic model (and a [`gazestab_core::robot::Robot`]) from an MJCF
+//!   robot, for robots described only in MJCF.
 //!
 //! With the `engine` feature (mujoco-rs, linking `libmujoco.so` 3.17.0 from
 //! `scripts/setup-mujoco.sh`):
 //! - `backend`: `MujocoBackend`, a [`gazestab_sim::Backend`] + [`gazestab_sim::Simulated`]
 //!   stepping MuJoCo at 1 kHz, its sensors through our noise and latency models.
+//! - `camera`: `MujocoFrames`, MuJoCo's offscreen renderer (EGL) as the rendered evaluation
+//!   camera's image source.
 //!
 //! Every physical parameter and its origin: docs/mujoco.md.
 
