@@ -1,6 +1,6 @@
 //! Mass properties of the robot's links for the MuJoCo world, and the joint-space inertia
 //! they give each joint (the diagonal of the mass matrix, `M_ii`), from which the actuators'
-//! gains follow ([`crate::mjcf::Drives`]).
+//! gains follow ([`crate::mjcf::Drive`]).
 //!
 //! Our URDFs carry no `<inertial>` (the gaze controller is kinematic), so every link gets a
 //! uniform box: its mass and size are documented estimates for ARMAR-III (docs/mujoco.md,
