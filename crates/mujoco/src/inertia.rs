@@ -123,9 +123,10 @@ const ARMAR3: &[(&str, LinkMass)] = &[
     ),
 ];
 
-/// The mass of link `link` of `robot`: the ARMAR-III estimate for the built-in robot's links
-/// (by name, when the robot is named `armar3`), else `None` for links without a moving joint
-/// above them… and [`DEFAULT_LINK`] otherwise. The root link (the world) gets none.
+/// The mass of link `link` of `robot`: for the robot named `armar3`, the estimate of its link
+/// by name (`None` for its massless frames); for another robot, [`DEFAULT_LINK`] on every link
+/// that a moving joint carries directly and `None` on fixed frames. The root (the world) has
+/// none.
 pub fn link_mass(robot: &Robot, link: usize) -> Option<LinkMass> {
     if link == 0 {
         return None;
