@@ -7,6 +7,7 @@ mod faults;
 mod flow;
 mod init_head;
 mod inspect;
+mod mujoco;
 mod paper;
 mod replay;
 mod ros2;
@@ -53,6 +54,8 @@ pub enum Command {
     /// mcap`): the commands it would have given, afferences, reafferences, exafferences,
     /// faults and eq. 9 on the recorded images, written as `run` writes them.
     Replay(replay::ReplayArgs),
+    /// Write a scenario's world as a MuJoCo MJCF model (robot, kitchen, TV, actuators, gyro).
+    ExportMjcf(mujoco::ExportMjcfArgs),
 }
 
 /// Runs one parsed command line. Errors are returned as text, printed once by `main`.
@@ -70,5 +73,6 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::CalibrationMotion(a) => calibration_motion::run(a),
         Command::MiscalibrationCost(a) => calibrate::run_cost(a),
         Command::Replay(a) => replay::run(a),
+        Command::ExportMjcf(a) => mujoco::export(a),
     }
 }

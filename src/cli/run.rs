@@ -2,7 +2,7 @@
 //! and a JSON summary.
 
 use gazestab::control::Method;
-use gazestab::experiment::{self, FrameRecorder, GeometricCamera, RenderedCamera};
+use gazestab::experiment::{FrameRecorder, GeometricCamera};
 use gazestab::paper::CameraKind;
 
 use super::args::{CameraArg, EvaluationRobotArgs, MethodArg, ScenarioArgs};
@@ -21,6 +21,9 @@ pub struct RunArgs {
     /// The evaluation camera.
     #[arg(long, value_enum, default_value_t = CameraArg::Rendered)]
     pub camera: CameraArg,
+    /// The simulator: the built-in world or MuJoCo (a build with `--features mujoco`).
+    #[arg(long, value_enum, default_value_t = super::mujoco::BackendArg::Builtin)]
+    pub backend: super::mujoco::BackendArg,
     /// Output folder for `timeseries.csv`, `gyro.csv`, `slip.csv` and `summary.json`.
     #[arg(long, default_value = "out/run")]
     pub out: PathBuf,
@@ -53,11 +56,13 @@ fn downscale(text: &str) -> Result<usize, String> {
 /// Runs `gazestab run`.
 pub fn run(args: RunArgs) -> Result<(), String> {
     let MethodArg(method) = args.method;
+    let backend = gazestab::backend::BackendKind::from(args.backend);
+    backend.check_available()?;
     let scenario = args.scenario.load()?;
     let robot = args.robot.load_for(&[&scenario])?;
     super::args::warn_about_layout(&robot, &scenario);
     let head = match &args.controller_head {
-        None => robot.clone(),
+        None => None,
         Some(path) => {
             let head = gazestab::robot::Robot::load(path).map_err(|e| e.to_string())?;
             let diff = gazestab::calibration::head_differences(&robot, &head)
@@ -70,7 +75,7 @@ pub fn run(args: RunArgs) -> Result<(), String> {
                     eprintln!("  {d}");
                 }
             }
-            head
+            Some(head)
         }
     };
     let bar = indicatif::ProgressBar::new(1000);
@@ -84,19 +89,18 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     let progress = |t: f64, d: f64| bar.set_position((1000.0 * t / d) as u64);
     let mut frames = Vec::new();
     let log = match CameraKind::from(args.camera) {
-        CameraKind::Geometric => experiment::run_with_controller_head(
+        CameraKind::Geometric => gazestab::backend::run_with_controller_head(
+            backend,
             &robot,
-            &head,
+            head.as_ref(),
             &scenario,
             method,
             scenario.controller,
             GeometricCamera::new(robot.intrinsics),
             progress,
-        )
-        .map_err(|e| e.to_string())?,
+        )?,
         CameraKind::Rendered => {
-            let mut camera = RenderedCamera::new(robot.intrinsics, robot.camera_rate_hz)
-                .map_err(|e| e.to_string())?;
+            let mut camera = gazestab::backend::rendered_camera(backend, &robot, &scenario)?;
             if args.mcap.is_some() {
                 camera.recorder = Some(FrameRecorder {
                     every: args.mcap_image_every,
@@ -105,16 +109,16 @@ pub fn run(args: RunArgs) -> Result<(), String> {
                     frames: Vec::new(),
                 });
             }
-            let log = experiment::run_with_controller_head(
+            let log = gazestab::backend::run_with_controller_head(
+                backend,
                 &robot,
-                &head,
+                head.as_ref(),
                 &scenario,
                 method,
                 scenario.controller,
                 &mut camera,
                 progress,
-            )
-            .map_err(|e| e.to_string())?;
+            )?;
             frames = camera.recorder.take().map(|r| r.frames).unwrap_or_default();
             log
         }
