@@ -217,8 +217,11 @@ fn point_head_goals_succeed_abort_preempt_and_cancel() {
         fb.last().copied().unwrap_or(f64::NAN)
     );
     assert_eq!(status, GoalStatusEnum::Succeeded, "{}", logs());
+    // min_duration (1 s) is simulated time. A sim that fell behind its real-time schedule
+    // catches up, so over one goal simulated time may run a little ahead of the wall clock
+    // (seen: 0.99 s of wall time for the 1 s goal on a loaded machine): 0.1 s of slack.
     assert!(
-        took >= 1.0,
+        took >= 0.9,
         "succeeded before min_duration: {took} s (wall)"
     );
     assert!(fb.len() >= 5, "feedback {fb:?}");
