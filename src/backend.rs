@@ -65,6 +65,9 @@ pub fn run<C: EvaluationCamera>(
         }
         #[cfg(feature = "mujoco")]
         BackendKind::Mujoco => {
+            if let Some(what) = unsupported_on_mujoco(scenario) {
+                return Err(what);
+            }
             gazestab_mujoco::backend::run(robot, scenario, method, config, camera, on_tick)
         }
         #[cfg(not(feature = "mujoco"))]
@@ -73,6 +76,26 @@ pub fn run<C: EvaluationCamera>(
             Err(BackendKind::Mujoco.check_available().unwrap_err())
         }
     }
+}
+
+/// What `scenario` asks that the MuJoCo backend does not do yet (its `[miscalibration]`, its
+/// `self_motion`), as an error message; `None` when it can run there. Refusing is better than
+/// running without them and reporting a result the scenario did not describe.
+pub fn unsupported_on_mujoco(scenario: &Scenario) -> Option<String> {
+    let mut what = Vec::new();
+    if !scenario.miscalibration.is_identity() {
+        what.push("[miscalibration]");
+    }
+    if scenario.self_motion.is_some() {
+        what.push("self_motion");
+    }
+    (!what.is_empty()).then(|| {
+        format!(
+            "scenario '{}': {} not supported with --backend mujoco yet; use --backend builtin",
+            scenario.name,
+            what.join(" and ")
+        )
+    })
 }
 
 /// [`run`] with another head configuration for the controller (`gazestab run
@@ -125,5 +148,22 @@ pub fn rendered_camera(
             let _ = scenario;
             Err(BackendKind::Mujoco.check_available().unwrap_err())
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mujoco_refuses_what_it_does_not_simulate() {
+        let plain = Scenario::load("self-robot").unwrap();
+        assert_eq!(unsupported_on_mujoco(&plain), None);
+        let mis = Scenario::load("miscalibrated").unwrap();
+        let e = unsupported_on_mujoco(&mis).unwrap();
+        assert!(
+            e.contains("[miscalibration]") && e.contains("miscalibrated"),
+            "{e}"
+        );
     }
 }

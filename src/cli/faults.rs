@@ -65,11 +65,24 @@ pub fn run(args: FaultsArgs) -> Result<(), String> {
         return Err(format!("--duration {duration}: must be more than 1 s"));
     }
     let all: Vec<&str> = Scenario::builtin_names().collect();
-    let scenarios: Vec<&str> = if args.quick {
+    let mut scenarios: Vec<&str> = if args.quick {
         all.into_iter().take(3).collect()
     } else {
         all
     };
+    let backend = gazestab::backend::BackendKind::from(args.backend);
+    if backend == gazestab::backend::BackendKind::Mujoco {
+        // Scenarios MuJoCo cannot run as described are left out, and said so.
+        scenarios.retain(|name| {
+            let why = Scenario::load(name)
+                .ok()
+                .and_then(|s| gazestab::backend::unsupported_on_mujoco(&s));
+            if let Some(why) = &why {
+                eprintln!("faults: skipping {name}: {why}");
+            }
+            why.is_none()
+        });
+    }
     // The built-in scenarios' robot (their `robot` key).
     let loaded = scenarios
         .iter()
@@ -77,7 +90,6 @@ pub fn run(args: FaultsArgs) -> Result<(), String> {
         .collect::<Result<Vec<_>, _>>()?;
     let robot: Robot =
         super::args::RobotArg { name: None }.load_for(&loaded.iter().collect::<Vec<_>>())?;
-    let backend = gazestab::backend::BackendKind::from(args.backend);
     backend.check_available()?;
     let rows = fault_matrix::run_on(
         backend,
