@@ -38,6 +38,9 @@ pub struct SimArgs {
     /// Write the report as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// The simulator: the built-in world or MuJoCo (a build with `--features mujoco`).
+    #[arg(long, value_enum, default_value_t = super::mujoco::BackendArg::Builtin)]
+    pub backend: super::mujoco::BackendArg,
 }
 
 /// The longest `--wait` for the controller's first command (s): an hour.
@@ -100,11 +103,14 @@ pub fn run(args: SimArgs) -> Result<(), String> {
         "real time".to_string()
     };
     eprintln!(
-        "gazestab sim: {} on robot {}, {} s, {pace}, domain {}; waiting for the controller",
-        scenario.name, robot.name, scenario.duration_s, config.domain_id
+        "gazestab sim: {} on robot {}, {} s, {pace}, domain {}, {} world; waiting for the controller",
+        scenario.name,
+        robot.name,
+        scenario.duration_s,
+        config.domain_id,
+        gazestab::backend::BackendKind::from(args.backend)
     );
-    let r = sim::run(&robot, &scenario, &options, &AtomicBool::new(false))
-        .map_err(|e| e.to_string())?;
+    let r = run_on(args.backend.into(), &robot, &scenario, &options)?;
     eprintln!("gazestab sim: images from {}", r.images_from);
     println!(
         "{} (ROS 2, {pace}): stabilization index {:.3} deg/s over {} frame pairs ({}); {} ticks, {} commands, {} reused-command ticks, {} stale-command ticks, {} late ticks (max {:.1} ms)",
@@ -125,4 +131,33 @@ pub fn run(args: SimArgs) -> Result<(), String> {
             .map_err(|e| format!("{}: cannot write: {e}", p.display()))?;
     }
     Ok(())
+}
+
+/// [`sim::run`] on the chosen simulator backend.
+fn run_on(
+    backend: gazestab::backend::BackendKind,
+    robot: &gazestab::robot::Robot,
+    scenario: &gazestab::sim::Scenario,
+    options: &SimOptions,
+) -> Result<sim::SimReport, String> {
+    let stop = AtomicBool::new(false);
+    match backend {
+        gazestab::backend::BackendKind::Builtin => {
+            sim::run(robot, scenario, options, &stop).map_err(|e| e.to_string())
+        }
+        #[cfg(feature = "mujoco")]
+        gazestab::backend::BackendKind::Mujoco => {
+            if let Some(why) = gazestab::backend::unsupported_on_mujoco(scenario) {
+                return Err(why);
+            }
+            let robot_sim = sim::SimRobot::with_backend(robot, scenario, options.images, |cam| {
+                gazestab_mujoco::backend::MujocoBackend::new(robot, scenario, cam)
+                    .map_err(|e| gazestab::ros2::error::SimError::Simulator(e.to_string()))
+            })
+            .map_err(|e| e.to_string())?;
+            sim::run_with(robot, scenario, options, &stop, robot_sim).map_err(|e| e.to_string())
+        }
+        #[cfg(not(feature = "mujoco"))]
+        gazestab::backend::BackendKind::Mujoco => Err(backend.check_available().unwrap_err()),
+    }
 }

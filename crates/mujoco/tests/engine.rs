@@ -237,3 +237,55 @@ fn our_kinematics_from_mjcf_agree_with_mujoco_xpos_xquat_cvel() {
     }
     eprintln!("largest difference over 25 random states: {worst:.2e}");
 }
+
+/// `gazestab sim --ros2 --backend mujoco`: the ROS 2 simulated robot on MuJoCo publishes what
+/// it does on the built-in world (joint states at every tick, IMU samples at the gyro's rate,
+/// images at the camera's), here without DDS.
+#[test]
+fn the_ros2_simulated_robot_runs_on_mujoco() {
+    use gazestab_ros2::sim::{Images, SimRobot};
+    let robot = Robot::load("armar3").unwrap();
+    let mut scenario = Scenario::load("self-robot").unwrap();
+    scenario.duration_s = 1.0;
+    let mut sim = SimRobot::with_backend(&robot, &scenario, Images::Texture, |cam| {
+        MujocoBackend::new(&robot, &scenario, cam)
+            .map_err(|e| gazestab_ros2::SimError::Simulator(e.to_string()))
+    })
+    .unwrap();
+    let zero = vec![0.0; robot.nq()];
+    let (mut imu, mut images, mut ticks) = (Vec::new(), Vec::new(), 0);
+    let hip = (0..robot.nq())
+        .find(|&i| robot.joint_name(i) == "Hip_Yaw")
+        .unwrap();
+    let mut hip_moved = 0.0f64;
+    while !sim.is_finished() {
+        hip_moved = hip_moved.max(sim.encoders().q[hip].abs());
+        sim.command(&zero).unwrap();
+        sim.drain_imu(&mut imu);
+        sim.drain_images(&mut images);
+        ticks += 1;
+    }
+    assert!(
+        (99..=101).contains(&ticks),
+        "{ticks} ticks in 1 s at 100 Hz"
+    );
+    let rate = robot.imu_rate_hz;
+    assert!(
+        (imu.len() as f64 - rate).abs() <= 0.05 * rate + 2.0,
+        "{} IMU samples in 1 s at {rate} Hz",
+        imu.len()
+    );
+    assert!(imu.iter().all(|g| g.omega.iter().all(|w| w.is_finite())));
+    let cam = robot.camera_rate_hz;
+    assert!(
+        (images.len() as f64 - cam).abs() <= 0.1 * cam + 2.0,
+        "{} images in 1 s at {cam} Hz",
+        images.len()
+    );
+    let pixels = robot.intrinsics.width * robot.intrinsics.height;
+    assert!(images.iter().all(|(_, img)| img.len() == pixels));
+    assert!(
+        hip_moved > 0.05,
+        "the hip follows the scenario: {hip_moved} rad"
+    );
+}

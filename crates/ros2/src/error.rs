@@ -60,6 +60,8 @@ pub enum SimError {
         /// The DDS domain.
         domain_id: u16,
     },
+    /// The simulator backend could not be set up (e.g. MuJoCo's model).
+    Simulator(String),
     /// Asked to stop before the controller answered.
     Stopped,
     /// A rate factor (simulated seconds per wall second) that is not a positive number.
@@ -90,6 +92,7 @@ impl fmt::Display for SimError {
                 f,
                 "no command from the controller on {topic} within {wait_s} s (is `gazestab ros2` running on domain {domain_id}?)"
             ),
+            SimError::Simulator(m) => write!(f, "the simulator could not be set up: {m}"),
             SimError::Stopped => f.write_str("stopped before the controller answered"),
             SimError::RateFactor(x) => write!(
                 f,
@@ -109,6 +112,7 @@ impl std::error::Error for SimError {
             SimError::Backend { error, .. } => Some(error),
             SimError::UnknownJoint { .. }
             | SimError::NoController { .. }
+            | SimError::Simulator(_)
             | SimError::Stopped
             | SimError::RateFactor(_) => None,
         }

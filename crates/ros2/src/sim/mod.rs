@@ -42,7 +42,7 @@
 mod drawer;
 mod robot;
 
-pub use robot::SimRobot;
+pub use robot::{RosCamera, SimRobot};
 
 use super::config::{Qos, Topics};
 use super::dds;
@@ -50,6 +50,7 @@ use super::error::SimError;
 use super::msg::{Clock, Float64MultiArray, Header, Image, Imu, JointState, Point, Time, Vector3};
 use super::node::unix_now;
 use gazestab_core::robot::Robot;
+use gazestab_sim::backend::Simulated;
 use gazestab_sim::Scenario;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -168,7 +169,19 @@ pub fn run(
     options: &SimOptions,
     stop: &AtomicBool,
 ) -> Result<SimReport, SimError> {
-    let mut backend = SimRobot::new(robot, scenario, options.images)?;
+    let backend = SimRobot::new(robot, scenario, options.images)?;
+    run_with(robot, scenario, options, stop, backend)
+}
+
+/// As [`run`] on a simulated robot built by the caller ([`SimRobot::with_backend`], e.g. on
+/// MuJoCo) for the same `robot` and `scenario`.
+pub fn run_with<B: Simulated<Source = RosCamera>>(
+    robot: &Robot,
+    scenario: &Scenario,
+    options: &SimOptions,
+    stop: &AtomicBool,
+    mut backend: SimRobot<B>,
+) -> Result<SimReport, SimError> {
     let metric = backend.metric();
     let images_from = backend.images_from().to_string();
     let nq = robot.nq();
@@ -279,7 +292,7 @@ pub fn run(
         }
         true
     };
-    let publish_js = |backend: &SimRobot, unix_s: f64| {
+    let publish_js = |backend: &SimRobot<B>, unix_s: f64| {
         let e = backend.encoders();
         let _ = pub_js.publish(JointState {
             header: header(unix_s, ""),

@@ -19,8 +19,9 @@ use nalgebra::Point3;
 const BLANK: u8 = 128;
 
 /// The simulator's camera: the exact metric of [`GeometricCamera`] plus the view of each
-/// frame at the capture instant nearest the frame's timestamp, to draw.
-struct RosCamera {
+/// frame at the capture instant nearest the frame's timestamp, to draw. Any simulated
+/// backend serves its capture requests to it ([`SimRobot::with_backend`]).
+pub struct RosCamera {
     geo: GeometricCamera,
     nearest: NearestView,
     /// Completed frames `(timestamp, view)` not yet drawn: drawing waits until the tick's
@@ -54,8 +55,8 @@ struct Frame {
 
 /// The scenario on the robot as a ROS 2 robot sees it, one control tick at a time: joint
 /// states, IMU samples and camera images, with the scenario's `[[fault]]`s applied.
-pub struct SimRobot {
-    backend: Faulty<SimBackend<RosCamera>>,
+pub struct SimRobot<B: Simulated<Source = RosCamera> = SimBackend<RosCamera>> {
+    backend: Faulty<B>,
     drawer: Drawer,
     intrinsics: Intrinsics,
     frames: CameraFaults<Frame>,
@@ -67,13 +68,28 @@ impl SimRobot {
     /// The world of `scenario` for `robot`, its sensors under the scenario's faults, and
     /// camera images from `images`.
     pub fn new(robot: &Robot, scenario: &Scenario, images: Images) -> Result<SimRobot, SimError> {
+        SimRobot::with_backend(robot, scenario, images, |camera| {
+            Ok(SimBackend::new(robot, scenario, camera)?)
+        })
+    }
+}
+
+impl<B: Simulated<Source = RosCamera>> SimRobot<B> {
+    /// As [`SimRobot::new`] on another simulated backend (e.g. MuJoCo): `make` builds it for
+    /// `robot` and `scenario` around the camera it is given.
+    pub fn with_backend(
+        robot: &Robot,
+        scenario: &Scenario,
+        images: Images,
+        make: impl FnOnce(RosCamera) -> Result<B, SimError>,
+    ) -> Result<SimRobot<B>, SimError> {
         let camera = RosCamera {
             geo: GeometricCamera::new(robot.intrinsics),
             nearest: NearestView::new(),
             ready: Vec::new(),
         };
         let drawer = Drawer::new(images, robot, scenario.seed ^ 0x7e57)?;
-        let sim = SimBackend::new(robot, scenario, camera)?;
+        let sim = make(camera)?;
         Ok(SimRobot {
             backend: Faulty::new(sim, &scenario.faults, robot.eye_pan),
             drawer,
