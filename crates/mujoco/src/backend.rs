@@ -14,7 +14,7 @@
 use crate::mjcf::{board_pose, world_mjcf, WorldMjcf};
 use gazestab_core::control::{EncoderSample, GyroSample, SlipSample};
 use gazestab_core::robot::Robot;
-use gazestab_sim::backend::{Backend, BackendError, Simulated};
+use gazestab_sim::backend::{Backend, BackendError, SensorSet, Simulated};
 use gazestab_sim::sensors::{CameraClock, Encoders, Gyro, SlipPipeline, SlipSource};
 use gazestab_sim::{
     CameraView, GazeShift, GazeTarget, Scenario, ScenarioError, Signal, WorldError, WORLD_DT,
@@ -186,28 +186,13 @@ impl<S: SlipSource> MujocoBackend<S> {
         for p in scenario.resolve_joints(robot)? {
             driven[p.qi] = Some(p.signal);
         }
-        let steps_per_tick =
-            whole_steps(WORLD_RATE_HZ, scenario.control_rate_hz).ok_or_else(|| {
-                scenario.error(
-                    "control_rate_hz",
-                    format!(
-                        "{} Hz is not a whole number of {WORLD_RATE_HZ} Hz world steps",
-                        scenario.control_rate_hz
-                    ),
-                )
-            })?;
-        let sensors = &scenario.sensors;
-        let gyro_rate = sensors.gyro.rate_hz.unwrap_or(robot.imu_rate_hz);
-        let gyro = Gyro::new(sensors.gyro, gyro_rate, WORLD_RATE_HZ, scenario.seed)
-            .map_err(|(k, p)| scenario.error(&format!("sensors.gyro.{k}"), p))?;
-        let camera_rate = sensors.camera.rate_hz.unwrap_or(robot.camera_rate_hz);
-        let clock = CameraClock::new(camera_rate, &sensors.camera)
-            .map_err(|(k, p)| scenario.error(&format!("sensors.camera.{k}"), p))?;
-        let pipeline = SlipPipeline::new(
-            sensors.camera.processing_latency_s,
-            sensors.camera.exposure_s,
-            clock.period(),
-        );
+        let SensorSet {
+            steps_per_tick,
+            encoders,
+            gyro,
+            clock,
+            pipeline,
+        } = SensorSet::new(robot, scenario)?;
         let mut data = MjData::new(loaded.model.clone());
         let view = MjData::new(loaded.model.clone());
         let q = loaded.world.q0.clone();
@@ -233,7 +218,7 @@ impl<S: SlipSource> MujocoBackend<S> {
             target: [0.0; 2],
             step: 0,
             end_step: (scenario.duration_s * WORLD_RATE_HZ).round() as u64,
-            encoders: Encoders::new(nq, sensors.encoder),
+            encoders,
             gyro,
             clock,
             pipeline,
@@ -469,18 +454,6 @@ impl<S: SlipSource> Simulated for MujocoBackend<S> {
 
     fn source_mut(&mut self) -> &mut S {
         &mut self.source
-    }
-}
-
-/// `world_rate_hz / rate_hz` (world steps per period) if it is a whole number ≥ 1 (to 1e-6
-/// relative), as the built-in backend requires.
-fn whole_steps(world_rate_hz: f64, rate_hz: f64) -> Option<u64> {
-    let n = world_rate_hz / rate_hz;
-    let r = n.round();
-    if n.is_finite() && r >= 1.0 && (n - r).abs() <= 1e-6 * r {
-        Some(r as u64)
-    } else {
-        None
     }
 }
 

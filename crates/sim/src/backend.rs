@@ -102,38 +102,25 @@ pub trait Simulated: Backend {
     fn source_mut(&mut self) -> &mut Self::Source;
 }
 
-/// The simulator as a [`Backend`]: a [`World`] stepped at 1 kHz, encoders at the control
-/// rate, the gyro at its rate, and the camera's capture requests served to a caller-supplied
-/// [`SlipSource`] (renderer + optical flow) whose results reach the controller through a
-/// [`SlipPipeline`].
-///
-/// Within [`Backend::command`], at every world step: the world advances 1 ms under the
-/// command (zero-order hold); the gyro measures if it is a gyro instant; every capture
-/// request whose instant has been reached is served (`SlipSource::capture` with
-/// [`World::view_at`]), and a frame's last one triggers `SlipSource::frame_complete`. After
-/// the control period the encoders are sampled. Gyro and slip samples are released by their
-/// delivery times when drained.
-pub struct SimBackend<S: SlipSource> {
-    world: World,
-    encoders: Encoders,
-    gyro: Gyro,
-    clock: CameraClock,
-    pipeline: SlipPipeline,
-    source: S,
-    steps_per_tick: u64,
-    control_period_s: f64,
-    miscalibration: Option<Miscalibration>,
+/// The sensors a simulated backend measures its world with, built from a scenario's
+/// `[sensors]` and the robot's rates: the same for every simulated world (built-in, MuJoCo),
+/// so that only the world differs between backends.
+pub struct SensorSet {
+    /// World steps (1 kHz) per control tick.
+    pub steps_per_tick: u64,
+    /// The encoders, sampled at every control tick.
+    pub encoders: Encoders,
+    /// The gyro.
+    pub gyro: Gyro,
+    /// The camera's capture instants.
+    pub clock: CameraClock,
+    /// The camera's processing latency and delivery.
+    pub pipeline: SlipPipeline,
 }
 
-impl<S: SlipSource> SimBackend<S> {
-    /// Builds the world of `scenario` for `robot`, its sensors, and the camera pipeline
-    /// feeding `source`. Errors name the scenario key at fault.
-    pub fn new(
-        robot: &Robot,
-        scenario: &Scenario,
-        source: S,
-    ) -> Result<SimBackend<S>, ScenarioError> {
-        let world = World::new(robot, scenario)?;
+impl SensorSet {
+    /// The sensors of `scenario` on `robot`. Errors name the scenario key at fault.
+    pub fn new(robot: &Robot, scenario: &Scenario) -> Result<SensorSet, ScenarioError> {
         let steps_per_tick =
             whole_steps(WORLD_RATE_HZ, scenario.control_rate_hz).ok_or_else(|| {
                 scenario.error(
@@ -173,6 +160,55 @@ impl<S: SlipSource> SimBackend<S> {
             sensors.camera.exposure_s,
             clock.period(),
         );
+        Ok(SensorSet {
+            steps_per_tick,
+            encoders: Encoders::new(robot.nq(), sensors.encoder),
+            gyro,
+            clock,
+            pipeline,
+        })
+    }
+}
+
+/// The simulator as a [`Backend`]: a [`World`] stepped at 1 kHz, encoders at the control
+/// rate, the gyro at its rate, and the camera's capture requests served to a caller-supplied
+/// [`SlipSource`] (renderer + optical flow) whose results reach the controller through a
+/// [`SlipPipeline`].
+///
+/// Within [`Backend::command`], at every world step: the world advances 1 ms under the
+/// command (zero-order hold); the gyro measures if it is a gyro instant; every capture
+/// request whose instant has been reached is served (`SlipSource::capture` with
+/// [`World::view_at`]), and a frame's last one triggers `SlipSource::frame_complete`. After
+/// the control period the encoders are sampled. Gyro and slip samples are released by their
+/// delivery times when drained.
+pub struct SimBackend<S: SlipSource> {
+    world: World,
+    encoders: Encoders,
+    gyro: Gyro,
+    clock: CameraClock,
+    pipeline: SlipPipeline,
+    source: S,
+    steps_per_tick: u64,
+    control_period_s: f64,
+    miscalibration: Option<Miscalibration>,
+}
+
+impl<S: SlipSource> SimBackend<S> {
+    /// Builds the world of `scenario` for `robot`, its sensors, and the camera pipeline
+    /// feeding `source`. Errors name the scenario key at fault.
+    pub fn new(
+        robot: &Robot,
+        scenario: &Scenario,
+        source: S,
+    ) -> Result<SimBackend<S>, ScenarioError> {
+        let world = World::new(robot, scenario)?;
+        let SensorSet {
+            steps_per_tick,
+            encoders,
+            gyro,
+            clock,
+            pipeline,
+        } = SensorSet::new(robot, scenario)?;
         let miscalibration = if scenario.miscalibration.is_identity() {
             None
         } else {
@@ -196,7 +232,7 @@ impl<S: SlipSource> SimBackend<S> {
             ))
         };
         let mut sim = SimBackend {
-            encoders: Encoders::new(world.q().len(), sensors.encoder),
+            encoders,
             world,
             gyro,
             clock,
