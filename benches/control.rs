@@ -55,6 +55,7 @@ fn bench(c: &mut Criterion) {
                     t_next: t - 0.06,
                     rate: ImageRate::new(0.01, 0.02),
                     confidence: 0.9,
+                    window_mean: None,
                 });
                 black_box(ctl.step(t));
             })

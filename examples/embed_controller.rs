@@ -29,6 +29,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             t_next: t - 0.06,
             rate: ImageRate::new(0.2, 0.0),
             confidence: 0.9,
+            window_mean: None,
         });
         command.copy_from_slice(ctl.step(t)); // to the joints' velocity controllers
         if k % 10 == 0 {

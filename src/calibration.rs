@@ -169,6 +169,7 @@ pub fn read_recording(dir: &Path, robot: &Robot) -> Result<(Recording, Recording
             t_next: t1[k],
             rate: ImageRate::new(u[k], v[k]),
             confidence: c[k],
+            window_mean: None,
         })
         .collect();
     let sj = dir.join("summary.json");

@@ -53,6 +53,7 @@ fn control_step_does_not_allocate() {
                         t_next: t - 0.06,
                         rate: ImageRate::new(0.01, 0.02),
                         confidence: 0.9,
+                        window_mean: None,
                     });
                 }
                 sum += ctl.step(t).iter().sum::<f64>();
@@ -99,6 +100,7 @@ fn online_calibration_learns_without_allocating() {
                     t_next: t - 0.057,
                     rate: ImageRate::new(2e-3 * noise(7 * k), 2e-3 * noise(7 * k + 5)),
                     confidence: 0.9,
+                    window_mean: None,
                 });
             }
             ctl.step(t);

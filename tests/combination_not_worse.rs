@@ -6,9 +6,15 @@
 //! on ARMAR-III): it holds because `reafference-full` learns the gyro's turn-on bias online
 //! (without, the VOR is fed the bias and, over 30 s, the combination is 0.1 % worse than the
 //! IK on ARMAR-III: 0.4919 against 0.4914 deg/s).
+//!
+//! And the rendered case that failed until `reafference-full` compared the slip's window mean
+//! (ARMAR-III, 640×480 frames through the renderer and Farnebäck flow, External Target): the
+//! OKR's median follows the TV, which fills more than half of the window, while eq. 9 also
+//! counts the still wall; following the TV by the paper's gain moved the wall by more than it
+//! steadied the TV (30 s: 0.809 against the OKR's 0.795; 10 s: 0.883 against 0.869).
 
 use gazestab::control::Method;
-use gazestab::experiment::{self, GeometricCamera};
+use gazestab::experiment::{self, GeometricCamera, RenderedCamera};
 use gazestab::robot::Robot;
 use gazestab::sim::Scenario;
 
@@ -51,4 +57,24 @@ fn reafference_full_is_not_worse_than_its_best_member() {
             );
         }
     }
+}
+
+#[test]
+fn reafference_full_is_not_worse_than_the_okr_on_rendered_frames_of_external_target() {
+    let robot = Robot::load("armar3").unwrap();
+    let mut sc = Scenario::load("external-target").unwrap();
+    sc.duration_s = 10.0;
+    let index = |method: Method| {
+        let camera = RenderedCamera::new(robot.intrinsics, robot.camera_rate_hz).unwrap();
+        let log = experiment::run(&robot, &sc, method, sc.controller, camera, |_, _| {}).unwrap();
+        log.summary.stabilization_index_deg_s
+    };
+    // IK and VOR alone leave the TV's whole motion (≈ 1.2 deg/s): the OKR is the best member.
+    let okr = index(Method::Okr);
+    let full = index(Method::ReafferenceFull);
+    eprintln!("armar3 external-target, rendered 640×480, 10 s: reafference-full {full:.3}, okr {okr:.3} deg/s");
+    assert!(
+        full.is_finite() && full <= okr,
+        "reafference-full {full} worse than the OKR {okr}"
+    );
 }

@@ -628,6 +628,7 @@ fn run_diag(
                 t_next: next_frame,
                 rate: ImageRate::new(0.01 * (3.0 * next_frame).sin(), 0.0),
                 confidence: 1.0,
+                window_mean: None,
             });
             next_frame += frame;
         }

@@ -242,6 +242,7 @@ impl gazestab::sim::sensors::SlipSource for Recorder {
         Some(gazestab::sim::sensors::SlipEstimate {
             rate: ImageRate::new(frame.frame as f64, 0.0),
             confidence: 0.5,
+            window_mean: None,
         })
     }
 }

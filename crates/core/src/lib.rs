@@ -35,6 +35,7 @@
 //!         t_next: t - 0.06,
 //!         rate: ImageRate::new(0.2, 0.0),
 //!         confidence: 0.9,
+//!         window_mean: None,
 //!     });
 //!     let command = ctl.step(t);
 //!     assert_eq!(command.len(), robot.nq());

@@ -12,7 +12,11 @@
 //! eq. 9's flow in the simulation keeps that level ([`Farneback::set_level_tap`]) and
 //! [`SlipEstimator::estimate_from`] reads it, so that the robot's percept and the
 //! evaluation's measure cost one computation. The median ignores independently moving objects
-//! and border artefacts as long as they cover less than half of the window.
+//! and border artefacts as long as they cover less than half of the window. The window's
+//! **mean** flow is reported too: it is the uniform image motion whose removal leaves the least
+//! RMS flow over the window, the very quantity eq. 9 penalises, so a window holding two motions
+//! (a moving TV before a still wall) is best stabilised on its mean, not on its majority's
+//! motion (`reafference-full` uses it; the paper's methods use the median).
 //! `rate = median_flow · downscale / (focal_px · dt_s)` (small angle, as eq. 9; positive u̇ =
 //! the scene moves right in the image, positive v̇ = it moves down).
 //!
@@ -89,6 +93,12 @@ pub struct SlipEstimate {
     pub rate_rad_s: [f64; 2],
     /// Median flow (u, v) over the window, px/frame at full resolution.
     pub flow_px: [f64; 2],
+    /// The window's **mean** flow as a rate (rad/s, same convention as `rate_rad_s`): the
+    /// uniform image motion that leaves the least RMS flow over the window — the quantity eq. 9
+    /// penalises — where the median follows the motion of the window's majority.
+    pub mean_rate_rad_s: [f64; 2],
+    /// Mean flow (u, v) over the window, px/frame at full resolution.
+    pub mean_flow_px: [f64; 2],
     /// Trust in the estimate, in [0, 1]: `inlier_share × texture`.
     pub confidence: f64,
     /// Fraction of window vectors that agree with the median, in [0, 1].
@@ -335,6 +345,7 @@ fn statistics(
     }
     let n = window.width() * window.height();
     let (us, vs) = values.split_at_mut(n);
+    let (au, av) = (mean(us), mean(vs));
     let mu = median(us);
     let mv = median(vs);
     // Inliers, in working-resolution px.
@@ -350,10 +361,13 @@ fn statistics(
     let t2 = config.texture_ref * config.texture_ref;
     let texture = if g2 + t2 > 0.0 { g2 / (g2 + t2) } else { 0.0 };
     let flow_px = [mu * k as f64, mv * k as f64];
+    let mean_flow_px = [au * k as f64, av * k as f64];
     let to_rate = 1.0 / (focal_px * dt_s);
     Ok(SlipEstimate {
         rate_rad_s: [flow_px[0] * to_rate, flow_px[1] * to_rate],
         flow_px,
+        mean_rate_rad_s: [mean_flow_px[0] * to_rate, mean_flow_px[1] * to_rate],
+        mean_flow_px,
         confidence: (inlier_share * texture).clamp(0.0, 1.0),
         inlier_share,
         texture,
@@ -371,6 +385,14 @@ fn region(w: usize, h: usize, frac: f64) -> (std::ops::Range<usize>, std::ops::R
         start..start + len
     };
     (side(w), side(h))
+}
+
+/// Mean of `v` (0 for an empty slice), summed in f64.
+fn mean(v: &[f32]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.iter().map(|&x| f64::from(x)).sum::<f64>() / v.len() as f64
 }
 
 /// Median of `v` (reordered); the mean of the two middle values for an even count.
@@ -490,6 +512,17 @@ mod tests {
             e.inlier_share < clean.inlier_share - 0.1,
             "{e:?} vs clean {clean:?}"
         );
+        // The mean, unlike the median, moves by the object's share of the window: 1600 of
+        // the 160×120 window's 19200 px, i.e. ≈ 8.3 % of (−3 − 2, 2 − 0) = (−0.42, +0.17)
+        // (the flow's own blur at the object's edges widens it a little).
+        assert!((clean.mean_flow_px[0] - 2.0).abs() < 0.05, "{clean:?}");
+        let (du, dv) = (e.mean_flow_px[0] - 2.0, e.mean_flow_px[1]);
+        assert!(
+            (-0.6..-0.25).contains(&du) && (0.1..0.3).contains(&dv),
+            "{e:?}"
+        );
+        let to_rate = 1.0 / (250.0 * 0.033);
+        assert!((e.mean_rate_rad_s[0] - e.mean_flow_px[0] * to_rate).abs() < 1e-12);
     }
 
     #[test]

@@ -685,6 +685,7 @@ impl SlipTracker {
                     t_next: frame.t,
                     rate: e.rate_rad_s.into(),
                     confidence: e.confidence,
+                    window_mean: Some(e.mean_rate_rad_s.into()),
                 }))
             }
             Some(p) if frame.t <= p.t => return Ok(None),

@@ -129,6 +129,7 @@ mod tests {
             t_next: 0.033,
             rate: m.slip_rate(p),
             confidence: 1.0,
+            window_mean: None,
         };
         let c = corr.slip(m.slip_stamps(s));
         assert!((c.rate.u - p.u).abs() < 1e-12 && (c.t_next - 0.033).abs() < 1e-12);

@@ -325,6 +325,7 @@ impl SensorCorrection {
             t_next: s.t_next - self.camera_offset,
             rate: rotate_rate(s.rate, self.roll),
             confidence: s.confidence,
+            window_mean: s.window_mean.map(|m| rotate_rate(m, self.roll)),
         }
     }
 
@@ -395,6 +396,7 @@ mod tests {
             t_next: 1.07,
             rate: m,
             confidence: 1.0,
+            window_mean: None,
         });
         assert!((s.rate.u - p.u).abs() < 1e-12 && (s.rate.v - p.v).abs() < 1e-12);
         assert!((s.t_prev - 1.0).abs() < 1e-12);

@@ -829,6 +829,7 @@ mod tests {
                 t_next: t1 + d,
                 rate,
                 confidence: 1.0,
+                window_mean: None,
             });
         }
         if let Some(f) = fault {

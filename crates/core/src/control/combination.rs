@@ -51,6 +51,12 @@ pub struct Combination {
     /// Run the online calibration ([`super::online_calibration`]) unless the configuration's
     /// `[calibration] online` says otherwise (ours: `reafference-full` only).
     pub calibrates_online: bool,
+    /// Compare (and feed the OKR) the slip's window mean ([`super::SlipSample::window_mean`])
+    /// rather than its robust centre estimate, where the source has one (ours:
+    /// `reafference-full` only). The OKR then cancels the uniform image motion that leaves
+    /// the least RMS flow over the window — eq. 9's objective — when the window holds more
+    /// than one motion.
+    pub slip_uses_window_mean: bool,
 }
 
 impl Combination {
@@ -106,7 +112,11 @@ pub enum Method {
     /// and OKR do not both answer an external rotation of the body; and each reflex's input
     /// is weighed by its estimated share of signal over noise ([`super::reliability`]); and
     /// the gyro's bias and the sensors' time offsets are tracked online
-    /// ([`super::online_calibration`]) unless `[calibration] online = false`.
+    /// ([`super::online_calibration`]) unless `[calibration] online = false`; and the slip it
+    /// compares is the window's mean image motion where the source measures one
+    /// ([`super::SlipSample::window_mean`]), the motion whose cancellation minimises eq. 9's
+    /// RMS flow over the window, instead of the median, which follows the window's majority
+    /// (a moving TV that fills more than half of it) and so moves the rest (the still wall).
     ReafferenceFull,
 }
 
@@ -159,6 +169,7 @@ impl Method {
             slip_prediction_uses_gyro: false,
             weigh_reflex_inputs: false,
             calibrates_online: false,
+            slip_uses_window_mean: false,
         };
         match self {
             Method::None => c(false, Off, Off, 1.0),
@@ -172,6 +183,7 @@ impl Method {
                 slip_prediction_uses_gyro: true,
                 weigh_reflex_inputs: true,
                 calibrates_online: true,
+                slip_uses_window_mean: true,
                 ..c(true, E, E, 1.0)
             },
         }

@@ -142,6 +142,7 @@ mod tests {
             t_next: 0.15,
             rate: ImageRate::new(0.3, 0.2),
             confidence: 1.0,
+            window_mean: None,
         };
         let c = Comparison::new(&h, &now, Some(gyro), Some(slip), None);
         let g = c.gyro.unwrap();

@@ -334,6 +334,14 @@ impl Controller {
         } else {
             (gyro.sample, slip.sample)
         };
+        // The slip statistic the method compares: the window's mean where it has one.
+        let slip_sample = match slip_sample {
+            Some(s) if c.slip_uses_window_mean => Some(SlipSample {
+                rate: s.window_mean.unwrap_or(s.rate),
+                ..s
+            }),
+            s => s,
+        };
 
         // 4. Afference − reafference = exafference, per modality.
         let compared = Comparison::new(

@@ -722,6 +722,7 @@ mod tests {
                             s.v + self.slip_noise * noise(&mut seed),
                         ),
                         confidence: 1.0,
+                        window_mean: None,
                     });
                 }
                 let faults = if fault(t) {
@@ -798,6 +799,7 @@ mod tests {
             t_next: 9.95,
             rate: ImageRate::new(0.1, 0.0),
             confidence: 1.0,
+            window_mean: None,
         };
         let mut config = CalibrationConfig::default();
         let c = cal.correct_gyro(g, &config);
@@ -913,6 +915,7 @@ mod tests {
                     t_next: if k % 11 == 0 { x } else { t - 0.02 },
                     rate: ImageRate::new(x, 1e-3),
                     confidence: 1.0,
+                    window_mean: None,
                 }),
                 slip_healthy: true,
                 faults: Faults::NONE,

@@ -230,6 +230,7 @@ impl SlipPathway {
             && s.t_next.is_finite()
             && s.t_next > s.t_prev
             && s.rate.is_finite()
+            && s.window_mean.is_none_or(|m| m.is_finite())
             && s.confidence.is_finite();
         if !ok {
             self.detected.insert(Faults::SLIP_INVALID);
@@ -373,6 +374,7 @@ mod tests {
             t_next: 0.033,
             rate: ImageRate::new(0.1, 0.0),
             confidence: 0.1,
+            window_mean: None,
         };
         p.receive(s);
         let r = p.check(0.05, &config, 30.0, &mut log);

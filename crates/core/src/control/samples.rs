@@ -38,4 +38,11 @@ pub struct SlipSample {
     pub rate: ImageRate,
     /// Trust in the estimate, 0 (none) to 1.
     pub confidence: f64,
+    /// The **mean** image motion over the measurement window (rad/s, the same convention as
+    /// `rate`), when the source measures a window: the uniform motion whose removal leaves the
+    /// least RMS flow there, the quantity eq. 9 penalises. `rate` is the robust (median or
+    /// centre) estimate. `None`: the source gives `rate` only, which then stands for both.
+    /// [`super::Method::ReafferenceFull`] feeds its comparison with this; the paper's methods
+    /// use `rate`.
+    pub window_mean: Option<ImageRate>,
 }

@@ -184,6 +184,7 @@ impl Harness {
                     t_next: t,
                     rate: rate.into(),
                     confidence: 1.0,
+                    window_mean: None,
                 },
             ));
         }
@@ -406,6 +407,7 @@ fn okr_turns_the_eye_towards_a_scene_moving_right() {
         t_next: 0.066,
         rate: ImageRate::new(0.2, 0.0),
         confidence: 1.0,
+        window_mean: None,
     });
     let cmd = ctl.step(0.1).to_vec();
     assert!(
@@ -423,6 +425,7 @@ fn okr_turns_the_eye_towards_a_scene_moving_right() {
         t_next: 0.099,
         rate: ImageRate::new(0.0, 0.2),
         confidence: 1.0,
+        window_mean: None,
     });
     ctl.set_encoders(EncoderSample {
         t: 0.11,
@@ -480,6 +483,7 @@ fn bad_input_disables_only_its_pathway_and_never_panics() {
         t_next: 0.95,
         rate: ImageRate::new(0.1, 0.0),
         confidence: 1.0,
+        window_mean: None,
     });
     let cmd = ctl.step(1.0).to_vec();
     let d = ctl.diagnostics();
@@ -521,6 +525,7 @@ fn bad_input_disables_only_its_pathway_and_never_panics() {
             t_next: 2.0,
             rate: ImageRate::new(x, x),
             confidence: x,
+            window_mean: None,
         });
         ctl.set_target(Vector3::new(x, x, x));
         let cmd = ctl.step(x);
@@ -671,6 +676,7 @@ fn late_slip_encoder_jumps_and_backwards_time_are_reported() {
         t_next: 0.733,
         rate: ImageRate::new(0.1, 0.0),
         confidence: 1.0,
+        window_mean: None,
     });
     ctl.step(1.0);
     assert!(ctl.diagnostics().faults.contains(Faults::SLIP_LATE));
@@ -687,6 +693,7 @@ fn late_slip_encoder_jumps_and_backwards_time_are_reported() {
         t_next: 0.97,
         rate: ImageRate::new(0.1, 0.0),
         confidence: 1.0,
+        window_mean: None,
     });
     ctl.step(1.0);
     assert!(ctl.diagnostics().faults.contains(Faults::FRAMES_DROPPED));
@@ -713,4 +720,63 @@ fn late_slip_encoder_jumps_and_backwards_time_are_reported() {
     assert!(log
         .iter()
         .any(|e| e.raised && e.cause.contains(Faults::ENCODER_JUMP) && e.t == 1.01));
+}
+
+#[test]
+fn reafference_full_compares_the_window_mean_and_the_paper_method_the_median() {
+    let robot = armar3();
+    let q = vec![0.0; robot.nq()];
+    // A TV filling most of the window moves right (the median's 0.2 rad/s), the wall holds
+    // still: the window's mean motion is 0.12 rad/s.
+    let slip = SlipSample {
+        t_prev: 0.033,
+        t_next: 0.066,
+        rate: ImageRate::new(0.2, 0.0),
+        confidence: 1.0,
+        window_mean: Some(ImageRate::new(0.12, 0.0)),
+    };
+    let run = |method: Method, s: SlipSample| {
+        let mut ctl = Controller::new(&robot, ControllerConfig::default(), method).unwrap();
+        ctl.set_encoders(EncoderSample {
+            t: 0.1,
+            q: &q,
+            qd: &q,
+        });
+        ctl.push_slip(s);
+        let pan = ctl.step(0.1)[robot.eye_pan];
+        let d = ctl.diagnostics();
+        (d.slip.afference.u, d.okr.pan, pan, d.faults)
+    };
+    let (full_u, full_okr, full_pan, _) = run(Method::ReafferenceFull, slip);
+    let (paper_u, paper_okr, _, _) = run(Method::Reafference, slip);
+    let (okr_u, _, _, _) = run(Method::Okr, slip);
+    assert_eq!((full_u, paper_u, okr_u), (0.12, 0.2, 0.2));
+    assert!(full_okr > 0.0 && full_pan > 0.0, "{full_okr} {full_pan}");
+    // The robot is still: the OKR's output is proportional to the slip it compares.
+    assert!(
+        (full_okr / paper_okr - 0.6).abs() < 1e-9,
+        "{full_okr} vs {paper_okr}"
+    );
+    // Without a window mean the method falls back on the robust estimate.
+    let (u, okr, _, _) = run(
+        Method::ReafferenceFull,
+        SlipSample {
+            window_mean: None,
+            ..slip
+        },
+    );
+    assert_eq!(u, 0.2);
+    assert!((okr - paper_okr).abs() < 1e-12);
+    // A non-finite window mean is a bad sample for every method, never a command.
+    for m in [Method::ReafferenceFull, Method::Okr] {
+        let (_, okr, pan, faults) = run(
+            m,
+            SlipSample {
+                window_mean: Some(ImageRate::new(f64::NAN, 0.0)),
+                ..slip
+            },
+        );
+        assert!(faults.contains(Faults::SLIP_INVALID), "{m}: {faults:?}");
+        assert!(okr == 0.0 && pan.is_finite(), "{m}: {okr} {pan}");
+    }
 }

@@ -240,6 +240,7 @@ impl SlipSource for RenderedCamera {
                                 out = Some(SlipEstimate {
                                     rate: s.rate_rad_s.into(),
                                     confidence: s.confidence,
+                                    window_mean: Some(s.mean_rate_rad_s.into()),
                                 })
                             }
                             Err(_) => self.errors += 1,

@@ -204,6 +204,9 @@ pub struct SlipEstimate {
     pub rate: ImageRate,
     /// Trust, 0 to 1.
     pub confidence: f64,
+    /// The window's mean image motion (rad/s), as in [`SlipSample::window_mean`]; `None` when
+    /// the source measures the centre only.
+    pub window_mean: Option<ImageRate>,
 }
 
 /// What turns camera views into retinal slip: the renderer plus the optical flow, supplied
@@ -341,6 +344,7 @@ impl SlipSource for GeometricSlip {
             .map(|rate| SlipEstimate {
                 rate: rate.into(),
                 confidence: 1.0,
+                window_mean: None,
             });
         self.previous = Some(next);
         out
@@ -407,10 +411,12 @@ impl SlipPipeline {
             t_next: frame.t,
             rate: est.rate,
             confidence,
+            window_mean: est.window_mean.filter(|m| m.is_finite()),
         };
         let mut due = frame.exposure_end + self.latency;
         if let Some(m) = &self.miscalibration {
             sample.rate = m.slip_rate(sample.rate);
+            sample.window_mean = sample.window_mean.map(|w| m.slip_rate(w));
             sample = m.slip_stamps(sample);
             due += m.errors.camera_time_offset_s.max(0.0);
         }
@@ -475,6 +481,7 @@ mod tests {
         let est = Some(SlipEstimate {
             rate: ImageRate::new(0.1, -0.2),
             confidence: 2.0,
+            window_mean: None,
         });
         p.frame_done(&clock.frame_info(0), est);
         p.frame_done(&clock.frame_info(1), est);
@@ -495,6 +502,7 @@ mod tests {
             Some(SlipEstimate {
                 rate: ImageRate::new(f64::NAN, 0.0),
                 confidence: 1.0,
+                window_mean: None,
             }),
         );
         assert_eq!(p.dropped(), 1);
