@@ -181,3 +181,38 @@ fn rendered_camera_runs_end_to_end() {
     assert_eq!((g.stages.render_s, g.stages.flow_s), (0.0, 0.0));
     assert!(g.wall_s > 0.0);
 }
+
+/// A near chessboard defeats Farnebäck flow on noise-free frames (its squares are wider than
+/// the flow's window); the read noise of `[sensors.camera] noise_std` reaches the frames and
+/// tames it; a bad value is an error naming the key.
+#[test]
+fn camera_read_noise_reaches_the_rendered_frames() {
+    use gazestab::experiment::RenderedCamera;
+    let robot = Robot::load("armar3").unwrap();
+    let index = |noise: f64| {
+        let mut sc = Scenario::load("external-target").unwrap();
+        sc.duration_s = 1.0;
+        sc.scene.tv_distance_m = Some(1.0);
+        sc.sensors.camera.noise_std = noise;
+        let camera = RenderedCamera::new(robot.intrinsics, robot.camera_rate_hz).unwrap();
+        let log =
+            experiment::run(&robot, &sc, Method::None, sc.controller, camera, |_, _| {}).unwrap();
+        assert!(
+            log.warnings
+                .iter()
+                .any(|w| w.contains("chessboard squares")),
+            "{:?}",
+            log.warnings
+        );
+        log.summary.stabilization_index_deg_s
+    };
+    let (clean, noisy) = (index(0.0), index(2.0));
+    eprintln!("TV at 1 m, still robot, 1 s: eq. 9 {clean:.1} deg/s noise-free, {noisy:.2} with 2 grey levels of noise");
+    assert!(clean > 30.0 && noisy < 10.0, "{clean} {noisy}");
+    let text = "name = \"n\"\nduration_s = 1.0\n[sensors.camera]\nnoise_std = -1.0\n";
+    let e = Scenario::parse(text, "n.toml", None)
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("sensors.camera.noise_std"), "{e}");
+}

@@ -110,3 +110,34 @@ fn without_faults_every_frame_is_published_on_time() {
         "lag {on_time} s without, {worst} s with the fault"
     );
 }
+
+/// `[sensors.camera] noise_std` reaches the published images too (the same sensor model as
+/// the in-process rendered camera's), reproducibly.
+#[test]
+fn camera_read_noise_reaches_the_published_images() {
+    let robot = Robot::load("armar3").unwrap();
+    let first_image = |noise: f64| {
+        let mut scenario = Scenario::load("self-robot").unwrap();
+        scenario.duration_s = 0.2;
+        scenario.sensors.camera.noise_std = noise;
+        let mut sim = SimRobot::new(&robot, &scenario, Images::Texture).unwrap();
+        let zero = vec![0.0; robot.nq()];
+        let mut images = Vec::new();
+        while images.is_empty() && !sim.is_finished() {
+            sim.command(&zero).unwrap();
+            sim.drain_images(&mut images);
+        }
+        images.swap_remove(0).1
+    };
+    let (clean, noisy) = (first_image(0.0), first_image(2.0));
+    let n = clean.len() as f64;
+    let var = clean
+        .iter()
+        .zip(&noisy)
+        .map(|(&a, &b)| (f64::from(a) - f64::from(b)).powi(2))
+        .sum::<f64>()
+        / n;
+    // 2² grey levels² plus rounding's 1/12, less a little where the image clips at 0 or 255.
+    assert!((3.0..4.2).contains(&var), "noise variance {var}");
+    assert_eq!(noisy, first_image(2.0));
+}

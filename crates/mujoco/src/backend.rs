@@ -193,6 +193,8 @@ impl<S: SlipSource> MujocoBackend<S> {
             clock,
             pipeline,
         } = SensorSet::new(robot, scenario)?;
+        let mut source = source;
+        source.set_image_noise(scenario.sensors.camera.noise_std, scenario.seed);
         let mut data = MjData::new(loaded.model.clone());
         let view = MjData::new(loaded.model.clone());
         let q = loaded.world.q0.clone();

@@ -231,6 +231,8 @@ impl<S: SlipSource> SimBackend<S> {
                 offsets,
             ))
         };
+        let mut source = source;
+        source.set_image_noise(scenario.sensors.camera.noise_std, scenario.seed);
         let mut sim = SimBackend {
             encoders,
             world,

@@ -43,6 +43,17 @@ pub const TV_DISTANCE_RANGE_M: (f64, f64) = (0.3, 4.5);
 pub const SNAP_TOLERANCE: f64 = 1e-9;
 /// How far (m) from the TV screen's plane a fixation point still counts as on the TV.
 pub const ON_TV_TOLERANCE_M: f64 = 0.01;
+/// Side of the TV's chessboard squares (m): `Scene::kitchen().tv.square_m`.
+pub const KITCHEN_CHESSBOARD_SQUARE_M: f64 = 0.08;
+
+/// The widest uniform patch (px) in which the paper's Farnebäck flow still has texture in
+/// every averaging window: `winsize + poly_n − 1` (15 + 5 − 1 = 19 px). Wider chessboard
+/// squares leave windows with nothing to match, where the flow (OpenCV's too) diverges (see
+/// [`crate::sensors::image_noise`]).
+pub fn flat_patch_limit_px() -> f64 {
+    let p = gazestab_flow::FarnebackParams::PAPER;
+    (p.winsize + p.poly_n - 1) as f64
+}
 
 /// The kitchen's placement in one run, the TV and the fixation point.
 #[derive(Debug, Clone, PartialEq)]
@@ -97,6 +108,7 @@ impl Layout {
             fixation_point,
             warnings: Vec::new(),
         };
+        layout.warn_of_flat_squares(robot, scenario, perturbations);
         if let Some(p) = scenario.fixation_point {
             if !layout.is_on_tv(&Point3::from(p)) {
                 let c = layout.tv_centre;
@@ -112,6 +124,31 @@ impl Layout {
             }
         }
         Ok(layout)
+    }
+
+    /// Warns when the chessboard's squares look wider than [`flat_patch_limit_px`] from the
+    /// camera at the initial configuration: the rendered camera's flow is unreliable there.
+    fn warn_of_flat_squares(
+        &mut self,
+        robot: &Robot,
+        scenario: &Scenario,
+        perturbations: &[ResolvedPerturbation],
+    ) {
+        let q = scenario.initial_configuration(robot, perturbations);
+        let mut data = Data::new(&robot.model);
+        let _ = forward_kinematics(&robot.model, &mut data, &q);
+        let eye = data.link_pose[robot.camera_link].translation.vector;
+        let distance = (self.tv_centre.coords - eye).norm();
+        let px = robot.intrinsics.fx * KITCHEN_CHESSBOARD_SQUARE_M / distance;
+        let limit = flat_patch_limit_px();
+        if !(px.is_finite() && px > limit) {
+            return;
+        }
+        let farthest_needed = robot.intrinsics.fx * KITCHEN_CHESSBOARD_SQUARE_M / limit;
+        self.warnings.push(format!(
+            "{}: scene: the TV's chessboard squares look {px:.0} px wide from {distance:.2} m, wider than the optical flow's window ({limit:.0} px): inside them the rendered camera's Farnebäck flow has no texture to match and eq. 9 and the slip are unreliable (a still ARMAR-III with the TV at 1 m reads ≈ 135 deg/s). Put the TV at least {farthest_needed:.2} m away ([scene] tv_distance_m), or add the read noise of a real sensor ([sensors.camera] noise_std = 1 to 2 grey levels), which reduces the error but does not remove it; the geometric camera is not affected",
+            scenario.source
+        ));
     }
 
     /// The layout of `scenario` on `robot` (resolving its joints first).
@@ -177,6 +214,32 @@ mod tests {
         let tv = gazestab_render::Scene::kitchen().tv;
         assert_eq!(tv.centre, Point3::from(KITCHEN_TV_CENTRE));
         assert_eq!([tv.half_width, tv.half_height], KITCHEN_TV_HALF_SIZE_M);
+        assert_eq!(tv.square_m, KITCHEN_CHESSBOARD_SQUARE_M);
+    }
+
+    #[test]
+    fn a_near_chessboard_is_a_warning_naming_the_remedies() {
+        let robot = Robot::load("armar3").unwrap();
+        let mut s = Scenario::load("external-target").unwrap();
+        let near = |s: &Scenario| {
+            Layout::of(&robot, s)
+                .unwrap()
+                .warnings
+                .into_iter()
+                .filter(|w| w.contains("chessboard squares"))
+                .collect::<Vec<_>>()
+        };
+        assert!(near(&s).is_empty()); // 18.7 px at 1.957 m
+        s.scene.tv_distance_m = Some(1.0);
+        let w = near(&s);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(
+            w[0].contains("from 1.00 m")
+                && w[0].contains("tv_distance_m")
+                && w[0].contains("noise_std"),
+            "{}",
+            w[0]
+        );
     }
 
     #[test]

@@ -18,13 +18,16 @@
 //! exposure_s = 0.008
 //! subframes = 1
 //! processing_latency_s = 0.025
+//! noise_std = 0.0                  # grey levels of read noise on rendered frames
 //! ```
 //!
-//! No noise is added to the retinal slip: the optical flow's own errors are its noise.
+//! No noise is added to the retinal slip: the optical flow's own errors are its noise (and,
+//! with `noise_std`, the frames' read noise that the flow sees; [`image_noise`]).
 
 pub mod camera;
 pub mod encoder;
 pub mod gyro;
+pub mod image_noise;
 
 pub use camera::{
     CameraClock, CameraParams, CaptureRequest, FrameInfo, GeometricSlip, NearestView, NoSlip,
@@ -32,6 +35,7 @@ pub use camera::{
 };
 pub use encoder::{EncoderParams, EncoderVelocity, Encoders};
 pub use gyro::{Gyro, GyroParams};
+pub use image_noise::ImageNoise;
 
 use serde::Deserialize;
 

@@ -9,7 +9,9 @@ use gazestab_core::robot::{Intrinsics, Robot};
 use gazestab_sim::backend::{Backend, SimBackend, Simulated};
 use gazestab_sim::experiment::{EvaluationCamera, GeometricCamera};
 use gazestab_sim::faults::{CameraFaults, Faulty};
-use gazestab_sim::sensors::{CaptureRequest, FrameInfo, NearestView, SlipEstimate, SlipSource};
+use gazestab_sim::sensors::{
+    CaptureRequest, FrameInfo, ImageNoise, NearestView, SlipEstimate, SlipSource,
+};
 use gazestab_sim::world::CameraView;
 use gazestab_sim::Scenario;
 use nalgebra::Point3;
@@ -27,6 +29,8 @@ pub struct RosCamera {
     /// Completed frames `(timestamp, view)` not yet drawn: drawing waits until the tick's
     /// joint state and IMU samples are out, so it never delays them.
     ready: Vec<(f64, CameraView)>,
+    /// Read noise on the drawn images (`[sensors.camera] noise_std`).
+    noise: Option<ImageNoise>,
 }
 
 impl SlipSource for RosCamera {
@@ -41,6 +45,10 @@ impl SlipSource for RosCamera {
             self.ready.push((frame.t, v));
         }
         None
+    }
+
+    fn set_image_noise(&mut self, std: f64, seed: u64) {
+        self.noise = ImageNoise::new(std, seed);
     }
 }
 
@@ -87,6 +95,7 @@ impl<B: Simulated<Source = RosCamera>> SimRobot<B> {
             geo: GeometricCamera::new(robot.intrinsics),
             nearest: NearestView::new(),
             ready: Vec::new(),
+            noise: None,
         };
         let drawer = Drawer::new(images, robot, scenario.seed ^ 0x7e57)?;
         let sim = make(camera)?;
@@ -172,6 +181,9 @@ impl<B: Simulated<Source = RosCamera>> SimRobot<B> {
                 data.resize(w * h, BLANK);
             } else {
                 self.drawer.draw(&f.view, &mut data);
+                if let Some(noise) = self.backend.source_mut().noise.as_mut() {
+                    noise.apply(&mut data);
+                }
             }
             out.push((f.t, data));
         }

@@ -12,7 +12,7 @@ use gazestab_flow::{
 use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
-use crate::sensors::{CaptureRequest, FrameInfo, SlipEstimate, SlipSource};
+use crate::sensors::{CaptureRequest, FrameInfo, ImageNoise, SlipEstimate, SlipSource};
 use crate::world::CameraView;
 use gazestab_core::robot::Intrinsics;
 use gazestab_render::{PinholeCamera, Renderer, Scene, SceneState};
@@ -72,6 +72,8 @@ pub struct RenderedCamera {
     /// Render or flow errors met (frames skipped).
     pub errors: u64,
     times: StageTimes,
+    /// Read noise added to each completed frame (`[sensors.camera] noise_std`).
+    noise: Option<ImageNoise>,
 }
 
 impl RenderedCamera {
@@ -112,6 +114,7 @@ impl RenderedCamera {
             recorder: None,
             errors: 0,
             times: StageTimes::default(),
+            noise: None,
         })
     }
 
@@ -193,6 +196,9 @@ impl SlipSource for RenderedCamera {
                 *f = ((a + n / 2) / n) as u8;
             }
         }
+        if let Some(noise) = self.noise.as_mut() {
+            noise.apply(&mut self.frame);
+        }
         if let Some(rec) = self.recorder.as_mut() {
             let k = rec.downscale.max(1);
             if rec.every > 0 && frame.frame.is_multiple_of(rec.every) && frame.t <= rec.until_s {
@@ -256,6 +262,10 @@ impl SlipSource for RenderedCamera {
         let _ = self.rate_hz;
         out
     }
+
+    fn set_image_noise(&mut self, std: f64, seed: u64) {
+        self.noise = ImageNoise::new(std, seed);
+    }
 }
 
 impl EvaluationCamera for RenderedCamera {
@@ -284,10 +294,11 @@ impl EvaluationCamera for RenderedCamera {
             "eq9_window": "centred half of the frame (calc_window)",
             "slip": self.slip.config(),
             "slip_source": format!(
-                "level {} of eq. 9's flow (SlipEstimator::estimate_from), median over its centred window",
+                "level {} of eq. 9's flow (SlipEstimator::estimate_from), median (and mean, which reafference-full compares) over its centred window",
                 self.slip.config().downscale.trailing_zeros()
             ),
             "flow_threads": 1,
+            "image_noise_std": self.noise.as_ref().map_or(0.0, |n| n.std()),
         })
     }
 }

@@ -50,6 +50,12 @@ pub struct CameraParams {
     /// Delay (s) from the end of the second frame's exposure to the slip's delivery; default
     /// [`DEFAULT_PROCESSING_LATENCY_S`].
     pub processing_latency_s: f64,
+    /// Read noise added to every rendered frame (grey levels, 8-bit; 0 to
+    /// [`super::image_noise::MAX_NOISE_STD`]); default 0: the renderer's frames as drawn, as
+    /// in every published result here. About 1 is a real sensor's; it matters where uniform
+    /// patches are wider than the flow's window (a near chessboard, see
+    /// [`super::image_noise`]). The geometric camera has no pixels and ignores it.
+    pub noise_std: f64,
 }
 
 impl Default for CameraParams {
@@ -59,6 +65,7 @@ impl Default for CameraParams {
             exposure_s: DEFAULT_EXPOSURE_S,
             subframes: 1,
             processing_latency_s: DEFAULT_PROCESSING_LATENCY_S,
+            noise_std: 0.0,
         }
     }
 }
@@ -72,6 +79,17 @@ impl CameraParams {
         }
         non_negative("exposure_s", self.exposure_s, "s")?;
         non_negative("processing_latency_s", self.processing_latency_s, "s")?;
+        non_negative("noise_std", self.noise_std, "grey levels")?;
+        if self.noise_std > super::image_noise::MAX_NOISE_STD {
+            return Err((
+                "noise_std".into(),
+                format!(
+                    "{} grey levels is more than {} (a quarter of the 8-bit range)",
+                    self.noise_std,
+                    super::image_noise::MAX_NOISE_STD
+                ),
+            ));
+        }
         if !(1..=MAX_SUBFRAMES).contains(&self.subframes) {
             return Err((
                 "subframes".into(),
@@ -217,6 +235,12 @@ pub trait SlipSource {
     /// Frame `frame` is complete (all its sub-frames captured). Returns the slip between the
     /// previous frame and this one, or `None` (first frame, or no estimate).
     fn frame_complete(&mut self, frame: &FrameInfo) -> Option<SlipEstimate>;
+    /// Adds read noise of `std` grey levels (seeded by `seed`) to every frame it draws
+    /// (`[sensors.camera] noise_std`; the backends call it once, before the first capture).
+    /// Sources without pixels ignore it (the default).
+    fn set_image_noise(&mut self, std: f64, seed: u64) {
+        let _ = (std, seed);
+    }
 }
 
 impl<S: SlipSource + ?Sized> SlipSource for &mut S {
@@ -226,6 +250,9 @@ impl<S: SlipSource + ?Sized> SlipSource for &mut S {
     fn frame_complete(&mut self, frame: &FrameInfo) -> Option<SlipEstimate> {
         (**self).frame_complete(frame)
     }
+    fn set_image_noise(&mut self, std: f64, seed: u64) {
+        (**self).set_image_noise(std, seed)
+    }
 }
 
 impl<S: SlipSource + ?Sized> SlipSource for Box<S> {
@@ -234,6 +261,9 @@ impl<S: SlipSource + ?Sized> SlipSource for Box<S> {
     }
     fn frame_complete(&mut self, frame: &FrameInfo) -> Option<SlipEstimate> {
         (**self).frame_complete(frame)
+    }
+    fn set_image_noise(&mut self, std: f64, seed: u64) {
+        (**self).set_image_noise(std, seed)
     }
 }
 
