@@ -159,7 +159,8 @@ mod tests {
                     reliability_time = 2.0\n\
                     [calibration]\nonline = true\naveraging_time = 5.0\nmax_gyro_bias = 0.01\n\
                     gyro_bias_rate = 2e-3\nmax_time_offset = 0.05\ntime_offset_rate = 0.02\n\
-                    quiet_threshold = 2.0\napply_time_offsets = true\n";
+                    quiet_threshold = 2.0\napply_time_offsets = true\n\
+                    mismatch_threshold = 3.0\n";
         let c: ControllerConfig = toml::from_str(text).unwrap();
         let want = ControllerConfig {
             k_vor: 1.5,
@@ -197,6 +198,7 @@ mod tests {
                 time_offset_rate: 0.02,
                 quiet_threshold: 2.0,
                 apply_time_offsets: true,
+                mismatch_threshold: 3.0,
             },
         };
         assert_eq!(c, want);

@@ -64,7 +64,7 @@ use super::faults::Faults;
 use super::history::PredictionHistory;
 use super::rates::ImageRate;
 use super::samples::{GyroSample, SlipSample};
-use nalgebra::Vector3;
+use nalgebra::{Matrix4, SMatrix, SVector, Vector3, Vector4};
 use serde::Deserialize;
 
 /// Averaging time (s) of the quiet test's short averages, and the wait after a fault.
@@ -78,6 +78,23 @@ pub const MAX_OFFSET_STD_ERROR_S: f64 = 0.002;
 /// resolution of any real optical flow (a simulated, exact slip would otherwise make the test
 /// impossible to pass).
 pub const MIN_SLIP_NOISE: f64 = 1e-3;
+
+/// Floor of the gyro residual's per-sample noise (rad/s) in the model-mismatch test:
+/// 0.006 °/s, below any MEMS gyro's noise (an exact simulated gyro would otherwise make any
+/// rate-proportional residual, however small, a mismatch).
+pub const MIN_GYRO_NOISE: f64 = 1e-4;
+
+/// Significance of the model-mismatch test: the rate-explained variance times the effective
+/// number of samples over the noise variance must exceed this (χ² with 3 degrees of freedom:
+/// 30 is exceeded by pure noise with a probability of about 1e-6).
+pub const MISMATCH_CHI2: f64 = 30.0;
+
+/// Relative ridge on the diagonal of the mismatch regression's covariance (keeps it
+/// invertible when the motion excites fewer than three axes).
+const MISMATCH_RIDGE: f64 = 1e-6;
+
+/// Absolute ridge ((rad/s)² or (rad/s²)²): a regressor varying by less than 1e-6 is left out.
+const MISMATCH_RIDGE_FLOOR: f64 = 1e-12;
 
 /// Half-span (s) of the central difference of the prediction (its time derivative).
 const DERIVATIVE_SPAN_S: f64 = 0.02;
@@ -117,6 +134,12 @@ pub struct CalibrationConfig {
     /// Also apply the estimated time offsets to the samples (they are always estimated and
     /// reported). Default false: see the module's documentation.
     pub apply_time_offsets: bool,
+    /// The model-mismatch guard's threshold: learning stops when, on some axis, the part of
+    /// the gyro residual that the predicted rotation rate explains (beyond a bias and a time
+    /// offset) has an RMS above this multiple of the residual's measured noise (and is
+    /// significant). Default 1; a huge value switches the guard off. See the module's
+    /// documentation.
+    pub mismatch_threshold: f64,
 }
 
 impl Default for CalibrationConfig {
@@ -130,6 +153,7 @@ impl Default for CalibrationConfig {
             time_offset_rate: 0.01,
             quiet_threshold: 1.0,
             apply_time_offsets: false,
+            mismatch_threshold: 1.0,
         }
     }
 }
@@ -145,6 +169,7 @@ impl CalibrationConfig {
         let positive = [
             ("calibration.averaging_time", self.averaging_time),
             ("calibration.quiet_threshold", self.quiet_threshold),
+            ("calibration.mismatch_threshold", self.mismatch_threshold),
         ];
         for (key, value) in positive {
             if !(value.is_finite() && value > 0.0) {
@@ -193,6 +218,10 @@ pub enum CalibrationStatus {
     Exafference,
     /// A quiet sample updated the estimates.
     Learning,
+    /// The samples were quiet, but the gyro residual follows the predicted rotation rate (a
+    /// rotation or scale error of the IMU, which a bias and a time offset cannot explain):
+    /// estimates held.
+    ModelMismatch,
 }
 
 impl CalibrationStatus {
@@ -203,6 +232,7 @@ impl CalibrationStatus {
             CalibrationStatus::Frozen => "frozen",
             CalibrationStatus::Exafference => "exafference",
             CalibrationStatus::Learning => "learning",
+            CalibrationStatus::ModelMismatch => "model_mismatch",
         }
     }
 }
@@ -226,6 +256,9 @@ pub struct CalibrationEstimate {
     pub gyro_samples: u64,
     /// Quiet slip samples learned from so far.
     pub slip_samples: u64,
+    /// The model-mismatch guard's statistic: the largest, over the axes, RMS of the gyro
+    /// residual's rate-proportional part divided by the residual's noise (0 until measured).
+    pub rate_mismatch: f64,
 }
 
 /// Exponentially weighted moments of a regression `r = c + δ·a` with `N` components sharing
@@ -299,6 +332,123 @@ impl<const N: usize> Regression<N> {
     /// The intercepts for a given slope.
     fn intercepts(&self, slope: f64) -> [f64; N] {
         std::array::from_fn(|i| self.r[i] - slope * self.a[i])
+    }
+}
+
+/// Dimension of the guard's sample `[ω̂ (3), dω̂/dt (3), r (3)]`.
+const GUARD_DIM: usize = 9;
+
+/// Exponentially weighted mean and covariance of the gyro's quiet samples
+/// `[ω̂, dω̂/dt, r]`, and the model-mismatch test on them (module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct MismatchGuard {
+    n: f64,
+    mean: SVector<f64, GUARD_DIM>,
+    cov: SMatrix<f64, GUARD_DIM, GUARD_DIM>,
+    /// Whether the guard holds the learning (with hysteresis).
+    fired: bool,
+}
+
+impl Default for MismatchGuard {
+    fn default() -> Self {
+        MismatchGuard {
+            n: 0.0,
+            mean: SVector::zeros(),
+            cov: SMatrix::zeros(),
+            fired: false,
+        }
+    }
+}
+
+impl MismatchGuard {
+    /// Adds a quiet sample (finite, checked by the caller): prediction `p`, its derivative
+    /// `a`, residual `r`, `dt` s after the previous one.
+    fn add(&mut self, p: [f64; 3], a: [f64; 3], r: [f64; 3], dt: f64, tau: f64) {
+        self.n += 1.0;
+        let w = (1.0 - (-dt / tau).exp()).max(1.0 / self.n).clamp(0.0, 1.0);
+        let x = SVector::<f64, GUARD_DIM>::from_fn(|i, _| match i {
+            0..=2 => p[i],
+            3..=5 => a[i - 3],
+            _ => r[i - 6],
+        });
+        let d = x - self.mean;
+        self.mean += w * d;
+        self.cov = (1.0 - w) * (self.cov + w * d * d.transpose());
+        let state = self.mean.iter().chain(self.cov.iter());
+        if state.copied().any(|m| !m.is_finite()) {
+            *self = MismatchGuard::default(); // overflowed on absurd input: start again
+        }
+    }
+
+    /// Effective number of samples, as [`Regression::effective`].
+    fn effective(&self, dt: f64, tau: f64) -> f64 {
+        let w = 1.0 - (-dt / tau).exp();
+        if w > 0.0 {
+            self.n.min((2.0 - w) / w)
+        } else {
+            self.n
+        }
+    }
+
+    /// Variance of residual axis `i` explained by the predicted rate `ω̂` (all three axes)
+    /// beyond what its own `dω̂ᵢ/dt` explains: `cᵀC⁻¹c − c_a²/C_aa` over the regressors
+    /// `[ω̂, dω̂ᵢ/dt]` (centred: the intercept, a bias, is left out). A small ridge keeps
+    /// it defined when the motion excites fewer than three axes.
+    fn rate_explained(&self, i: usize) -> f64 {
+        self.fit(i).map_or(0.0, |(v, _)| v)
+    }
+
+    /// The fit of residual axis `i` on `[1, ω̂, dω̂ᵢ/dt]`: the rate-explained variance (as
+    /// [`Self::rate_explained`]) and the intercept, the bias that a rate error does not bias.
+    fn fit(&self, i: usize) -> Option<(f64, f64)> {
+        let idx = [0, 1, 2, 3 + i];
+        let ridge = |v: f64| MISMATCH_RIDGE * v.max(0.0) + MISMATCH_RIDGE_FLOOR;
+        let c_zz = Matrix4::from_fn(|j, k| {
+            let v = self.cov[(idx[j], idx[k])];
+            if j == k {
+                v + ridge(v)
+            } else {
+                v
+            }
+        });
+        let c_zr = Vector4::from_fn(|j, _| self.cov[(idx[j], 6 + i)]);
+        let beta = c_zz.cholesky()?.solve(&c_zr);
+        let offset_only = c_zr[3] * c_zr[3] / c_zz[(3, 3)];
+        let v = (c_zr.dot(&beta) - offset_only).max(0.0);
+        let means = Vector4::from_fn(|j, _| self.mean[idx[j]]);
+        let intercept = self.mean[6 + i] - beta.dot(&means);
+        (v.is_finite() && intercept.is_finite()).then_some((v, intercept))
+    }
+
+    /// The intercepts of the three axes' fits (module docs), where defined.
+    fn intercepts(&self) -> [Option<f64>; 3] {
+        std::array::from_fn(|i| self.fit(i).map(|(_, b)| b))
+    }
+
+    /// The statistic (largest over the axes of `√(rate-explained variance / σᵢ²)`, σᵢ² the
+    /// axis's noise variance, at least [`MIN_GYRO_NOISE`]²) and whether the guard holds the
+    /// learning after this test: it fires when the statistic exceeds
+    /// `max(threshold, √(MISMATCH_CHI2 / n_eff))` (large and significant) and clears below
+    /// half of that; it also holds while undecided, `√(MISMATCH_CHI2 / n_eff) > threshold`
+    /// (the first 30 quiet samples at the default threshold).
+    fn test(&mut self, noise: [f64; 3], n_eff: f64, threshold: f64) -> (f64, bool) {
+        let ratio = (0..3)
+            .map(|i| {
+                let sigma2 = noise[i].max(MIN_GYRO_NOISE * MIN_GYRO_NOISE);
+                (self.rate_explained(i) / sigma2).sqrt()
+            })
+            .filter(|x| x.is_finite())
+            .fold(0.0, f64::max);
+        let significance = (MISMATCH_CHI2 / n_eff.max(1.0)).sqrt();
+        let limit = threshold.max(significance);
+        self.fired = if self.fired {
+            ratio >= 0.5 * limit
+        } else {
+            ratio > limit
+        };
+        // Undecided while a mismatch at the threshold could not yet be told from noise.
+        let undecided = significance > threshold;
+        (ratio, self.fired || undecided)
     }
 }
 
@@ -448,6 +598,7 @@ pub struct OnlineCalibration {
     slip: Regression<2>,
     gyro_quiet: Quiet<3>,
     slip_quiet: Quiet<2>,
+    guard: MismatchGuard,
     /// Raw time of the last gyro / slip sample seen (`t`, `t_next`).
     last_gyro_t: f64,
     last_slip_t: f64,
@@ -470,6 +621,7 @@ impl Default for OnlineCalibration {
             slip: Regression::default(),
             gyro_quiet: Quiet::default(),
             slip_quiet: Quiet::default(),
+            guard: MismatchGuard::default(),
             last_gyro_t: f64::NEG_INFINITY,
             last_slip_t: f64::NEG_INFINITY,
             learned_gyro_t: f64::NEG_INFINITY,
@@ -578,7 +730,8 @@ impl OnlineCalibration {
                     let (r, a) = (r.to_array(), d.to_array());
                     self.slip_quiet.add(r, a, dt, tau);
                     slip_quiet = self.slip_quiet.quiet(k, MIN_SLIP_NOISE, |da| max_dt * da);
-                    if slip_quiet && status != CalibrationStatus::Frozen {
+                    // Held too while the gyro's guard holds (the head's model is in doubt).
+                    if slip_quiet && status != CalibrationStatus::Frozen && !self.guard.fired {
                         let step = (s.t_next - self.learned_slip_t).min(MAX_LEARNING_STEP_S);
                         self.learned_slip_t = s.t_next;
                         self.slip.add(r, a, dt, tau);
@@ -614,29 +767,11 @@ impl OnlineCalibration {
                     let bound = config.max_gyro_bias;
                     let gyro_quiet = self.gyro_quiet.quiet(k, 0.0, |da| bound + max_dt * da);
                     if gyro_quiet && slip_quiet && status != CalibrationStatus::Frozen {
-                        status = CalibrationStatus::Learning;
-                        let step = (g.t - self.learned_gyro_t).min(MAX_LEARNING_STEP_S);
-                        self.learned_gyro_t = g.t;
-                        self.gyro.add(r, a, dt, tau);
-                        self.estimate.gyro_samples += 1;
-                        let n = self.gyro.effective(dt, tau);
-                        let noise = self.gyro_quiet.noise_variance();
-                        let e = &mut self.estimate;
-                        let slope = self.gyro.slope(noise, n);
-                        if let Some(d) = slope {
-                            e.gyro_offset_observable = true;
-                            e.gyro_time_offset = approach(
-                                e.gyro_time_offset,
-                                d,
-                                config.time_offset_rate * step,
-                                max_dt,
-                            );
-                        }
-                        // The bias for the offset in force (the target's while it moves).
-                        let b = self.gyro.intercepts(slope.unwrap_or(e.gyro_time_offset));
-                        for (i, bi) in b.into_iter().enumerate() {
-                            e.gyro_bias[i] =
-                                approach(e.gyro_bias[i], bi, config.gyro_bias_rate * step, bound);
+                        if self.mismatch(p.into(), a, r, dt, config) {
+                            status = CalibrationStatus::ModelMismatch;
+                        } else {
+                            status = CalibrationStatus::Learning;
+                            self.learn_gyro(g.t, r, a, dt, config);
                         }
                     }
                 }
@@ -645,11 +780,76 @@ impl OnlineCalibration {
         self.estimate.status = status;
         self.estimate
     }
+
+    /// Adds a quiet gyro sample to the model-mismatch guard; whether it holds the learning.
+    fn mismatch(
+        &mut self,
+        p: [f64; 3],
+        a: [f64; 3],
+        r: [f64; 3],
+        dt: f64,
+        config: &CalibrationConfig,
+    ) -> bool {
+        let tau = config.averaging_time;
+        self.guard.add(p, a, r, dt, tau);
+        let n = self.guard.effective(dt, tau);
+        let noise = self.gyro_quiet.noise;
+        let (ratio, holds) = self.guard.test(noise, n, config.mismatch_threshold);
+        self.estimate.rate_mismatch = ratio;
+        if self.guard.fired {
+            // The bias the fuller model gives, a rate error included (and not applied).
+            let step = config.gyro_bias_rate * dt.min(MAX_LEARNING_STEP_S);
+            let e = &mut self.estimate;
+            for (i, b) in self.guard.intercepts().into_iter().enumerate() {
+                if let Some(b) = b {
+                    e.gyro_bias[i] = approach(e.gyro_bias[i], b, step, config.max_gyro_bias);
+                }
+            }
+        }
+        holds
+    }
+
+    /// Updates the gyro's regression and its estimates from a quiet sample at `t`.
+    fn learn_gyro(
+        &mut self,
+        t: f64,
+        r: [f64; 3],
+        a: [f64; 3],
+        dt: f64,
+        config: &CalibrationConfig,
+    ) {
+        let tau = config.averaging_time;
+        let bound = config.max_gyro_bias;
+        let max_dt = config.max_time_offset;
+        let step = (t - self.learned_gyro_t).min(MAX_LEARNING_STEP_S);
+        self.learned_gyro_t = t;
+        self.gyro.add(r, a, dt, tau);
+        self.estimate.gyro_samples += 1;
+        let n = self.gyro.effective(dt, tau);
+        let noise = self.gyro_quiet.noise_variance();
+        let e = &mut self.estimate;
+        let slope = self.gyro.slope(noise, n);
+        if let Some(d) = slope {
+            e.gyro_offset_observable = true;
+            e.gyro_time_offset = approach(
+                e.gyro_time_offset,
+                d,
+                config.time_offset_rate * step,
+                max_dt,
+            );
+        }
+        // The bias for the offset in force (the target's while it moves).
+        let b = self.gyro.intercepts(slope.unwrap_or(e.gyro_time_offset));
+        for (i, bi) in b.into_iter().enumerate() {
+            e.gyro_bias[i] = approach(e.gyro_bias[i], bi, config.gyro_bias_rate * step, bound);
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::{Matrix3, Rotation3, Unit};
     use std::f64::consts::TAU;
 
     /// A deterministic white-ish sequence of unit variance (a 64-bit LCG, uniform × √3).
@@ -679,6 +879,8 @@ mod tests {
         camera_offset: f64,
         gyro_noise: f64,
         slip_noise: f64,
+        /// A rotation or scale error of the IMU: the gyro reads `(I + rate_error)·ω`.
+        rate_error: Matrix3<f64>,
     }
 
     impl Run {
@@ -702,7 +904,9 @@ mod tests {
                 // The gyro sample of the previous step, measured at t − 0.01 + offset.
                 let tg = t - 0.01;
                 let ext = external(tg + self.gyro_offset);
-                let omega = predicted(tg + self.gyro_offset).0
+                let truth = predicted(tg + self.gyro_offset).0;
+                let omega = truth
+                    + self.rate_error * truth
                     + self.bias
                     + Vector3::new(0.0, 0.0, ext)
                     + Vector3::from_fn(|_, _| self.gyro_noise * noise(&mut seed));
@@ -752,6 +956,7 @@ mod tests {
             camera_offset,
             gyro_noise: 1.7e-3,
             slip_noise: 3e-3,
+            rate_error: Matrix3::zeros(),
         }
     }
 
@@ -880,6 +1085,133 @@ mod tests {
         assert_eq!(at(7.5).status, CalibrationStatus::Learning);
     }
 
+    /// How many steps of a trace have `status`, from `from_s` seconds on.
+    fn count(trace: &[CalibrationEstimate], status: CalibrationStatus, from_s: f64) -> usize {
+        let skip = (from_s * 100.0) as usize;
+        trace
+            .iter()
+            .skip(skip)
+            .filter(|e| e.status == status)
+            .count()
+    }
+
+    /// The guard switched off (a threshold no statistic reaches, no warm-up).
+    fn unguarded() -> CalibrationConfig {
+        CalibrationConfig {
+            mismatch_threshold: 1e9,
+            ..CalibrationConfig::default()
+        }
+    }
+
+    /// The IMU 10° off about an oblique axis with 1–3 % scale errors (the `miscalibrated`
+    /// scenario's), as `(I + E)`: E = R·S − I.
+    fn imu_error() -> Matrix3<f64> {
+        let axis = Unit::new_normalize(Vector3::new(1.0, 1.0, 0.5));
+        let r = Rotation3::from_axis_angle(&axis, 10f64.to_radians());
+        let s = Matrix3::from_diagonal(&Vector3::new(1.03, 0.98, 1.01));
+        r.matrix() * s - Matrix3::identity()
+    }
+
+    #[test]
+    fn a_rotation_error_fires_the_guard_and_only_the_fuller_fits_bias_is_learned() {
+        let b = Vector3::new(0.0, 0.0, 1e-3);
+        let scene = Run {
+            rate_error: imu_error(),
+            ..run(b, 0.0, 0.0)
+        };
+        let (cal, trace) = scene.go(20.0, &CalibrationConfig::default(), QUIET, NO_FAULT);
+        let e = cal.estimate();
+        // Whenever the samples are quiet enough to learn from, the guard holds them.
+        assert_eq!(count(&trace, CalibrationStatus::Learning, 0.0), 0, "{e:?}");
+        assert!(count(&trace, CalibrationStatus::ModelMismatch, 0.0) > 100);
+        assert!(e.rate_mismatch > 2.0, "{e:?}");
+        // The offsets are held; the bias follows the fit that includes the rate error.
+        assert_eq!((e.gyro_time_offset, e.camera_time_offset), (0.0, 0.0));
+        assert!((e.gyro_bias - b).amax() < 3e-4, "{e:?}");
+        // Without the guard the same run learns, and the estimates wander off the truth.
+        let (cal, trace) = scene.go(20.0, &unguarded(), QUIET, NO_FAULT);
+        let e = cal.estimate();
+        assert!(count(&trace, CalibrationStatus::Learning, 0.0) > 100);
+        let off = (e.gyro_bias - b).amax().max(e.gyro_time_offset.abs() * 0.1);
+        assert!(off > 1e-3, "{e:?}");
+    }
+
+    #[test]
+    fn a_scale_error_alone_fires_the_guard() {
+        // 3 % on yaw: a residual of 0.011 rad/s at the peak rate, within the quiet test.
+        let mut rate_error = Matrix3::zeros();
+        rate_error[(2, 2)] = 0.03;
+        let scene = Run {
+            rate_error,
+            ..run(Vector3::zeros(), 0.0, 0.0)
+        };
+        let (cal, trace) = scene.go(16.0, &CalibrationConfig::default(), QUIET, NO_FAULT);
+        let e = cal.estimate();
+        // The run starts at the yaw's peak rate, where 3 % of it looks like a bias: it is
+        // learned (at the rate limit) until the rate has varied enough, then held.
+        let fired = trace
+            .iter()
+            .position(|e| e.status == CalibrationStatus::ModelMismatch && e.gyro_samples > 0);
+        let fired = fired.expect("the guard fires");
+        assert!(fired < 300, "fired at step {fired}");
+        assert_eq!(count(&trace, CalibrationStatus::Learning, 3.0), 0, "{e:?}");
+        // Held from then on: the offset where it was, the bias back to the truth (0) at its
+        // rate limit, as the fit that includes the rate error gives it.
+        assert_eq!(e.gyro_time_offset, trace[fired].gyro_time_offset);
+        assert!(trace[fired].gyro_bias.amax() > 1e-3, "{:?}", trace[fired]);
+        assert!(e.gyro_bias.amax() < 2e-4, "{e:?}");
+        assert!(e.rate_mismatch > 3.0, "{e:?}");
+        // Unguarded, it learns throughout, the yaw rate's error taken for a bias and an offset.
+        let (cal, trace) = scene.go(16.0, &unguarded(), QUIET, NO_FAULT);
+        assert!(
+            count(&trace, CalibrationStatus::Learning, 3.0) > 1200,
+            "{:?}",
+            cal.estimate()
+        );
+    }
+
+    #[test]
+    fn a_bias_a_time_offset_or_noise_alone_does_not_fire_the_guard() {
+        let config = CalibrationConfig::default();
+        let b = Vector3::new(1e-3, -2e-3, 3e-3);
+        let cases = [
+            ("bias", run(b, 0.0, 0.0)),
+            ("gyro offset 60 ms", run(Vector3::zeros(), 0.06, -0.04)),
+            ("noise", run(Vector3::zeros(), 0.0, 0.0)),
+        ];
+        for (name, scene) in cases {
+            let (cal, trace) = scene.go(16.0, &config, QUIET, NO_FAULT);
+            let e = cal.estimate();
+            // Past the warm-up (the first 30 quiet samples), never.
+            let held = count(&trace, CalibrationStatus::ModelMismatch, 1.5);
+            assert_eq!(held, 0, "{name}: {e:?}");
+            assert!(
+                count(&trace, CalibrationStatus::Learning, 1.5) > 1400,
+                "{name}"
+            );
+            assert!(e.rate_mismatch < 0.5, "{name}: {e:?}");
+            assert!((e.gyro_bias - scene.bias).amax() < 2e-4, "{name}: {e:?}");
+            let d = e.gyro_time_offset - scene.gyro_offset;
+            assert!(d.abs() < 2e-3, "{name}: {e:?}");
+        }
+    }
+
+    #[test]
+    fn the_guard_waits_for_its_first_samples_then_learns() {
+        let (_, trace) =
+            run(Vector3::zeros(), 0.0, 0.0).go(2.0, &CalibrationConfig::default(), QUIET, NO_FAULT);
+        let first = trace
+            .iter()
+            .position(|e| e.status == CalibrationStatus::Learning);
+        let held = count(&trace, CalibrationStatus::ModelMismatch, 0.0);
+        // MISMATCH_CHI2 = 30 quiet samples at the default threshold of 1.
+        assert!((29..=31).contains(&held), "{held}");
+        assert!(first.is_some_and(|k| k > held), "{first:?}");
+        // Switched off, it does not wait.
+        let (_, trace) = run(Vector3::zeros(), 0.0, 0.0).go(2.0, &unguarded(), QUIET, NO_FAULT);
+        assert_eq!(count(&trace, CalibrationStatus::ModelMismatch, 0.0), 0);
+    }
+
     #[test]
     fn non_finite_input_leaves_the_estimates_finite() {
         let mut cal = OnlineCalibration::default();
@@ -946,5 +1278,16 @@ mod tests {
             ..CalibrationConfig::default()
         };
         assert!(c.validate().is_err());
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            let c = CalibrationConfig {
+                mismatch_threshold: bad,
+                ..CalibrationConfig::default()
+            };
+            let e = c.validate().unwrap_err().to_string();
+            assert!(
+                e.contains("controller.calibration.mismatch_threshold"),
+                "{e}"
+            );
+        }
     }
 }

@@ -280,7 +280,7 @@ impl RunLog {
         }
         s.push_str(
             ",cal_status,cal_gyro_bias_x,cal_gyro_bias_y,cal_gyro_bias_z,\
-             cal_gyro_time_offset_s,cal_camera_time_offset_s",
+             cal_gyro_time_offset_s,cal_camera_time_offset_s,cal_rate_mismatch",
         );
         s.push('\n');
         let mut f = 0;
@@ -320,12 +320,14 @@ impl RunLog {
                 None => s.push_str(&",".repeat(self.joint_names.len())),
             }
             let c = &r.calibration;
-            // A number like every column (0 off, 1 frozen, 2 exafference, 3 learning).
+            // A number like every column (0 off, 1 frozen, 2 exafference, 3 learning,
+            // 4 model mismatch).
             let status = match c.status {
                 CalibrationStatus::Off => 0,
                 CalibrationStatus::Frozen => 1,
                 CalibrationStatus::Exafference => 2,
                 CalibrationStatus::Learning => 3,
+                CalibrationStatus::ModelMismatch => 4,
             };
             let _ = write!(s, ",{status}");
             for v in [
@@ -337,6 +339,7 @@ impl RunLog {
             ] {
                 let _ = write!(s, ",{v:.7}");
             }
+            let _ = write!(s, ",{:.4}", c.rate_mismatch);
             s.push('\n');
         }
         s
