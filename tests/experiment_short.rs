@@ -106,6 +106,7 @@ fn run_command_writes_csv_and_json() {
         "cal_status",
         "cal_gyro_bias_x",
         "cal_camera_time_offset_s",
+        "cal_rate_mismatch",
     ] {
         assert!(header.contains(col), "CSV lacks {col}");
     }

@@ -725,7 +725,7 @@ fn ros_diagnostics_report_the_online_calibration_of_reafference_full() {
     let gyro = status(a, "gazestab: gyro / VOR");
     let cal = gyro.value("calibration").unwrap();
     assert!(
-        ["learning", "exafference", "frozen"].contains(&cal),
+        ["learning", "exafference", "frozen", "model_mismatch"].contains(&cal),
         "reafference-full calibrates online by default: {gyro:?}"
     );
     for axis in ["x", "y", "z"] {
@@ -736,6 +736,8 @@ fn ros_diagnostics_report_the_online_calibration_of_reafference_full() {
         );
     }
     assert!(rate(gyro, "gyro_time_offset_s").is_finite());
+    let m = rate(gyro, "gyro_rate_mismatch");
+    assert!(m.is_finite() && m >= 0.0, "{gyro:?}");
 }
 
 #[test]

@@ -462,6 +462,7 @@ impl DiagnosticsAggregator {
                         "gyro_offset_observable",
                         cal.gyro_offset_observable.to_string(),
                     ));
+                    values.push(kv("gyro_rate_mismatch", fmt(cal.rate_mismatch, 3)));
                 }
                 SLIP => {
                     values.push(kv("rate_hz", rate(c.slips, c0.slips)));

@@ -56,6 +56,40 @@
 //! within its absolute bound ([`CalibrationConfig::max_gyro_bias`],
 //! [`CalibrationConfig::max_time_offset`]).
 //!
+//! **The model-mismatch guard** (status [`CalibrationStatus::ModelMismatch`]). The model
+//! above is a bias and a time offset. A rotated or mis-scaled IMU (the controller's head
+//! wrong, not the sensor's timing) gives instead `r ≈ A·ω̂ + b + n` with a 3×3 `A ≠ 0`, which
+//! the bias and the offset can only explain wrongly (the bias then moves with the motion, the
+//! offset goes wherever the samples that pass the quiet test put it). The three signatures
+//! are separable: a bias is a constant, an offset is proportional to the *acceleration*
+//! `dω̂/dt`, and over any window the rate and its own derivative are nearly uncorrelated
+//! (`E[ω̂ᵢ·dω̂ᵢ/dt] = Δ(ω̂ᵢ²)/2T`; in quadrature for a sinusoid). So every quiet gyro sample
+//! also feeds exponentially weighted moments (over `averaging_time`, a running mean while
+//! filling) of `[ω̂, dω̂/dt, r]`, and per residual axis `i` a least-squares fit of `rᵢ` on
+//! `[1, ω̂ₓ, ω̂ᵧ, ω̂_z, dω̂ᵢ/dt]` (centred moments; all three rates because a rotation mixes the
+//! axes; the axis's own acceleration with its own slope, so that any time offset is
+//! explained first) gives `Vᵢ`, the residual variance the rates explain *beyond* what the
+//! acceleration alone explains (`cᵀC⁻¹c − c_a²/C_aa`, with a 1e-6 relative ridge so that a
+//! motion exciting fewer than three axes leaves it defined). A pure bias (removed by the
+//! centring) and a pure offset (explained by `dω̂ᵢ/dt`) give `Vᵢ ≈ 0`; noise gives
+//! `Vᵢ ≈ σᵢ²·χ²₃/N`. The statistic is `m = maxᵢ √(Vᵢ/σᵢ²)` (σᵢ the axis's measured noise, at
+//! least [`MIN_GYRO_NOISE`]), the RMS of the rate-proportional part in units of the noise.
+//! The guard fires when `m > max(mismatch_threshold, √(MISMATCH_CHI2/N))`: large (above the
+//! noise, default 1) *and* significant (`N·Vᵢ/σᵢ² > 30`, which pure noise exceeds with a
+//! probability of about 1e-6); it clears below half of that (hysteresis). It also holds the
+//! learning while *undecided*, `√(MISMATCH_CHI2/N) > mismatch_threshold` (the first 30 quiet
+//! samples at the default), since a mismatch at the threshold could not yet be seen.
+//!
+//! While it holds: the time offsets (gyro and camera) are held, and the bias only moves,
+//! at its rate limit, toward the intercept of the guard's own fit, which includes the rate
+//! term and so is not biased by it (`bᵢ = E[rᵢ] − βᵀE[z]`; the rate term itself is not
+//! applied: the head model is the offline `calibrate`'s job). A rate error is learned as a
+//! bias before the guard sees it if the rate has barely varied yet (it is then a constant);
+//! the fit's intercept takes it back once the guard fires. The second-order term of a large
+//! time offset (`δ²/2·d²ω̂/dt²`, ∝ ω̂ for a sinusoid) is a rate-proportional residual too; at
+//! 0.125 Hz and 60 ms it is 0.1 % of the rate, far below the threshold, but a fast motion
+//! with a large offset can fire the guard.
+//!
 //! Fixed size, no allocation, no panic: non-finite samples, predictions or intermediate
 //! values are never used, and every estimate stays finite and bounded.
 
@@ -219,8 +253,9 @@ pub enum CalibrationStatus {
     /// A quiet sample updated the estimates.
     Learning,
     /// The samples were quiet, but the gyro residual follows the predicted rotation rate (a
-    /// rotation or scale error of the IMU, which a bias and a time offset cannot explain):
-    /// estimates held.
+    /// rotation or scale error of the IMU, which a bias and a time offset cannot explain), or
+    /// the guard has too few samples yet to rule that out: the time offsets held, the bias
+    /// moving only toward the fit that includes the rate term (module docs).
     ModelMismatch,
 }
 
@@ -782,6 +817,7 @@ impl OnlineCalibration {
     }
 
     /// Adds a quiet gyro sample to the model-mismatch guard; whether it holds the learning.
+    /// While it has fired, the bias moves (rate-limited) toward the guard's own intercepts.
     fn mismatch(
         &mut self,
         p: [f64; 3],
