@@ -76,9 +76,8 @@
 //! least [`MIN_GYRO_NOISE`]), the RMS of the rate-proportional part in units of the noise.
 //! The guard fires when `m > max(mismatch_threshold, √(MISMATCH_CHI2/N))`: large (above the
 //! noise, default 1) *and* significant (`N·Vᵢ/σᵢ² > 30`, which pure noise exceeds with a
-//! probability of about 1e-6); it clears below half of that (hysteresis). It also holds the
-//! learning while *undecided*, `√(MISMATCH_CHI2/N) > mismatch_threshold` (the first 30 quiet
-//! samples at the default), since a mismatch at the threshold could not yet be seen.
+//! probability of about 1e-6); it clears below half of that (hysteresis). Where it does not
+//! fire it changes nothing: the learning is exactly as without it.
 //!
 //! While it holds: the time offsets (gyro and camera) are held, and the bias only moves,
 //! at its rate limit, toward the intercept of the guard's own fit, which includes the rate
@@ -253,9 +252,9 @@ pub enum CalibrationStatus {
     /// A quiet sample updated the estimates.
     Learning,
     /// The samples were quiet, but the gyro residual follows the predicted rotation rate (a
-    /// rotation or scale error of the IMU, which a bias and a time offset cannot explain), or
-    /// the guard has too few samples yet to rule that out: the time offsets held, the bias
-    /// moving only toward the fit that includes the rate term (module docs).
+    /// rotation or scale error of the IMU, which a bias and a time offset cannot explain):
+    /// the time offsets held, the bias moving only toward the fit that includes the rate
+    /// term (module docs).
     ModelMismatch,
 }
 
@@ -464,8 +463,7 @@ impl MismatchGuard {
     /// axis's noise variance, at least [`MIN_GYRO_NOISE`]²) and whether the guard holds the
     /// learning after this test: it fires when the statistic exceeds
     /// `max(threshold, √(MISMATCH_CHI2 / n_eff))` (large and significant) and clears below
-    /// half of that; it also holds while undecided, `√(MISMATCH_CHI2 / n_eff) > threshold`
-    /// (the first 30 quiet samples at the default threshold).
+    /// half of that.
     fn test(&mut self, noise: [f64; 3], n_eff: f64, threshold: f64) -> (f64, bool) {
         let ratio = (0..3)
             .map(|i| {
@@ -481,9 +479,7 @@ impl MismatchGuard {
         } else {
             ratio > limit
         };
-        // Undecided while a mismatch at the threshold could not yet be told from noise.
-        let undecided = significance > threshold;
-        (ratio, self.fired || undecided)
+        (ratio, self.fired)
     }
 }
 
@@ -1131,7 +1127,7 @@ mod tests {
             .count()
     }
 
-    /// The guard switched off (a threshold no statistic reaches, no warm-up).
+    /// The guard switched off (a threshold no statistic reaches).
     fn unguarded() -> CalibrationConfig {
         CalibrationConfig {
             mismatch_threshold: 1e9,
@@ -1157,8 +1153,21 @@ mod tests {
         };
         let (cal, trace) = scene.go(20.0, &CalibrationConfig::default(), QUIET, NO_FAULT);
         let e = cal.estimate();
-        // Whenever the samples are quiet enough to learn from, the guard holds them.
-        assert_eq!(count(&trace, CalibrationStatus::Learning, 0.0), 0, "{e:?}");
+        // Past the first few quiet samples (the test not yet significant), the guard holds
+        // every sample quiet enough to learn from.
+        assert!(
+            count(&trace, CalibrationStatus::Learning, 0.0) < 30,
+            "{e:?}"
+        );
+        let fired = trace
+            .iter()
+            .position(|e| e.status == CalibrationStatus::ModelMismatch);
+        let fired = fired.expect("the guard fires") as f64 * 0.01;
+        assert_eq!(
+            count(&trace, CalibrationStatus::Learning, fired),
+            0,
+            "{e:?}"
+        );
         assert!(count(&trace, CalibrationStatus::ModelMismatch, 0.0) > 100);
         assert!(e.rate_mismatch > 2.0, "{e:?}");
         // The offsets are held; the bias follows the fit that includes the rate error.
@@ -1218,8 +1227,7 @@ mod tests {
         for (name, scene) in cases {
             let (cal, trace) = scene.go(16.0, &config, QUIET, NO_FAULT);
             let e = cal.estimate();
-            // Past the warm-up (the first 30 quiet samples), never.
-            let held = count(&trace, CalibrationStatus::ModelMismatch, 1.5);
+            let held = count(&trace, CalibrationStatus::ModelMismatch, 0.0);
             assert_eq!(held, 0, "{name}: {e:?}");
             assert!(
                 count(&trace, CalibrationStatus::Learning, 1.5) > 1400,
@@ -1233,19 +1241,20 @@ mod tests {
     }
 
     #[test]
-    fn the_guard_waits_for_its_first_samples_then_learns() {
-        let (_, trace) =
-            run(Vector3::zeros(), 0.0, 0.0).go(2.0, &CalibrationConfig::default(), QUIET, NO_FAULT);
-        let first = trace
-            .iter()
-            .position(|e| e.status == CalibrationStatus::Learning);
-        let held = count(&trace, CalibrationStatus::ModelMismatch, 0.0);
-        // MISMATCH_CHI2 = 30 quiet samples at the default threshold of 1.
-        assert!((29..=31).contains(&held), "{held}");
-        assert!(first.is_some_and(|k| k > held), "{first:?}");
-        // Switched off, it does not wait.
-        let (_, trace) = run(Vector3::zeros(), 0.0, 0.0).go(2.0, &unguarded(), QUIET, NO_FAULT);
-        assert_eq!(count(&trace, CalibrationStatus::ModelMismatch, 0.0), 0);
+    fn where_the_guard_does_not_fire_it_changes_nothing() {
+        let scene = run(Vector3::new(1e-3, -2e-3, 3e-3), 0.02, -0.03);
+        let (_, guarded) = scene.go(12.0, &CalibrationConfig::default(), QUIET, NO_FAULT);
+        let (_, unguarded) = scene.go(12.0, &unguarded(), QUIET, NO_FAULT);
+        assert_eq!(guarded.len(), unguarded.len());
+        for (k, (g, u)) in guarded.iter().zip(&unguarded).enumerate() {
+            // The same to the bit, but for the statistic it reports.
+            let g = CalibrationEstimate {
+                rate_mismatch: u.rate_mismatch,
+                ..*g
+            };
+            assert_eq!(g, *u, "step {k}");
+        }
+        assert_eq!(count(&guarded, CalibrationStatus::ModelMismatch, 0.0), 0);
     }
 
     #[test]
