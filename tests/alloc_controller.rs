@@ -110,3 +110,45 @@ fn online_calibration_learns_without_allocating() {
     assert!(learned > 100, "learned at {learned} steps of 400");
     assert_eq!(count, 0, "{count} allocations while calibrating");
 }
+
+/// The model-mismatch guard, fired and following its own fit, allocates nothing either: the
+/// gyro reads a yawing head's rate 5 % too high (checked: the guard fires).
+#[test]
+fn the_model_mismatch_guard_does_not_allocate() {
+    use gazestab::control::history::PredictionHistory;
+    use gazestab::control::online_calibration::CalibrationInput;
+    use gazestab::control::{Faults, OnlineCalibration};
+    let config = CalibrationConfig::default();
+    let mut cal = OnlineCalibration::default();
+    let mut history = PredictionHistory::default();
+    let rate = |t: f64| Vector3::new(0.0, 0.0, 0.2 * (std::f64::consts::TAU * 0.5 * t).sin());
+    let mut fired = 0;
+    let (count, ()) = allocations_in(|| {
+        for k in 0..1000u64 {
+            let t = k as f64 * 0.01;
+            history.push(t, rate(t), ImageRate::new(0.0, 0.0));
+            let jitter = ((k.wrapping_mul(2654435761) % 2001) as f64 - 1000.0) * 2e-6;
+            let input = CalibrationInput {
+                history: &history,
+                gyro: Some(GyroSample {
+                    t: t - 0.01,
+                    omega: rate(t - 0.01) * 1.05 + Vector3::new(jitter, -jitter, jitter),
+                }),
+                slip: (k % 3 == 0).then_some(SlipSample {
+                    t_prev: t - 0.09,
+                    t_next: t - 0.057,
+                    rate: ImageRate::new(jitter, -jitter),
+                    confidence: 0.9,
+                }),
+                slip_healthy: true,
+                faults: Faults::NONE,
+            };
+            let e = cal.update(t, input, &config);
+            if e.status == CalibrationStatus::ModelMismatch {
+                fired += 1;
+            }
+        }
+    });
+    assert!(fired > 500, "the guard fired at {fired} steps of 1000");
+    assert_eq!(count, 0, "{count} allocations in the guard");
+}

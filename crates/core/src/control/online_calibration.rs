@@ -77,7 +77,10 @@
 //! The guard fires when `m > max(mismatch_threshold, √(MISMATCH_CHI2/N))`: large (above the
 //! noise, default 1) *and* significant (`N·Vᵢ/σᵢ² > 30`, which pure noise exceeds with a
 //! probability of about 1e-6); it clears below half of that (hysteresis). Where it does not
-//! fire it changes nothing: the learning is exactly as without it.
+//! fire it changes nothing: the learning is exactly as without it. The moments take the
+//! quiet samples only (those the estimates would learn from): the quiet test passes a rate
+//! error only near low rates, but selecting samples by a regressor does not bias a fit that
+//! includes it. The statistic is reported as [`CalibrationEstimate::rate_mismatch`].
 //!
 //! While it holds: the time offsets (gyro and camera) are held, and the bias only moves,
 //! at its rate limit, toward the intercept of the guard's own fit, which includes the rate
