@@ -141,6 +141,7 @@ fn the_model_mismatch_guard_does_not_allocate() {
                     t_next: t - 0.057,
                     rate: ImageRate::new(jitter, -jitter),
                     confidence: 0.9,
+                    window_mean: None,
                 }),
                 slip_healthy: true,
                 faults: Faults::NONE,
