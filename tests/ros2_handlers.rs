@@ -829,3 +829,41 @@ fn ros_diagnostics_survive_bad_and_backward_times() {
     assert!(arrays.is_empty(), "{arrays:?}");
     assert!(core.ros_diagnostics(f64::NAN).is_none());
 }
+
+/// A head configuration's `[calibration]` (as `gazestab calibrate` writes it) corrects the
+/// node's raw samples, as `run --controller-head` does in the simulation.
+#[test]
+fn the_heads_calibration_corrects_the_raw_samples() {
+    let mut robot = Robot::load("armar3").unwrap();
+    robot.calibration.gyro_bias = nalgebra::Vector3::new(0.0, 0.0, 0.05);
+    robot.calibration.gyro_scale = nalgebra::Vector3::new(1.0, 1.0, 1.25);
+    robot.calibration.encoder_offsets = vec![("Neck_3_Yaw".to_string(), 0.01)];
+    let mut core = NodeCore::new(
+        &robot,
+        "reafference".parse().unwrap(),
+        &NodeConfig::default(),
+        0,
+    )
+    .unwrap();
+    assert!(core.applies_calibration());
+    let mut out = None;
+    for k in 0..10 {
+        let t = 5.0 + 0.01 * k as f64;
+        core.on_joint_state(&joints(&robot, t, 0.2));
+        core.on_imu(&imu(t, 0.30));
+        out = Some(core.tick(t + 0.002));
+    }
+    let out = out.unwrap();
+    // (0.30 − 0.05) / 1.25 = 0.2 rad/s about z.
+    assert!(
+        (out.diagnostics[3] - 0.2).abs() < 1e-12,
+        "gyro afference z: {:?}",
+        &out.diagnostics[1..4]
+    );
+    let neck = robot.joint_index_of("Neck_3_Yaw");
+    assert!((core.joint_positions()[neck] + 0.01).abs() < 1e-15);
+    // Without a [calibration] nothing changes.
+    let (robot, core) = setup();
+    assert!(!core.applies_calibration() && robot.calibration.is_identity());
+    assert!(robot.calibration.summary().contains("identity"));
+}

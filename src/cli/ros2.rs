@@ -83,6 +83,12 @@ pub fn run(args: Ros2Args) -> Result<(), String> {
                 .collect())
             .join(", ")
     );
+    if !robot.calibration.is_identity() {
+        eprintln!(
+            "gazestab ros2: applying the head configuration's [calibration] to the raw samples: {}",
+            robot.calibration.summary()
+        );
+    }
     // Ctrl-C / SIGINT / SIGTERM stop the control loop at its next tick; the node then
     // publishes a zero velocity command (a velocity controller would otherwise keep the last
     // one) and reports as at the end of `--duration`.

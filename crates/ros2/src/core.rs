@@ -13,6 +13,7 @@ use super::msg::{
     CameraInfo, DiagnosticArray, Float64MultiArray, Image, Imu, JointState, Point, Time,
 };
 use super::ros_diagnostics::{DiagnosticsAggregator, SensorStamps};
+use gazestab_core::calibration::SensorCorrection;
 use gazestab_core::control::{Controller, EncoderSample, GyroSample, Method, SlipSample};
 use gazestab_core::robot::{Intrinsics, Robot};
 use gazestab_flow::{rgb_to_gray, GrayView, SlipConfig, SlipEstimator};
@@ -203,6 +204,9 @@ pub struct NodeCore {
     faults: NodeFaults,
     counters: NodeCounters,
     ros_diag: DiagnosticsAggregator,
+    /// The head configuration's `[calibration]`, applied to every raw sample before the
+    /// controller sees it (as `gazestab run --controller-head` does in the simulation).
+    correction: SensorCorrection,
 }
 
 fn stamp(t: Time, origin_sec: i64) -> Option<f64> {
@@ -261,7 +265,14 @@ impl NodeCore {
             faults: NodeFaults::default(),
             counters: NodeCounters::default(),
             ros_diag: DiagnosticsAggregator::new(config.diagnostics_rate_hz, &robot.name),
+            correction: robot.sensor_correction(),
         })
+    }
+
+    /// True if the head configuration's `[calibration]` corrects the raw samples (its IMU
+    /// rotation, gyro bias and scale, time offsets, camera roll and encoder offsets).
+    pub fn applies_calibration(&self) -> bool {
+        !self.correction.is_identity()
     }
 
     /// The controller.
@@ -354,6 +365,8 @@ impl NodeCore {
                 self.qd[i] = 0.0;
             }
         }
+        // The head's encoder offsets (constant: the differences below are unchanged).
+        self.correction.encoders(&mut self.q);
         if m.velocity.is_empty() {
             match &self.prev_enc {
                 Some((tp, qp)) => {
@@ -396,10 +409,10 @@ impl NodeCore {
             }
         }
         let w = &m.angular_velocity;
-        self.ctl.push_gyro(GyroSample {
+        self.ctl.push_gyro(self.correction.gyro(GyroSample {
             t,
             omega: Vector3::new(w.x, w.y, w.z),
-        });
+        }));
         self.counters.imu += 1;
         true
     }
@@ -515,7 +528,7 @@ impl NodeCore {
     /// A slip sample computed from two frames (by a [`SlipTracker`]).
     pub fn push_slip(&mut self, s: SlipSample) {
         self.counters.slips += 1;
-        self.ctl.push_slip(s);
+        self.ctl.push_slip(self.correction.slip(s));
     }
 
     /// Notes that the optical flow failed on a frame pair.

@@ -146,6 +146,57 @@ impl HeadCalibration {
         *self == HeadCalibration::default()
     }
 
+    /// One line naming every parameter that is not the identity (for logs), or `identity`.
+    pub fn summary(&self) -> String {
+        let d = HeadCalibration::default();
+        let v = |x: &Vector3<f64>| format!("({:.3e}, {:.3e}, {:.3e})", x.x, x.y, x.z);
+        let mut parts = Vec::new();
+        if self.imu_rotation != d.imu_rotation {
+            parts.push(format!(
+                "IMU rotation {:.3}°",
+                self.imu_rotation.angle().to_degrees()
+            ));
+        }
+        if self.gyro_bias != d.gyro_bias {
+            parts.push(format!("gyro bias {} rad/s", v(&self.gyro_bias)));
+        }
+        if self.gyro_scale != d.gyro_scale {
+            parts.push(format!("gyro scale {}", v(&self.gyro_scale)));
+        }
+        if self.gyro_time_offset_s != 0.0 {
+            parts.push(format!(
+                "gyro time offset {:.2} ms",
+                1e3 * self.gyro_time_offset_s
+            ));
+        }
+        if self.camera_time_offset_s != 0.0 {
+            parts.push(format!(
+                "camera time offset {:.2} ms",
+                1e3 * self.camera_time_offset_s
+            ));
+        }
+        if self.camera_roll_rad != 0.0 {
+            parts.push(format!(
+                "camera roll {:.3}°",
+                self.camera_roll_rad.to_degrees()
+            ));
+        }
+        if self.focal_length_factor != 1.0 {
+            parts.push(format!(
+                "focal-length factor {} (the head's camera.fx is used as it is)",
+                self.focal_length_factor
+            ));
+        }
+        for (name, o) in &self.encoder_offsets {
+            parts.push(format!("encoder offset {name} {o}"));
+        }
+        if parts.is_empty() {
+            "identity".to_string()
+        } else {
+            parts.join(", ")
+        }
+    }
+
     /// Checks a `[calibration]`/`[miscalibration]` table: every value finite and plausible
     /// (rotation below 90°, scales in (0.5, 2), focal-length factor in (0.5, 2), time
     /// offsets within ±[`MAX_TIME_OFFSET_S`], roll below 45°, biases below 1 rad/s, encoder
