@@ -16,7 +16,9 @@
 //! **mean** flow is reported too: it is the uniform image motion whose removal leaves the least
 //! RMS flow over the window, the very quantity eq. 9 penalises, so a window holding two motions
 //! (a moving TV before a still wall) is best stabilised on its mean, not on its majority's
-//! motion (`reafference-full` uses it; the paper's methods use the median).
+//! motion (`reafference-full` uses it; the paper's methods use the median). It is a 10 %-trimmed
+//! mean by default ([`SlipConfig::mean_trim`]), so that gross flow errors (a diverging patch,
+//! an occlusion edge) covering up to a tenth of the window on either side do not drag it.
 //! `rate = median_flow · downscale / (focal_px · dt_s)` (small angle, as eq. 9; positive u̇ =
 //! the scene moves right in the image, positive v̇ = it moves down).
 //!
@@ -71,6 +73,11 @@ pub struct SlipConfig {
     pub inlier_rel: f64,
     /// RMS gradient (grey levels/px) at which the texture factor is ½ (default 3).
     pub texture_ref: f64,
+    /// Share of the window's smallest and of its largest values (per component) left out of
+    /// the window mean, in [0, 0.5) (default 0.1: the textbook 10 %-trimmed mean, which
+    /// ignores gross flow errors up to a tenth of the window on either side and keeps any
+    /// motion covering more).
+    pub mean_trim: f64,
 }
 
 impl Default for SlipConfig {
@@ -82,6 +89,7 @@ impl Default for SlipConfig {
             inlier_px: 0.5,
             inlier_rel: 0.2,
             texture_ref: 3.0,
+            mean_trim: 0.1,
         }
     }
 }
@@ -95,7 +103,8 @@ pub struct SlipEstimate {
     pub flow_px: [f64; 2],
     /// The window's **mean** flow as a rate (rad/s, same convention as `rate_rad_s`): the
     /// uniform image motion that leaves the least RMS flow over the window — the quantity eq. 9
-    /// penalises — where the median follows the motion of the window's majority.
+    /// penalises — where the median follows the motion of the window's majority. Trimmed by
+    /// [`SlipConfig::mean_trim`] against gross flow errors.
     pub mean_rate_rad_s: [f64; 2],
     /// Mean flow (u, v) over the window, px/frame at full resolution.
     pub mean_flow_px: [f64; 2],
@@ -128,6 +137,13 @@ impl SlipEstimator {
         }
         if !(config.region > 0.0 && config.region <= 1.0) {
             return Err(invalid("region", config.region, "must be in (0, 1]"));
+        }
+        if !(config.mean_trim >= 0.0 && config.mean_trim < 0.5) {
+            return Err(invalid(
+                "mean_trim",
+                config.mean_trim,
+                "must be in [0, 0.5)",
+            ));
         }
         for (name, v) in [
             ("inlier_px", config.inlier_px),
@@ -345,9 +361,10 @@ fn statistics(
     }
     let n = window.width() * window.height();
     let (us, vs) = values.split_at_mut(n);
-    let (au, av) = (mean(us), mean(vs));
     let mu = median(us);
     let mv = median(vs);
+    let trim = config.mean_trim;
+    let (au, av) = (trimmed_mean(us, trim), trimmed_mean(vs, trim));
     // Inliers, in working-resolution px.
     let radius = (config.inlier_px / k as f64).max(config.inlier_rel * mu.hypot(mv));
     let r2 = radius * radius;
@@ -393,6 +410,20 @@ fn mean(v: &[f32]) -> f64 {
         return 0.0;
     }
     v.iter().map(|&x| f64::from(x)).sum::<f64>() / v.len() as f64
+}
+
+/// Mean of `v` without its `frac` smallest and `frac` largest values (`v` reordered).
+fn trimmed_mean(v: &mut [f32], frac: f64) -> f64 {
+    let n = v.len();
+    let k = ((n as f64 * frac) as usize).min(n.saturating_sub(1) / 2);
+    if k == 0 {
+        return mean(v);
+    }
+    v.select_nth_unstable_by(k, f32::total_cmp);
+    let rest = &mut v[k..];
+    let m = rest.len() - k;
+    rest.select_nth_unstable_by(m, f32::total_cmp);
+    mean(&rest[..m])
 }
 
 /// Median of `v` (reordered); the mean of the two middle values for an even count.
@@ -512,10 +543,22 @@ mod tests {
             e.inlier_share < clean.inlier_share - 0.1,
             "{e:?} vs clean {clean:?}"
         );
-        // The mean, unlike the median, moves by the object's share of the window: 1600 of
-        // the 160×120 window's 19200 px, i.e. ≈ 8.3 % of (−3 − 2, 2 − 0) = (−0.42, +0.17)
-        // (the flow's own blur at the object's edges widens it a little).
+        // The 10 %-trimmed mean (the default) leaves out most of the object's 8.3 % of the
+        // window (the flow's blur at its edges spreads some of it into the kept values).
         assert!((clean.mean_flow_px[0] - 2.0).abs() < 0.05, "{clean:?}");
+        let (du, dv) = (e.mean_flow_px[0] - 2.0, e.mean_flow_px[1]);
+        assert!(du.abs() < 0.15 && dv.abs() < 0.15, "{e:?}");
+        // The plain mean moves by the object's share of the window: 1600 of the 160×120
+        // window's 19200 px, ≈ 8.3 % of (−3 − 2, 2 − 0) = (−0.42, +0.17) (the flow's own blur
+        // at the object's edges widens it a little).
+        let mut plain = SlipEstimator::new(SlipConfig {
+            mean_trim: 0.0,
+            ..SlipConfig::default()
+        })
+        .unwrap();
+        let e = plain
+            .estimate(va, GrayView::new(w, h, &b).unwrap(), 250.0, 0.033)
+            .unwrap();
         let (du, dv) = (e.mean_flow_px[0] - 2.0, e.mean_flow_px[1]);
         assert!(
             (-0.6..-0.25).contains(&du) && (0.1..0.3).contains(&dv),
@@ -523,6 +566,31 @@ mod tests {
         );
         let to_rate = 1.0 / (250.0 * 0.033);
         assert!((e.mean_rate_rad_s[0] - e.mean_flow_px[0] * to_rate).abs() < 1e-12);
+    }
+
+    #[test]
+    fn trimmed_mean_drops_the_tails_only() {
+        let mut v: Vec<f32> = (0..100).map(|i| i as f32).collect();
+        v.reverse();
+        assert_eq!(trimmed_mean(&mut v.clone(), 0.0), 49.5);
+        assert_eq!(trimmed_mean(&mut v.clone(), 0.1), 49.5);
+        // Ten gross errors on one side: the plain mean moves by about 1000, the trimmed one
+        // by about 1.
+        for x in v.iter_mut().take(10) {
+            *x = 1e4;
+        }
+        assert!(mean(&v) > 1000.0);
+        let t = trimmed_mean(&mut v, 0.1);
+        assert!((t - 49.5).abs() < 1.5, "{t}");
+        assert_eq!(trimmed_mean(&mut [3.0], 0.4), 3.0);
+        assert_eq!(trimmed_mean(&mut [], 0.1), 0.0);
+        for bad in [-0.1, 0.5, f64::NAN] {
+            assert!(SlipEstimator::new(SlipConfig {
+                mean_trim: bad,
+                ..SlipConfig::default()
+            })
+            .is_err());
+        }
     }
 
     #[test]
