@@ -338,15 +338,9 @@ impl<const N: usize> Regression<N> {
         }
     }
 
-    /// Effective number of samples: `n` while filling, then `(2 − w)/w` of the exponential
-    /// average.
+    /// Effective number of samples ([`effective_samples`]).
     fn effective(&self, dt: f64, tau: f64) -> f64 {
-        let w = 1.0 - (-dt / tau).exp();
-        if w > 0.0 {
-            self.n.min((2.0 - w) / w)
-        } else {
-            self.n
-        }
+        effective_samples(self.n, dt, tau)
     }
 
     /// The slope if its standard error (noise variance `noise` per sample) is below
@@ -417,14 +411,9 @@ impl MismatchGuard {
         }
     }
 
-    /// Effective number of samples, as [`Regression::effective`].
+    /// Effective number of samples ([`effective_samples`]).
     fn effective(&self, dt: f64, tau: f64) -> f64 {
-        let w = 1.0 - (-dt / tau).exp();
-        if w > 0.0 {
-            self.n.min((2.0 - w) / w)
-        } else {
-            self.n
-        }
+        effective_samples(self.n, dt, tau)
     }
 
     /// Variance of residual axis `i` explained by the predicted rate `ω̂` (all three axes)
@@ -878,6 +867,17 @@ impl OnlineCalibration {
         for (i, bi) in b.into_iter().enumerate() {
             e.gyro_bias[i] = approach(e.gyro_bias[i], bi, config.gyro_bias_rate * step, bound);
         }
+    }
+}
+
+/// Effective number of samples of an exponential average fed `n` samples `dt` apart with
+/// averaging time `tau`: `n` while filling, then `(2 − w)/w` with `w = 1 − e^(−dt/τ)`.
+fn effective_samples(n: f64, dt: f64, tau: f64) -> f64 {
+    let w = 1.0 - (-dt / tau).exp();
+    if w > 0.0 {
+        n.min((2.0 - w) / w)
+    } else {
+        n
     }
 }
 
