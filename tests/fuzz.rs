@@ -141,7 +141,7 @@ proptest! {
             let tt = if k % 3 == 0 { *t } else { k as f64 * 0.01 };
             ctl.set_encoders(EncoderSample { t: tt, q, qd: q });
             ctl.push_gyro(GyroSample { t: tt - 0.01, omega: Vector3::new(*w, *u, *v) });
-            ctl.push_slip(SlipSample { t_prev: tt - 0.09, t_next: tt - 0.06 + *c * 0.0, rate: ImageRate::new(*u, *v), confidence: *c, window_mean: None });
+            ctl.push_slip(SlipSample { t_prev: tt - 0.09, t_next: tt - 0.06 + *c * 0.0, rate: ImageRate::new(*u, *v), confidence: *c, window_mean: (k % 2 == 0).then(|| ImageRate::new(*v, *w)) });
             ctl.set_target(Vector3::new(*w, *u, *v));
             let cmd = ctl.step(tt).to_vec();
             for (qi, x) in cmd.iter().enumerate() {
