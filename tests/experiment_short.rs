@@ -217,3 +217,52 @@ fn camera_read_noise_reaches_the_rendered_frames() {
         .to_string();
     assert!(e.contains("sensors.camera.noise_std"), "{e}");
 }
+
+/// A near TV with a chessboard of smaller squares renders as the world moves it: the rendered
+/// eq. 9 of a still robot matches the geometric camera's (the picture was once displaced at
+/// the kitchen's own viewing distance, 1.957 m, whatever the TV's: 2.95 against 1.51 deg/s
+/// over 30 s), without the flat-square warning; a bad square size is an error naming the key.
+#[test]
+fn a_near_tv_with_small_squares_renders_as_the_world_moves_it() {
+    use gazestab::experiment::RenderedCamera;
+    let robot = Robot::load("armar3").unwrap();
+    let mut sc = Scenario::load("external-target").unwrap();
+    sc.duration_s = 2.0;
+    sc.scene.tv_distance_m = Some(1.0);
+    sc.scene.chessboard_square_m = Some(0.04);
+    let camera = RenderedCamera::new(robot.intrinsics, robot.camera_rate_hz).unwrap();
+    let rendered =
+        experiment::run(&robot, &sc, Method::None, sc.controller, camera, |_, _| {}).unwrap();
+    assert!(
+        !rendered
+            .warnings
+            .iter()
+            .any(|w| w.contains("chessboard squares")),
+        "{:?}",
+        rendered.warnings
+    );
+    let geometric = experiment::run(
+        &robot,
+        &sc,
+        Method::None,
+        sc.controller,
+        GeometricCamera::new(robot.intrinsics),
+        |_, _| {},
+    )
+    .unwrap();
+    let (r, g) = (
+        rendered.summary.stabilization_index_deg_s,
+        geometric.summary.stabilization_index_deg_s,
+    );
+    eprintln!("TV at 1 m, 4 cm squares, still robot, 2 s: rendered {r:.3}, geometric {g:.3} deg/s");
+    assert!(
+        (r / g - 1.0).abs() < 0.1,
+        "rendered {r} against geometric {g}"
+    );
+    let text = "name = \"n\"\nduration_s = 1.0\n[scene]\nchessboard_square_m = 0.0\n";
+    let e = Scenario::parse(text, "n.toml", None)
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("scene.chessboard_square_m"), "{e}");
+}

@@ -195,6 +195,7 @@ impl<S: SlipSource> MujocoBackend<S> {
         } = SensorSet::new(robot, scenario)?;
         let mut source = source;
         source.set_image_noise(scenario.sensors.camera.noise_std, scenario.seed);
+        source.set_chessboard_square(loaded.world.chessboard_square_m);
         let mut data = MjData::new(loaded.model.clone());
         let view = MjData::new(loaded.model.clone());
         let q = loaded.world.q0.clone();

@@ -116,6 +116,8 @@ pub struct WorldMjcf {
     pub fixation: nalgebra::Point3<f64>,
     /// Pose of the world in the built-in renderer's scene frame (`None` = identity).
     pub scene_from_world: Option<Isometry3<f64>>,
+    /// Side of the TV picture's chessboard squares (m; `[scene] chessboard_square_m`).
+    pub chessboard_square_m: f64,
 }
 
 /// Writes the MJCF world of `scenario` for `robot` (its initial state is the built-in
@@ -189,7 +191,8 @@ pub fn world_mjcf(robot: &Robot, scenario: &Scenario) -> Result<WorldMjcf, Scena
         "  <visual>\n    <global offwidth=\"{}\" offheight=\"{}\"/>\n    <headlight active=\"0\"/>\n    <quality shadowsize=\"0\"/>\n    <map znear=\"0.005\" zfar=\"50\"/>\n  </visual>",
         k.width, k.height
     );
-    write_assets(&mut x, &Scene::kitchen());
+    let scene = Scene::kitchen().with_chessboard_square(world.layout().chessboard_square_m);
+    write_assets(&mut x, &scene);
     x.push_str("  <worldbody>\n");
     // The built-in renderer's shading: ambient 0.55 + 0.45·max(0, n·L), L ∝ (−0.35, 0.25, 1).
     let l = Vector3::new(-0.35, 0.25, 1.0).normalize();
@@ -199,7 +202,6 @@ pub fn world_mjcf(robot: &Robot, scenario: &Scenario) -> Result<WorldMjcf, Scena
         v3(&(-l))
     );
     write_robot_children(&mut x, robot, 0, 2, fovy);
-    let scene = Scene::kitchen();
     let world_from_scene = world
         .layout()
         .world_from_scene
@@ -262,6 +264,7 @@ pub fn world_mjcf(robot: &Robot, scenario: &Scenario) -> Result<WorldMjcf, Scena
         board_plane,
         fixation: world.fixation_point(),
         scene_from_world: world.layout().world_from_scene.map(|w| w.inverse()),
+        chessboard_square_m: world.layout().chessboard_square_m,
     })
 }
 

@@ -271,6 +271,23 @@ pub fn normal_index(axis: usize, positive: bool) -> usize {
 }
 
 impl Scene {
+    /// This scene with the TV picture's chessboard squares `square_m` wide (m, > 0): as many
+    /// more squares (an even count, so that an inner corner stays at the board's centre) as
+    /// keep the board at least as large as before. The same scene for its own square size.
+    pub fn with_chessboard_square(mut self, square_m: f64) -> Scene {
+        let tv = &mut self.tv;
+        if !(square_m.is_finite() && square_m > 0.0) || square_m == tv.square_m {
+            return self;
+        }
+        for n in &mut tv.squares {
+            let extent = f64::from(*n) * tv.square_m;
+            // (less a hair, so that an exact multiple is not rounded up by its last bit)
+            *n = 2 * (extent / (2.0 * square_m) - 1e-9).ceil() as u32;
+        }
+        tv.square_m = square_m;
+        self
+    }
+
     /// The default kitchen-like room (see the [`crate`] docs for the
     /// layout): room x ∈ [−2.5, 3.0], y ∈ [−2.5, 2.5], z ∈ [0, 2.7] m; TV
     /// screen at x = 2.2 m centred on (2.2, 0, 1.6); kitchen counters and wall
@@ -565,6 +582,24 @@ impl Scene {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn smaller_squares_keep_the_board_covering_the_screen() {
+        let k = Scene::kitchen();
+        let s = Scene::kitchen().with_chessboard_square(0.03);
+        assert_eq!(s.tv.square_m, 0.03);
+        assert_eq!(s.tv.squares, [80, 54]); // 2.4 m / 0.03 = 80; 1.6 m / 0.03 = 53.3 → 54
+        for i in 0..2 {
+            assert_eq!(s.tv.squares[i] % 2, 0);
+            let (new, old) = (
+                f64::from(s.tv.squares[i]) * s.tv.square_m,
+                f64::from(k.tv.squares[i]) * k.tv.square_m,
+            );
+            assert!(new >= old - 1e-12, "{new} < {old}");
+        }
+        assert_eq!(Scene::kitchen().with_chessboard_square(0.08).tv, k.tv);
+        assert_eq!(Scene::kitchen().with_chessboard_square(f64::NAN).tv, k.tv);
+    }
 
     #[test]
     fn central_ray_hits_the_tv_screen() {

@@ -233,6 +233,7 @@ impl<S: SlipSource> SimBackend<S> {
         };
         let mut source = source;
         source.set_image_noise(scenario.sensors.camera.noise_std, scenario.seed);
+        source.set_chessboard_square(world.layout().chessboard_square_m);
         let mut sim = SimBackend {
             encoders,
             world,

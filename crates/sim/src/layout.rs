@@ -45,6 +45,8 @@ pub const SNAP_TOLERANCE: f64 = 1e-9;
 pub const ON_TV_TOLERANCE_M: f64 = 0.01;
 /// Side of the TV's chessboard squares (m): `Scene::kitchen().tv.square_m`.
 pub const KITCHEN_CHESSBOARD_SQUARE_M: f64 = 0.08;
+/// Allowed `[scene] chessboard_square_m` (m): 1 cm to half the screen's height.
+pub const CHESSBOARD_SQUARE_RANGE_M: (f64, f64) = (0.01, 0.34);
 
 /// The widest uniform patch (px) in which the paper's Farnebäck flow still has texture in
 /// every averaging window: `winsize + poly_n − 1` (15 + 5 − 1 = 19 px). Wider chessboard
@@ -64,6 +66,8 @@ pub struct Layout {
     pub tv_centre: Point3<f64>,
     /// The initial fixation point (world, m): the scenario's, or the TV's centre.
     pub fixation_point: Point3<f64>,
+    /// Side of the TV picture's chessboard squares (m): the scenario's, or the kitchen's.
+    pub chessboard_square_m: f64,
     /// Problems worth a warning (e.g. a fixation point off the TV), each naming the
     /// scenario file and key.
     pub warnings: Vec<String>,
@@ -106,6 +110,10 @@ impl Layout {
             world_from_scene,
             tv_centre,
             fixation_point,
+            chessboard_square_m: scenario
+                .scene
+                .chessboard_square_m
+                .unwrap_or(KITCHEN_CHESSBOARD_SQUARE_M),
             warnings: Vec::new(),
         };
         layout.warn_of_flat_squares(robot, scenario, perturbations);
@@ -139,14 +147,16 @@ impl Layout {
         let _ = forward_kinematics(&robot.model, &mut data, &q);
         let eye = data.link_pose[robot.camera_link].translation.vector;
         let distance = (self.tv_centre.coords - eye).norm();
-        let px = robot.intrinsics.fx * KITCHEN_CHESSBOARD_SQUARE_M / distance;
+        let square = self.chessboard_square_m;
+        let px = robot.intrinsics.fx * square / distance;
         let limit = flat_patch_limit_px();
         if !(px.is_finite() && px > limit) {
             return;
         }
-        let farthest_needed = robot.intrinsics.fx * KITCHEN_CHESSBOARD_SQUARE_M / limit;
+        let farthest_needed = robot.intrinsics.fx * square / limit;
+        let smallest_needed = limit * distance / robot.intrinsics.fx;
         self.warnings.push(format!(
-            "{}: scene: the TV's chessboard squares look {px:.0} px wide from {distance:.2} m, wider than the optical flow's window ({limit:.0} px): inside them the rendered camera's Farnebäck flow has no texture to match and eq. 9 and the slip are unreliable (a still ARMAR-III with the TV at 1 m reads ≈ 135 deg/s). Put the TV at least {farthest_needed:.2} m away ([scene] tv_distance_m), or add the read noise of a real sensor ([sensors.camera] noise_std = 1 to 2 grey levels), which reduces the error but does not remove it; the geometric camera is not affected",
+            "{}: scene: the TV's chessboard squares ({square} m) look {px:.0} px wide from {distance:.2} m, wider than the optical flow's window ({limit:.0} px): inside them the rendered camera's Farnebäck flow has no texture to match and eq. 9 and the slip are unreliable (a still ARMAR-III with the TV at 1 m reads ≈ 135 deg/s). Give the picture smaller squares ([scene] chessboard_square_m ≤ {smallest_needed:.3}), or put the TV at least {farthest_needed:.2} m away ([scene] tv_distance_m); the read noise of a real sensor ([sensors.camera] noise_std = 1 to 2 grey levels) reduces the error but does not remove it; the geometric camera is not affected",
             scenario.source
         ));
     }

@@ -21,8 +21,14 @@ pub(super) struct RenderedDrawer {
 }
 
 impl Drawer {
-    /// The source `kind` for `robot`'s camera (`seed`: the texture's).
-    pub(super) fn new(kind: Images, robot: &Robot, seed: u64) -> Result<Drawer, CameraError> {
+    /// The source `kind` for `robot`'s camera (`seed`: the texture's; `square_m`: the side of
+    /// the rendered TV picture's chessboard squares).
+    pub(super) fn new(
+        kind: Images,
+        robot: &Robot,
+        seed: u64,
+        square_m: f64,
+    ) -> Result<Drawer, CameraError> {
         let k = robot.intrinsics;
         Ok(match kind {
             Images::Texture => Drawer::Texture(TextureCamera::new(k, seed)),
@@ -30,7 +36,7 @@ impl Drawer {
                 let camera: gazestab_render::PinholeCamera = k;
                 camera.validate()?;
                 Drawer::Rendered(Box::new(RenderedDrawer {
-                    scene: gazestab_render::Scene::kitchen(),
+                    scene: gazestab_render::Scene::kitchen().with_chessboard_square(square_m),
                     renderer: gazestab_render::Renderer::new(),
                     camera,
                 }))
@@ -49,13 +55,8 @@ impl Drawer {
                     camera,
                 } = &mut **r;
                 out.resize(camera.width * camera.height, 0);
-                // As experiment::RenderedCamera: the simulator's target displacement is + to
-                // the right, the renderer's azimuth + to the robot's left.
-                let state = gazestab_render::SceneState {
-                    tv_azimuth_rad: -view.target_displacement[0],
-                    tv_elevation_rad: view.target_displacement[1],
-                    tv_roll_rad: 0.0,
-                };
+                // As experiment::RenderedCamera's.
+                let state = gazestab_sim::experiment::scene_state(view, scene);
                 if renderer
                     .render(scene, &state, camera, &view.scene_from_camera(), out)
                     .is_err()

@@ -97,7 +97,11 @@ impl<B: Simulated<Source = RosCamera>> SimRobot<B> {
             ready: Vec::new(),
             noise: None,
         };
-        let drawer = Drawer::new(images, robot, scenario.seed ^ 0x7e57)?;
+        let square = gazestab_sim::layout::Layout::of(robot, scenario)
+            .map_or(gazestab_sim::layout::KITCHEN_CHESSBOARD_SQUARE_M, |l| {
+                l.chessboard_square_m
+            });
+        let drawer = Drawer::new(images, robot, scenario.seed ^ 0x7e57, square)?;
         let sim = make(camera)?;
         Ok(SimRobot {
             backend: Faulty::new(sim, &scenario.faults, robot.eye_pan),

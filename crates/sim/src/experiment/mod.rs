@@ -12,7 +12,7 @@ mod rendered;
 pub use error::{CameraError, ExperimentError};
 pub use geometric::GeometricCamera;
 pub use log::{RunLog, RunSummary, RunTiming, Split, TickRow};
-pub use rendered::{FrameRecorder, FrameSource, RenderedCamera};
+pub use rendered::{scene_state, FrameRecorder, FrameSource, RenderedCamera};
 
 use crate::backend::{SimBackend, Simulated};
 use crate::faults::Faulty;

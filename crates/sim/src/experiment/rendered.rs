@@ -37,6 +37,27 @@ fn kitchen() -> Arc<Scene> {
     KITCHEN.get_or_init(|| Arc::new(Scene::kitchen())).clone()
 }
 
+/// The renderer's scene state for `view`: the picture displaced by the world's offset on the
+/// TV plane. The simulator's displacement is `+` to the right and the renderer's azimuth `+` to
+/// the robot's left. The renderer turns angles into an offset at its own viewing distance
+/// (the kitchen's 1.957 m); where the world's TV is at another distance from the eye
+/// (`[scene] tv_distance_m`), the angles are those that give the world's offset, so the
+/// rendered picture moves as the world's (and the geometric camera's) board does. At the
+/// kitchen's own distance the angles pass unchanged (bit for bit).
+pub fn scene_state(view: &CameraView, scene: &Scene) -> SceneState {
+    let d = scene.tv.viewing_distance();
+    let [h, v] = if (view.tv.distance_m - d).abs() <= 1e-9 * d {
+        view.target_displacement
+    } else {
+        view.target_offset_m.map(|o| (o / d).atan())
+    };
+    SceneState {
+        tv_azimuth_rad: -h,
+        tv_elevation_rad: v,
+        tv_roll_rad: 0.0,
+    }
+}
+
 /// Another renderer than the built-in ray caster (e.g. MuJoCo's, in gazestab-mujoco): draws
 /// the gray frame of a view into `out` (width × height of the camera, row-major).
 pub trait FrameSource {
@@ -129,22 +150,12 @@ impl RenderedCamera {
         c.frames = Some(frames);
         Ok(c)
     }
-
-    /// The scene state seen in `view`: the simulator's target displacement is `+` to the
-    /// right; the renderer's azimuth is `+` to the robot's left.
-    fn state(view: &CameraView) -> SceneState {
-        SceneState {
-            tv_azimuth_rad: -view.target_displacement[0],
-            tv_elevation_rad: view.target_displacement[1],
-            tv_roll_rad: 0.0,
-        }
-    }
 }
 
 impl SlipSource for RenderedCamera {
     fn capture(&mut self, _request: &CaptureRequest, view: &CameraView) {
         let start = Instant::now();
-        let state = Self::state(view);
+        let state = scene_state(view, &self.scene);
         let first = self.subframes == 0;
         let target = if first {
             &mut self.sub
@@ -265,6 +276,12 @@ impl SlipSource for RenderedCamera {
 
     fn set_image_noise(&mut self, std: f64, seed: u64) {
         self.noise = ImageNoise::new(std, seed);
+    }
+
+    fn set_chessboard_square(&mut self, square_m: f64) {
+        if square_m != self.scene.tv.square_m {
+            self.scene = Arc::new((*kitchen()).clone().with_chessboard_square(square_m));
+        }
     }
 }
 

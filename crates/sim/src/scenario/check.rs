@@ -268,9 +268,19 @@ impl Checker<'_> {
                 ));
             }
         }
+        if let Some(s) = scene.chessboard_square_m {
+            let (lo, hi) = crate::layout::CHESSBOARD_SQUARE_RANGE_M;
+            if !(s.is_finite() && (lo..=hi).contains(&s)) {
+                return Err(self.err(
+                    "scene.chessboard_square_m",
+                    format!("{s} m must lie in [{lo}, {hi}] m"),
+                ));
+            }
+        }
         Ok(SceneSpec {
             placement: scene.placement,
             tv_distance_m: scene.tv_distance_m,
+            chessboard_square_m: scene.chessboard_square_m,
         })
     }
 

@@ -122,4 +122,5 @@ pub(super) struct SceneFile {
     #[serde(default)]
     pub(super) placement: super::Placement,
     pub(super) tv_distance_m: Option<f64>,
+    pub(super) chessboard_square_m: Option<f64>,
 }

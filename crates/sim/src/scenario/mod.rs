@@ -15,6 +15,7 @@
 //! [scene]                           # where the kitchen and its TV stand (see crate::layout)
 //! placement = "robot"               # default: in front of the robot's eye; or "world"
 //! tv_distance_m = 1.957             # eye to TV screen along the gaze (default 1.957 m)
+//! chessboard_square_m = 0.08        # side of the TV picture's squares (default 8 cm)
 //!
 //! [initial_q]                       # optional start positions (rad), default 0
 //! Neck_1_Pitch = 0.0
@@ -176,6 +177,10 @@ pub struct SceneSpec {
     /// Distance (m) from the eye to the TV screen along the robot's heading (robot
     /// placement only); `None`: the kitchen's reference, 1.957 m.
     pub tv_distance_m: Option<f64>,
+    /// Side (m) of the TV picture's chessboard squares; `None`: the kitchen's 8 cm. Smaller
+    /// squares keep a near TV's squares within the optical flow's window (see
+    /// [`crate::layout::flat_patch_limit_px`]); the board still covers the whole screen.
+    pub chessboard_square_m: Option<f64>,
 }
 
 /// A perturbation of a joint's position (platform or hip yaw).

@@ -241,6 +241,12 @@ pub trait SlipSource {
     fn set_image_noise(&mut self, std: f64, seed: u64) {
         let _ = (std, seed);
     }
+    /// Draws the TV picture's chessboard with squares `square_m` wide (`[scene]
+    /// chessboard_square_m`; the backends call it once, before the first capture). Sources
+    /// that draw no chessboard ignore it (the default).
+    fn set_chessboard_square(&mut self, square_m: f64) {
+        let _ = square_m;
+    }
 }
 
 impl<S: SlipSource + ?Sized> SlipSource for &mut S {
@@ -253,6 +259,9 @@ impl<S: SlipSource + ?Sized> SlipSource for &mut S {
     fn set_image_noise(&mut self, std: f64, seed: u64) {
         (**self).set_image_noise(std, seed)
     }
+    fn set_chessboard_square(&mut self, square_m: f64) {
+        (**self).set_chessboard_square(square_m)
+    }
 }
 
 impl<S: SlipSource + ?Sized> SlipSource for Box<S> {
@@ -264,6 +273,9 @@ impl<S: SlipSource + ?Sized> SlipSource for Box<S> {
     }
     fn set_image_noise(&mut self, std: f64, seed: u64) {
         (**self).set_image_noise(std, seed)
+    }
+    fn set_chessboard_square(&mut self, square_m: f64) {
+        (**self).set_chessboard_square(square_m)
     }
 }
 
