@@ -156,7 +156,7 @@ impl Layout {
         let farthest_needed = robot.intrinsics.fx * square / limit;
         let smallest_needed = limit * distance / robot.intrinsics.fx;
         self.warnings.push(format!(
-            "{}: scene: the TV's chessboard squares ({square} m) look {px:.0} px wide from {distance:.2} m, wider than the optical flow's window ({limit:.0} px): inside them the rendered camera's Farnebäck flow has no texture to match and eq. 9 and the slip are unreliable (a still ARMAR-III with the TV at 1 m reads ≈ 135 deg/s). Give the picture smaller squares ([scene] chessboard_square_m ≤ {smallest_needed:.3}), or put the TV at least {farthest_needed:.2} m away ([scene] tv_distance_m); the read noise of a real sensor ([sensors.camera] noise_std = 1 to 2 grey levels) reduces the error but does not remove it; the geometric camera is not affected",
+            "{}: scene: the TV's chessboard squares ({square} m) look {px:.0} px wide from {distance:.2} m, wider than the optical flow's window ({limit:.0} px): inside them the rendered camera's Farnebäck flow has no texture to match and eq. 9 and the slip are unreliable (a still ARMAR-III with the TV at 1 m reads ≈ 190 deg/s). Give the picture smaller squares ([scene] chessboard_square_m ≤ {smallest_needed:.3}), or put the TV at least {farthest_needed:.2} m away ([scene] tv_distance_m); the read noise of a real sensor ([sensors.camera] noise_std = 1 to 2 grey levels) reduces the error but does not remove it; the geometric camera is not affected",
             scenario.source
         ));
     }

@@ -7,7 +7,9 @@
 //! normal equations are singular there and OpenCV's regularisation `1/(det + 10⁻³)` turns
 //! rounding residue into flow of tens to thousands of pixels. The kitchen's chessboard squares
 //! are ≈ 19 px wide at the default 1.957 m; with the TV at 1 m (≈ 37 px) a still robot's eq. 9
-//! reads ≈ 135 deg/s. Noise of one grey level gives those windows the texture a real image has.
+//! reads ≈ 190 deg/s. Noise of one or two grey levels gives those windows the texture a real
+//! image has and brings that to 6.4 or 2.9 deg/s (1.5 with the geometric camera); smaller squares
+//! (`[scene] chessboard_square_m`) cure it.
 //!
 //! Each pixel gets `round(p + σ·n)`, clamped to 0–255, with `n` standard normal: drawn from a
 //! table of [`TABLE_SIZE`] normal quantiles, indexed by a seeded generator, 16 bits a pixel
