@@ -194,8 +194,7 @@ impl<S: SlipSource> MujocoBackend<S> {
             pipeline,
         } = SensorSet::new(robot, scenario)?;
         let mut source = source;
-        source.set_image_noise(scenario.sensors.camera.noise_std, scenario.seed);
-        source.set_chessboard_square(loaded.world.chessboard_square_m);
+        SensorSet::configure_frames(&mut source, scenario, loaded.world.chessboard_square_m);
         let mut data = MjData::new(loaded.model.clone());
         let view = MjData::new(loaded.model.clone());
         let q = loaded.world.q0.clone();

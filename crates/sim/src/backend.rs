@@ -119,6 +119,19 @@ pub struct SensorSet {
 }
 
 impl SensorSet {
+    /// Tells `source` what `scenario` asks of the frames it draws: the camera's read noise
+    /// (`[sensors.camera] noise_std`, seeded by the scenario) and the TV picture's chessboard
+    /// squares (`chessboard_square_m`, the layout's). Every backend calls it once, before the
+    /// first capture.
+    pub fn configure_frames<S: SlipSource>(
+        source: &mut S,
+        scenario: &Scenario,
+        chessboard_square_m: f64,
+    ) {
+        source.set_image_noise(scenario.sensors.camera.noise_std, scenario.seed);
+        source.set_chessboard_square(chessboard_square_m);
+    }
+
     /// The sensors of `scenario` on `robot`. Errors name the scenario key at fault.
     pub fn new(robot: &Robot, scenario: &Scenario) -> Result<SensorSet, ScenarioError> {
         let steps_per_tick =
@@ -232,8 +245,7 @@ impl<S: SlipSource> SimBackend<S> {
             ))
         };
         let mut source = source;
-        source.set_image_noise(scenario.sensors.camera.noise_std, scenario.seed);
-        source.set_chessboard_square(world.layout().chessboard_square_m);
+        SensorSet::configure_frames(&mut source, scenario, world.layout().chessboard_square_m);
         let mut sim = SimBackend {
             encoders,
             world,

@@ -246,27 +246,13 @@ impl RecordHandle {
             return false;
         };
         let publish_time_ns = m.stamp().map_or(log_time_ns, time_ns);
-        let n = data.len();
-        if self.counts.queued_bytes.fetch_add(n, Ordering::Relaxed) + n > self.counts.limit {
-            self.counts.queued_bytes.fetch_sub(n, Ordering::Relaxed);
-            self.counts.dropped.fetch_add(1, Ordering::Relaxed);
-            return false;
-        }
-        let item = Item::Message {
+        self.enqueue(data.len(), || Item::Message {
             topic: topic.to_string(),
             ty: M::TYPE,
             data,
             log_time_ns,
             publish_time_ns,
-        };
-        match self.tx.try_send(item) {
-            Ok(()) => true,
-            Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) => {
-                self.counts.queued_bytes.fetch_sub(n, Ordering::Relaxed);
-                self.counts.dropped.fetch_add(1, Ordering::Relaxed);
-                false
-            }
-        }
+        })
     }
 
     /// [`RecordHandle::record`] for a message the caller no longer needs: it is moved to the
@@ -280,26 +266,31 @@ impl RecordHandle {
     ) -> bool {
         let publish_time_ns = m.stamp().map_or(log_time_ns, time_ns);
         let n = m.approx_len();
-        if self.counts.queued_bytes.fetch_add(n, Ordering::Relaxed) + n > self.counts.limit {
-            self.counts.queued_bytes.fetch_sub(n, Ordering::Relaxed);
-            self.counts.dropped.fetch_add(1, Ordering::Relaxed);
-            return false;
-        }
-        let item = Item::Owned {
+        self.enqueue(n, || Item::Owned {
             topic: topic.to_string(),
             ty: M::TYPE,
             encode: Box::new(move || cdr::encode(&m)),
             bytes: n,
             log_time_ns,
             publish_time_ns,
+        })
+    }
+
+    /// Reserves `n` bytes of the queue's budget and sends the item `make` builds; a message
+    /// over the budget or a full (or closed) queue is dropped, counted and its bytes given
+    /// back. Never blocks.
+    fn enqueue(&self, n: usize, make: impl FnOnce() -> Item) -> bool {
+        let drop_it = || {
+            self.counts.queued_bytes.fetch_sub(n, Ordering::Relaxed);
+            self.counts.dropped.fetch_add(1, Ordering::Relaxed);
+            false
         };
-        match self.tx.try_send(item) {
+        if self.counts.queued_bytes.fetch_add(n, Ordering::Relaxed) + n > self.counts.limit {
+            return drop_it();
+        }
+        match self.tx.try_send(make()) {
             Ok(()) => true,
-            Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) => {
-                self.counts.queued_bytes.fetch_sub(n, Ordering::Relaxed);
-                self.counts.dropped.fetch_add(1, Ordering::Relaxed);
-                false
-            }
+            Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) => drop_it(),
         }
     }
 
